@@ -1,0 +1,1 @@
+"""The evolutionary algorithm (ask / tell), settings and presets, repetitions and resume."""

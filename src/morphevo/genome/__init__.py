@@ -1,0 +1,1 @@
+"""Genotypes: the body's gene regulatory network and the brain's CPPN."""

@@ -1,0 +1,1 @@
+"""Simulation: one closed-loop evaluation in MuJoCo, many evaluations fast, trajectories."""

@@ -1,0 +1,1 @@
+"""The database: SQLAlchemy 2 ORM schema and the few queries the rest needs."""

@@ -1,0 +1,1 @@
+"""The steering study: agent selection, steering runs, statistics, verdicts, figures, report."""
