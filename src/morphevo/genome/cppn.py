@@ -1,0 +1,262 @@
+"""The brain genotype: a NEAT-style CPPN that gives the CPG coupling weights (paper section F, Fig. 4).
+
+A feed-forward network with five inputs ``(x1, y1, x2, y2, bias)`` (the grid cells of two hinges and a
+constant 1) and one output with the signed sine activation, so every weight lies in [-1, 1]; hidden
+nodes start as tanh. Nodes and links carry innovation numbers from one counter per genome (a lineage's
+history: the brain is never crossed over, so no shared innovation database is needed). Mutation follows
+MultiNEAT's roulette: one operator per call, drawn with the weights in ``MUTATION_WEIGHTS`` among those
+that apply. Every draw comes from the ``numpy.random.Generator`` passed in (paper-notes section 3).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from functools import cached_property
+
+import numpy as np
+
+from morphevo.errors import MorphevoError
+
+#: Input node ids: the first hinge's grid cell, the second's, and the bias input (always 1).
+INPUTS = (0, 1, 2, 3, 4)
+BIAS = 4
+#: The output node's id; hidden nodes get ids from the innovation counter.
+OUTPUT = 5
+#: Links weigh at most this much either way (the reference's MultiNEAT MaxWeight).
+MAX_WEIGHT = 8.0
+#: Initial mutations applied to the fully connected start network.
+INITIAL_MUTATIONS = 10
+#: Standard deviation of the Gaussian added to every weight by a weight mutation (our choice).
+WEIGHT_SIGMA = 0.5
+
+#: Hidden-node activations; a new hidden node is tanh (the reference's only hidden activation).
+ACTIVATIONS: dict[str, Callable[[np.ndarray], np.ndarray]] = {
+    "tanh": np.tanh,
+    "sine": np.sin,
+    "gaussian": lambda v: np.exp(-v * v),
+    "sigmoid": lambda v: 0.5 * (1.0 + np.tanh(0.5 * v)),
+    "abs": np.abs,
+}
+HIDDEN_ACTIVATION = "tanh"
+
+#: Relative weights of the mutation operators (paper-notes section 3; ``activation`` is ours).
+MUTATION_WEIGHTS = {
+    "add_link": 0.5,
+    "remove_link": 0.5,
+    "add_node": 0.2,
+    "remove_node": 0.2,
+    "weights": 0.8,
+    "activation": 0.1,
+}
+
+
+@dataclass(frozen=True)
+class Node:
+    """A hidden node: its id (an innovation number) and activation name."""
+
+    id: int
+    activation: str
+
+
+@dataclass(frozen=True)
+class Link:
+    """A weighted link from ``source`` to ``target``, with its innovation number."""
+
+    innovation: int
+    source: int
+    target: int
+    weight: float
+
+
+@dataclass(frozen=True)
+class Cppn:
+    """A feed-forward CPPN: hidden nodes, links, and the next free innovation number.
+
+    Validated on construction: ids unique, links between existing nodes, into hidden nodes or the
+    output only, no duplicate or cyclic links, finite weights within +-8, known activations.
+    """
+
+    hidden: tuple[Node, ...]
+    links: tuple[Link, ...]
+    next_innovation: int
+
+    def __post_init__(self) -> None:
+        ids = [node.id for node in self.hidden]
+        if len(set(ids)) != len(ids) or any(i <= OUTPUT for i in ids):
+            raise MorphevoError(f"brain: hidden node ids {ids} must be distinct and above {OUTPUT}")
+        for node in self.hidden:
+            if node.activation not in ACTIVATIONS:
+                raise MorphevoError(
+                    f"brain: node {node.id} has unknown activation {node.activation!r} "
+                    f"(one of {sorted(ACTIVATIONS)})"
+                )
+        numbers = ids + [link.innovation for link in self.links]
+        if len(set(numbers)) != len(numbers) or not all(OUTPUT < n < self.next_innovation for n in numbers):
+            raise MorphevoError(
+                f"brain: innovation numbers {numbers} must be distinct, above {OUTPUT} and below "
+                f"next_innovation {self.next_innovation}"
+            )
+        sources, targets = set(INPUTS) | set(ids), set(ids) | {OUTPUT}
+        for link in self.links:
+            if link.source not in sources or link.target not in targets or link.source == link.target:
+                raise MorphevoError(f"brain: link {link.innovation} joins {link.source} -> {link.target}")
+            if not -MAX_WEIGHT <= link.weight <= MAX_WEIGHT:
+                raise MorphevoError(f"brain: link {link.innovation} weight {link.weight!r} not in [-8, 8]")
+        if len({(link.source, link.target) for link in self.links}) != len(self.links):
+            raise MorphevoError("brain: two links join the same pair of nodes")
+        if len(self.order) != len(self.hidden):
+            raise MorphevoError("brain: the links form a cycle")
+
+    @cached_property
+    def order(self) -> tuple[int, ...]:
+        """Hidden node ids in an evaluation (topological) order; shorter than ``hidden`` on a cycle."""
+        pending = {
+            node.id: {link.source for link in self.links if link.target == node.id} for node in self.hidden
+        }
+        done: set[int] = set(INPUTS)
+        order: list[int] = []
+        while ready := sorted(i for i, needs in pending.items() if needs <= done):
+            for i in ready:
+                order.append(i)
+                done.add(i)
+                del pending[i]
+        return tuple(order)
+
+    def reaches(self, start: int, goal: int) -> bool:
+        """True when a path of links leads from node ``start`` to node ``goal``."""
+        frontier, seen = [start], {start}
+        while frontier:
+            node = frontier.pop()
+            if node == goal:
+                return True
+            for link in self.links:
+                if link.source == node and link.target not in seen:
+                    seen.add(link.target)
+                    frontier.append(link.target)
+        return False
+
+
+#: The brain genotype is the CPPN.
+BrainGenotype = Cppn
+
+
+def query_weights(genotype: Cppn, coords_a: np.ndarray, coords_b: np.ndarray) -> np.ndarray:
+    """The CPPN's output for each pair of grid cells: ``coords_a``, ``coords_b`` (P, 2) -> (P,) in [-1, 1].
+
+    All P pairs are evaluated at once, one vector per node; a node without links sums to 0.
+    """
+    a = np.asarray(coords_a, dtype=float).reshape(-1, 2)
+    b = np.asarray(coords_b, dtype=float).reshape(-1, 2)
+    if a.shape != b.shape:
+        raise ValueError(f"coords_a {a.shape} and coords_b {b.shape} must have the same shape")
+    values = {0: a[:, 0], 1: a[:, 1], 2: b[:, 0], 3: b[:, 1], BIAS: np.ones(len(a))}
+    activation = {node.id: ACTIVATIONS[node.activation] for node in genotype.hidden}
+    activation[OUTPUT] = np.sin
+    for node in (*genotype.order, OUTPUT):
+        total = np.zeros(len(a))
+        for link in genotype.links:
+            if link.target == node:
+                total += link.weight * values[link.source]
+        values[node] = activation[node](total)
+    return values[OUTPUT]
+
+
+def _clip(weight: float) -> float:
+    return float(np.clip(weight, -MAX_WEIGHT, MAX_WEIGHT))
+
+
+def _add_link(cppn: Cppn, rng: np.random.Generator) -> Cppn:
+    """A new link with a uniform weight in [-1, 1] between a uniformly chosen unlinked feed-forward pair."""
+    candidates = _open_pairs(cppn)
+    source, target = candidates[int(rng.integers(len(candidates)))]
+    link = Link(cppn.next_innovation, source, target, float(rng.uniform(-1.0, 1.0)))
+    return replace(cppn, links=(*cppn.links, link), next_innovation=cppn.next_innovation + 1)
+
+
+def _open_pairs(cppn: Cppn) -> list[tuple[int, int]]:
+    """Pairs (source, target) a new link may join without duplicating a link or closing a cycle."""
+    linked = {(link.source, link.target) for link in cppn.links}
+    hidden = [node.id for node in cppn.hidden]
+    return [
+        (s, t)
+        for s in (*INPUTS, *hidden)
+        for t in (*hidden, OUTPUT)
+        if s != t and (s, t) not in linked and not cppn.reaches(t, s)
+    ]
+
+
+def _remove_link(cppn: Cppn, rng: np.random.Generator) -> Cppn:
+    drop = int(rng.integers(len(cppn.links)))
+    return replace(cppn, links=cppn.links[:drop] + cppn.links[drop + 1 :])
+
+
+def _add_node(cppn: Cppn, rng: np.random.Generator) -> Cppn:
+    """Split a uniformly chosen link a -> b into a -> new (weight 1) and new -> b (the old weight)."""
+    index = int(rng.integers(len(cppn.links)))
+    old = cppn.links[index]
+    n = cppn.next_innovation
+    links = (
+        *cppn.links[:index],
+        *cppn.links[index + 1 :],
+        Link(n + 1, old.source, n, 1.0),
+        Link(n + 2, n, old.target, old.weight),
+    )
+    return Cppn((*cppn.hidden, Node(n, HIDDEN_ACTIVATION)), links, n + 3)
+
+
+def _remove_node(cppn: Cppn, rng: np.random.Generator) -> Cppn:
+    """Remove a uniformly chosen hidden node and its links."""
+    gone = cppn.hidden[int(rng.integers(len(cppn.hidden)))].id
+    hidden = tuple(node for node in cppn.hidden if node.id != gone)
+    links = tuple(link for link in cppn.links if gone not in (link.source, link.target))
+    return replace(cppn, hidden=hidden, links=links)
+
+
+def _perturb_weights(cppn: Cppn, rng: np.random.Generator) -> Cppn:
+    """Add N(0, 0.5) to every weight, clipped to +-8."""
+    noise = rng.normal(0.0, WEIGHT_SIGMA, len(cppn.links))
+    links = tuple(
+        replace(link, weight=_clip(link.weight + d)) for link, d in zip(cppn.links, noise, strict=True)
+    )
+    return replace(cppn, links=links)
+
+
+def _change_activation(cppn: Cppn, rng: np.random.Generator) -> Cppn:
+    """Give a uniformly chosen hidden node another activation, uniformly chosen."""
+    index = int(rng.integers(len(cppn.hidden)))
+    node = cppn.hidden[index]
+    others = [name for name in ACTIVATIONS if name != node.activation]
+    changed = Node(node.id, others[int(rng.integers(len(others)))])
+    return replace(cppn, hidden=(*cppn.hidden[:index], changed, *cppn.hidden[index + 1 :]))
+
+
+_OPERATORS: dict[str, tuple[Callable[[Cppn], bool], Callable[[Cppn, np.random.Generator], Cppn]]] = {
+    "add_link": (lambda c: bool(_open_pairs(c)), _add_link),
+    "remove_link": (lambda c: bool(c.links), _remove_link),
+    "add_node": (lambda c: bool(c.links), _add_node),
+    "remove_node": (lambda c: bool(c.hidden), _remove_node),
+    "weights": (lambda c: bool(c.links), _perturb_weights),
+    "activation": (lambda c: bool(c.hidden), _change_activation),
+}
+
+
+def mutate_brain(genotype: Cppn, rng: np.random.Generator) -> Cppn:
+    """One mutation, drawn by ``MUTATION_WEIGHTS`` among the operators that apply to ``genotype``.
+
+    Some operator always applies: a CPPN without links can add one, one with links can perturb them.
+    """
+    names = [name for name, (applies, _) in _OPERATORS.items() if applies(genotype)]
+    weights = np.array([MUTATION_WEIGHTS[name] for name in names])
+    name = names[int(rng.choice(len(names), p=weights / weights.sum()))]
+    return _OPERATORS[name][1](genotype, rng)
+
+
+def random_brain_genotype(rng: np.random.Generator, mutations: int = INITIAL_MUTATIONS) -> Cppn:
+    """Every input linked to the output with a uniform weight in [-1, 1], then ``mutations`` mutations."""
+    weights = rng.uniform(-1.0, 1.0, len(INPUTS))
+    links = tuple(Link(OUTPUT + 1 + i, i, OUTPUT, float(w)) for i, w in enumerate(weights))
+    cppn = Cppn((), links, OUTPUT + 1 + len(INPUTS))
+    for _ in range(mutations):
+        cppn = mutate_brain(cppn, rng)
+    return cppn

@@ -1,0 +1,58 @@
+"""A genome: a body genotype (GRN) and a brain genotype (CPPN), and the phenotype they develop into."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from morphevo.body.body import Body
+from morphevo.brain.cpg import CpgBrain, hinge_neighbourhood
+from morphevo.genome.cppn import Cppn, mutate_brain, query_weights, random_brain_genotype
+from morphevo.genome.grn import BodyGenotype, crossover_body, develop_body, mutate_body, random_body_genotype
+
+#: Probability that a child is mutated (paper-notes section 2).
+MUTATION_PROBABILITY = 0.9
+
+
+@dataclass(frozen=True)
+class Genome:
+    """One individual's heritable material: the body's GRN and the brain's CPPN."""
+
+    body: BodyGenotype
+    brain: Cppn
+
+
+def random_genome(rng: np.random.Generator) -> Genome:
+    """A random body genotype (resampled until its body has a hinge, see ``random_body_genotype``), then
+    a random brain genotype, both from ``rng``."""
+    return Genome(random_body_genotype(rng), random_brain_genotype(rng))
+
+
+def mutate(genome: Genome, rng: np.random.Generator, probability: float = MUTATION_PROBABILITY) -> Genome:
+    """With ``probability``, one body mutation and one brain mutation; otherwise the genome unchanged."""
+    if rng.random() >= probability:
+        return genome
+    return Genome(mutate_body(genome.body, rng), mutate_brain(genome.brain, rng))
+
+
+def crossover(parent1: Genome, parent2: Genome, rng: np.random.Generator) -> Genome:
+    """The bodies crossed over; the brain is parent 1's (the reference never crosses brains)."""
+    return Genome(crossover_body(parent1.body, parent2.body, rng), parent1.brain)
+
+
+def cpg_weights(brain: Cppn, body: Body) -> np.ndarray:
+    """(n, n) coupling weights ``w[j, i]`` from hinge j into hinge i, the CPPN queried with their grid
+    cells for every pair within 2 hops (the diagonal: one cell twice); zero elsewhere."""
+    mask = hinge_neighbourhood(body)
+    cells = np.array([hinge.cell for hinge in body.hinges], dtype=float).reshape(-1, 2)
+    sources, targets = np.nonzero(mask)
+    weights = np.zeros(mask.shape)
+    weights[sources, targets] = query_weights(brain, cells[sources], cells[targets])
+    return weights
+
+
+def develop(genome: Genome) -> tuple[Body, CpgBrain]:
+    """The phenotype: the body the GRN grows and a CPG brain whose weights the CPPN gives."""
+    body = develop_body(genome.body)
+    return body, CpgBrain(cpg_weights(genome.brain, body))

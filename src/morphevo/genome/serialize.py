@@ -1,0 +1,147 @@
+"""Genome files: JSON, stable across versions.
+
+Version 1::
+
+    {"format": "morphevo-genome", "version": 1,
+     "body": {"genes": [0.42, ...]},
+     "brain": {"hidden": [{"id": 11, "activation": "tanh"}],
+               "links": [{"innovation": 6, "source": 0, "target": 5, "weight": -0.31}],
+               "next_innovation": 14}}
+
+Floats are written with Python's shortest round-trip repr, so ``genome_from_json(genome_to_json(g)) == g``
+exactly. A reader of a later version keeps reading version 1; an unknown version is refused.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+from morphevo.errors import MorphevoError
+from morphevo.genome.cppn import Cppn, Link, Node
+from morphevo.genome.genome import Genome
+from morphevo.genome.grn import BodyGenotype
+
+#: The ``format`` field that marks a genome file.
+GENOME_FORMAT = "morphevo-genome"
+#: The version this code writes; the versions it reads.
+VERSION = 1
+READABLE_VERSIONS = (1,)
+
+
+def genome_to_dict(genome: Genome) -> dict[str, Any]:
+    """The JSON form of a genome."""
+    brain = genome.brain
+    return {
+        "format": GENOME_FORMAT,
+        "version": VERSION,
+        "body": {"genes": list(genome.body.genes)},
+        "brain": {
+            "hidden": [{"id": n.id, "activation": n.activation} for n in brain.hidden],
+            "links": [
+                {"innovation": k.innovation, "source": k.source, "target": k.target, "weight": k.weight}
+                for k in brain.links
+            ],
+            "next_innovation": brain.next_innovation,
+        },
+    }
+
+
+def _object(data: Any, where: str, keys: set[str]) -> dict[str, Any]:
+    """``data`` as a JSON object with exactly ``keys``."""
+    if not isinstance(data, dict):
+        raise MorphevoError(f"{where} must be a JSON object, not {type(data).__name__}")
+    if set(data) != keys:
+        missing, unknown = sorted(keys - set(data)), sorted(set(data) - keys)
+        raise MorphevoError(f"{where}: missing key(s) {missing}, unknown key(s) {unknown}")
+    return data
+
+
+def _list(data: Any, where: str) -> list[Any]:
+    if not isinstance(data, list):
+        raise MorphevoError(f"{where} must be a JSON list, not {type(data).__name__}")
+    return data
+
+
+def _int(data: Any, where: str) -> int:
+    if isinstance(data, bool) or not isinstance(data, int):
+        raise MorphevoError(f"{where} must be a whole number, not {data!r}")
+    return data
+
+
+def _float(data: Any, where: str) -> float:
+    if isinstance(data, bool) or not isinstance(data, int | float) or not math.isfinite(data):
+        raise MorphevoError(f"{where} must be a finite number, not {data!r}")
+    return float(data)
+
+
+def genome_from_dict(data: Any) -> Genome:
+    """A genome from its JSON form; raises ``MorphevoError`` naming the bad field."""
+    top = _object(data, "genome", {"format", "version", "body", "brain"})
+    if top["format"] != GENOME_FORMAT:
+        raise MorphevoError(f"format is {top['format']!r}, not {GENOME_FORMAT!r}")
+    if type(top["version"]) is not int or top["version"] not in READABLE_VERSIONS:
+        raise MorphevoError(
+            f"unknown genome format version {top['version']!r} (readable: {READABLE_VERSIONS})"
+        )
+    body = _object(top["body"], "body", {"genes"})
+    genes = tuple(_float(g, f"body gene {i}") for i, g in enumerate(_list(body["genes"], "body genes")))
+    brain = _object(top["brain"], "brain", {"hidden", "links", "next_innovation"})
+    hidden = []
+    for i, node in enumerate(_list(brain["hidden"], "brain hidden")):
+        node = _object(node, f"brain hidden node {i}", {"id", "activation"})
+        if not isinstance(node["activation"], str):
+            raise MorphevoError(
+                f"brain hidden node {i} activation must be a name, not {node['activation']!r}"
+            )
+        hidden.append(Node(_int(node["id"], f"brain hidden node {i} id"), node["activation"]))
+    links = []
+    for i, link in enumerate(_list(brain["links"], "brain links")):
+        where = f"brain link {i}"
+        link = _object(link, where, {"innovation", "source", "target", "weight"})
+        links.append(
+            Link(
+                _int(link["innovation"], f"{where} innovation"),
+                _int(link["source"], f"{where} source"),
+                _int(link["target"], f"{where} target"),
+                _float(link["weight"], f"{where} weight"),
+            )
+        )
+    next_innovation = _int(brain["next_innovation"], "brain next_innovation")
+    return Genome(BodyGenotype(genes), Cppn(tuple(hidden), tuple(links), next_innovation))
+
+
+def genome_to_json(genome: Genome) -> str:
+    """Canonical JSON text of a genome: one line per top-level key."""
+    lines = [f"  {json.dumps(key)}: {json.dumps(value)}" for key, value in genome_to_dict(genome).items()]
+    return "{\n" + ",\n".join(lines) + "\n}\n"
+
+
+def genome_from_json(text: str, source: str = "genome") -> Genome:
+    """Parse genome JSON text; ``source`` names the file in error messages."""
+    try:
+        data = json.loads(text, parse_constant=lambda name: name)
+    except json.JSONDecodeError as exc:
+        raise MorphevoError(f"{source}: not valid JSON ({exc})") from None
+    try:
+        return genome_from_dict(data)
+    except MorphevoError as exc:
+        raise MorphevoError(f"{source}: {exc}") from None
+
+
+def load_genome(path: str | Path) -> Genome:
+    """Read a genome file."""
+    try:
+        text = Path(path).read_text()
+    except OSError as exc:
+        raise MorphevoError(f"{path}: cannot read genome file ({exc.strerror})") from None
+    except UnicodeDecodeError:
+        raise MorphevoError(f"{path}: not a genome file (not UTF-8 text)") from None
+    return genome_from_json(text, source=str(path))
+
+
+def save_genome(genome: Genome, path: str | Path) -> None:
+    """Write a genome file."""
+    Path(path).write_text(genome_to_json(genome))
