@@ -55,6 +55,7 @@ HINGE_RANGE = 1.047197551
 HINGE_EFFORT = 0.948013269
 HINGE_VELOCITY = 6.338968228
 HINGE_ARMATURE = 0.002
+#: The v2 static and dynamic friction: sliding friction of the robot's boxes in the MuJoCo model.
 HINGE_FRICTION = 1.0
 SERVO_KP = 5.0
 SERVO_KV = 0.05
@@ -73,6 +74,8 @@ class Module:
     KIND: ClassVar[str] = ""
     #: Total mass of the module.
     MASS: ClassVar[float] = 0.0
+    #: Colour (r, g, b) in drawings and renders.
+    COLOR: ClassVar[tuple[float, float, float]] = (0.5, 0.5, 0.5)
 
 
 @dataclass(eq=True)
@@ -82,6 +85,7 @@ class Core(Module):
     FACES = (Face.FRONT, Face.BACK, Face.RIGHT, Face.LEFT)
     KIND = "core"
     MASS = CORE_MASS
+    COLOR = (0.86, 0.24, 0.2)
 
 
 @dataclass(eq=True)
@@ -91,6 +95,7 @@ class Brick(Module):
     FACES = (Face.FRONT, Face.RIGHT, Face.LEFT)
     KIND = "brick"
     MASS = BRICK_MASS
+    COLOR = (0.22, 0.45, 0.8)
 
 
 @dataclass(eq=True)
@@ -100,6 +105,7 @@ class ActiveHinge(Module):
     FACES = (Face.FRONT,)
     KIND = "hinge"
     MASS = HINGE_MASS
+    COLOR = (0.95, 0.75, 0.2)
 
 
 MODULE_KINDS: dict[str, type[Module]] = {cls.KIND: cls for cls in (Core, Brick, ActiveHinge)}

@@ -1,0 +1,174 @@
+"""Offscreen MuJoCo pictures of bodies: a still of a body at rest, a video of a simulation.
+
+Rendering needs no display: it opens an EGL or OSMesa OpenGL context of its own, the one ``MUJOCO_GL``
+names (``egl``, the default here, ``osmesa`` or ``glfw``). Videos are encoded by ffmpeg (MP4 or GIF).
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import shutil
+import subprocess
+from pathlib import Path
+from types import TracebackType
+
+import matplotlib.image
+import mujoco
+import numpy as np
+
+from morphevo.body.body import Body
+from morphevo.body.mjcf import OFFSCREEN_SIZE, build_model
+from morphevo.errors import MorphevoError
+from morphevo.sim.controller import Brain
+from morphevo.sim.physics import CONTROL_RATE, PhysicsSettings
+from morphevo.sim.simulate import Simulator
+from morphevo.sim.trajectory import Trajectory
+
+#: OpenGL back-ends that work without a window manager, and glfw for a desktop.
+GL_BACKENDS = ("egl", "osmesa", "glfw")
+#: Video containers ffmpeg writes, by suffix.
+VIDEO_SUFFIXES = (".mp4", ".gif")
+
+
+def _gl_context(width: int, height: int):
+    """An OpenGL context of the back-end ``MUJOCO_GL`` names (EGL by default), made current."""
+    backend = os.environ.get("MUJOCO_GL", "egl").strip().lower() or "egl"
+    if backend not in GL_BACKENDS:
+        names = ", ".join(GL_BACKENDS)
+        raise MorphevoError(f"MUJOCO_GL={backend!r} cannot render offscreen (use one of {names})")
+    try:
+        context = importlib.import_module(f"mujoco.{backend}").GLContext(width, height)
+        context.make_current()
+    except Exception as exc:  # any failure of the GL stack means: no offscreen rendering
+        raise MorphevoError(
+            f"no offscreen OpenGL with MUJOCO_GL={backend} ({type(exc).__name__}: {exc}); "
+            "install libegl1 (egl) or libosmesa6 (osmesa) and set MUJOCO_GL accordingly"
+        ) from None
+    return context
+
+
+class OffscreenRenderer:
+    """Renders one model's state to RGB arrays (height, width, 3) of uint8; use it as a context manager.
+
+    ``camera`` is a MuJoCo ``MjvCamera``: set its type, lookat, distance, azimuth, elevation freely.
+    """
+
+    def __init__(self, model: mujoco.MjModel, width: int, height: int) -> None:
+        if not (0 < width <= OFFSCREEN_SIZE[0] and 0 < height <= OFFSCREEN_SIZE[1]):
+            limit = f"{OFFSCREEN_SIZE[0]} x {OFFSCREEN_SIZE[1]}"
+            raise MorphevoError(f"image size {width} x {height} is outside 1 x 1 .. {limit}")
+        self._model = model
+        self._gl = _gl_context(width, height)
+        self._context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
+        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._context)
+        self._scene = mujoco.MjvScene(model, maxgeom=max(1000, 2 * model.ngeom))
+        self._option = mujoco.MjvOption()
+        self._viewport = mujoco.MjrRect(0, 0, width, height)
+        self._pixels = np.empty((height, width, 3), dtype=np.uint8)
+        self.camera = mujoco.MjvCamera()
+
+    def render(self, data: mujoco.MjData) -> np.ndarray:
+        """The picture of ``data``'s state seen by ``camera`` (a new array)."""
+        mujoco.mjv_updateScene(
+            self._model, data, self._option, None, self.camera, mujoco.mjtCatBit.mjCAT_ALL, self._scene
+        )
+        mujoco.mjr_render(self._viewport, self._scene, self._context)
+        mujoco.mjr_readPixels(self._pixels, None, self._viewport, self._context)
+        return np.flipud(self._pixels).copy()
+
+    def close(self) -> None:
+        """Free the OpenGL resources."""
+        self._context.free()
+        self._gl.free()
+
+    def __enter__(self) -> OffscreenRenderer:
+        return self
+
+    def __exit__(
+        self, kind: type[BaseException] | None, error: BaseException | None, trace: TracebackType | None
+    ) -> None:
+        self.close()
+
+
+def _aim(camera: mujoco.MjvCamera, model: mujoco.MjModel, data: mujoco.MjData, elevation: float) -> None:
+    """Point a free camera at the robot's geoms from 135 degrees azimuth, far enough to see them all."""
+    robot = np.arange(1, model.ngeom)  # geom 0 is the floor
+    low = (data.geom_xpos[robot] - model.geom_rbound[robot, None]).min(axis=0)
+    high = (data.geom_xpos[robot] + model.geom_rbound[robot, None]).max(axis=0)
+    camera.type = mujoco.mjtCamera.mjCAMERA_FREE
+    camera.lookat[:] = (low + high) / 2
+    camera.distance = 0.9 * float(np.linalg.norm(high - low)) + 0.25
+    camera.azimuth = 135.0
+    camera.elevation = elevation
+
+
+def render_body(
+    body: Body,
+    path: str | Path,
+    width: int = 800,
+    height: int = 600,
+    elevation: float = -35.0,
+    physics: str | PhysicsSettings = "paper",
+) -> None:
+    """Write a PNG of ``body`` at rest on the floor (``elevation`` -90 looks straight down)."""
+    model = build_model(body, physics)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    with OffscreenRenderer(model, width, height) as renderer:
+        _aim(renderer.camera, model, data, elevation)
+        image = renderer.render(data)
+    try:
+        matplotlib.image.imsave(path, image)
+    except (OSError, ValueError) as exc:
+        raise MorphevoError(f"{path}: cannot write the picture ({exc})") from None
+
+
+def _ffmpeg(path: Path, width: int, height: int, fps: float) -> subprocess.Popen:
+    """An ffmpeg process that encodes raw RGB frames from its stdin into ``path`` (MP4 or GIF)."""
+    executable = shutil.which("ffmpeg")
+    if executable is None:
+        raise MorphevoError("writing a video needs ffmpeg on the PATH (Debian: apt-get install ffmpeg)")
+    if path.suffix.lower() == ".gif":
+        codec = ["-vf", "split[a][b];[a]palettegen[p];[b][p]paletteuse"]
+    else:
+        codec = ["-c:v", "libx264", "-pix_fmt", "yuv420p", "-crf", "23"]
+    command = [executable, "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgb24"]
+    command += ["-s", f"{width}x{height}", "-r", f"{fps:g}", "-i", "-", *codec, str(path)]
+    return subprocess.Popen(command, stdin=subprocess.PIPE, stderr=subprocess.PIPE)
+
+
+def record_video(
+    body: Body,
+    brain: Brain,
+    path: str | Path,
+    duration: float = 10.0,
+    width: int = 640,
+    height: int = 480,
+    physics: str | PhysicsSettings = "paper",
+) -> Trajectory:
+    """Simulate ``brain`` on ``body`` and write a video of it, one frame per control tick (20 fps).
+
+    The camera follows the core. Returns the simulation's trajectory.
+    """
+    path = Path(path)
+    if path.suffix.lower() not in VIDEO_SUFFIXES:
+        raise MorphevoError(f"{path}: a video must end in {' or '.join(VIDEO_SUFFIXES)}")
+    simulator = Simulator(body, physics)
+    with OffscreenRenderer(simulator.model, width, height) as renderer:
+        camera = renderer.camera
+        camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+        camera.trackbodyid = simulator.model.body("core").id
+        camera.distance, camera.azimuth, camera.elevation = 1.6, 135.0, -30.0
+        encoder = _ffmpeg(path, width, height, CONTROL_RATE)
+        trajectory = None
+        try:
+            trajectory = simulator.run(brain, duration, lambda d: encoder.stdin.write(renderer.render(d)))
+        except BrokenPipeError:  # ffmpeg stopped: its message follows
+            pass
+        finally:
+            _, errors = encoder.communicate()
+    if encoder.returncode != 0 or trajectory is None:
+        message = errors.decode(errors="replace").strip().splitlines()
+        raise MorphevoError(f"{path}: ffmpeg failed ({message[-1] if message else encoder.returncode})")
+    return trajectory

@@ -1,0 +1,41 @@
+"""``morphevo draw``: a picture of a body, a top-view drawing or an offscreen MuJoCo render.
+
+The picture modules are imported when the command runs, so that other commands start without them.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from morphevo.cli._common import positive_int
+from morphevo.cli._phenotype import load_phenotype
+from morphevo.cli.simulate import add_body_argument
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "draw",
+        help="draw a body from above (Matplotlib) or render it in MuJoCo (--render)",
+        description="Top-view drawing of a body: modules by kind, hinge axes, hinge numbers.",
+    )
+    add_body_argument(parser)
+    parser.add_argument("--out", required=True, metavar="body.png", help="the picture to write")
+    parser.add_argument("--render", action="store_true", help="an offscreen MuJoCo render instead (PNG)")
+    parser.add_argument("--title", help="title of the drawing (default: BODY)")
+    parser.add_argument("--width", type=positive_int, default=800, help="render width in pixels")
+    parser.add_argument("--height", type=positive_int, default=600, help="render height in pixels")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    body, _ = load_phenotype(args.body)
+    if args.render:
+        from morphevo.body.render import render_body
+
+        render_body(body, args.out, width=args.width, height=args.height)
+    else:
+        from morphevo.body.draw import save_body_drawing
+
+        save_body_drawing(body, args.out, title=args.body if args.title is None else args.title)
+    print(f"{args.out}: {body.num_modules} modules, {len(body.hinges)} hinges")
+    return 0

@@ -1,0 +1,68 @@
+"""``morphevo evolve``: run (or resume) an evolutionary experiment into a database."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import sys
+
+from morphevo.cli._common import positive_int, seed
+from morphevo.evolve.evaluation import dask_executor
+from morphevo.evolve.run import run_experiment
+from morphevo.evolve.settings import PRESET_NAMES, EvolutionSettings, load_settings, preset
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "evolve",
+        help="evolve bodies and brains (steady-state (mu + lambda), paper section G) into a database",
+        description="Run every repetition of an experiment, one committed generation at a time. "
+        "Interrupted runs continue with --resume and end exactly as an uninterrupted run.",
+    )
+    source = parser.add_mutually_exclusive_group(required=True)
+    source.add_argument("--preset", metavar="NAME", help=f"a preset: {', '.join(PRESET_NAMES)}")
+    source.add_argument("--config", metavar="FILE", help="a settings TOML file (see docs/evolution.md)")
+    parser.add_argument(
+        "--db", required=True, metavar="URL", help="an SQLite file path, or a URL (postgresql+psycopg://...)"
+    )
+    parser.add_argument("--name", help="the experiment's name (default: the settings' name)")
+    parser.add_argument("--repetitions", type=positive_int, metavar="N", help="override the repetitions")
+    parser.add_argument("--generations", type=positive_int, metavar="N", help="override the generations")
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument(
+        "--workers", type=positive_int, metavar="N", help="local worker processes (default: one per core)"
+    )
+    where.add_argument(
+        "--dask-scheduler", metavar="ADDRESS", help="evaluate on this Dask distributed cluster"
+    )
+    parser.add_argument(
+        "--seed", type=seed, help="the random seed (default: a fresh one, or the stored on resume)"
+    )
+    parser.add_argument("--resume", action="store_true", help="continue the experiment of this name")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
+    parser.set_defaults(func=run)
+
+
+def settings_from_args(args: argparse.Namespace) -> EvolutionSettings:
+    """The preset or config file, with the command line's overrides applied (validated)."""
+    settings = preset(args.preset) if args.preset else load_settings(args.config)
+    overrides = {key: getattr(args, key) for key in ("name", "repetitions", "generations")}
+    return settings.replace(**{key: value for key, value in overrides.items() if value is not None})
+
+
+def run(args: argparse.Namespace) -> int:
+    settings = settings_from_args(args)
+    with contextlib.ExitStack() as stack:
+        executor = stack.enter_context(dask_executor(args.dask_scheduler)) if args.dask_scheduler else None
+        experiment_id = run_experiment(
+            settings,
+            args.db,
+            seed=args.seed,
+            workers=args.workers,
+            executor=executor,
+            resume=args.resume,
+            progress=not args.quiet,
+        )
+    if not args.quiet:
+        print(f"experiment {settings.name!r} (id {experiment_id}) complete in {args.db}", file=sys.stderr)
+    return 0

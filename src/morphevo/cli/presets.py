@@ -1,0 +1,26 @@
+"""``morphevo presets``: list the shipped evolution presets."""
+
+from __future__ import annotations
+
+import argparse
+
+from morphevo.evolve.settings import PRESET_NAMES, preset
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "presets", help="list the evolution presets (morphevo evolve --preset NAME)"
+    )
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    print("name           mu lambda  gens  reps   evals  sim s elitism physics")
+    for name in PRESET_NAMES:
+        s = preset(name)
+        evaluations = s.repetitions * s.evaluations_until(s.generations)
+        print(
+            f"{name:12s} {s.population_size:4d} {s.offspring_size:6d} {s.generations:5d} {s.repetitions:5d} "
+            f"{evaluations:7d} {s.duration:6g} {'on' if s.elitism else 'off':7s} {s.physics}"
+        )
+    return 0

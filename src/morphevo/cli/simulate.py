@@ -1,0 +1,101 @@
+"""``morphevo simulate``: one closed-loop evaluation of a body, its trajectory written as CSV."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import numpy as np
+
+from morphevo.body.body import Body
+from morphevo.cli._common import finite_float, positive_float, seed
+from morphevo.cli._phenotype import load_phenotype
+from morphevo.errors import EvaluationError
+from morphevo.sim.controller import Brain
+from morphevo.sim.physics import PHYSICS_PRESETS
+from morphevo.sim.simulate import Simulator
+from morphevo.sim.sine import random_sine_brain
+
+CONTROLLERS = ("sine", "cpg")
+
+
+def add_body_argument(parser: argparse.ArgumentParser) -> None:
+    """The positional BODY: a body file, a standard body's name or a genome file."""
+    parser.add_argument("body", metavar="BODY", help="a body file, a standard body name or a genome file")
+
+
+def add_physics_argument(parser: argparse.ArgumentParser) -> None:
+    """``--physics``: a preset of ``morphevo.sim.physics``."""
+    parser.add_argument("--physics", choices=list(PHYSICS_PRESETS), default="paper", help="physics preset")
+
+
+def add_phenotype_arguments(parser: argparse.ArgumentParser, duration: float) -> None:
+    """BODY and the options that choose its brain and physics (shared with ``view`` and ``video``)."""
+    add_body_argument(parser)
+    parser.add_argument(
+        "--controller",
+        choices=CONTROLLERS,
+        default="sine",
+        help="brain for a body without one: open-loop sine or a random CPG (a genome brings its own)",
+    )
+    parser.add_argument("--seed", type=seed, default=0, help="seed of the random brain (default 0)")
+    parser.add_argument(
+        "--duration", type=positive_float, default=duration, help=f"seconds (default {duration:g})"
+    )
+    add_physics_argument(parser)
+    parser.add_argument(
+        "--gain", type=finite_float, default=0.0, help="sensory gain of the CPG (paper: -0.05, 0, 0.05)"
+    )
+    parser.add_argument(
+        "--input-joint", type=int, default=0, help="hinge (depth-first index) that gets the sensory input"
+    )
+
+
+def phenotype_from_args(args: argparse.Namespace) -> tuple[Body, Brain]:
+    """The body named by ``args.body`` and its brain: the genome's own or a random ``--controller``."""
+    body, brain = load_phenotype(args.body)
+    if brain is not None:
+        if args.controller != "sine" or args.gain or args.input_joint:
+            ignored = "--controller, --gain and --input-joint are ignored"
+            print(f"note: a genome brings its own brain; {ignored}", file=sys.stderr)
+        return body, brain
+    rng = np.random.default_rng(args.seed)
+    if args.controller == "cpg":
+        from morphevo.brain.cpg import random_cpg_brain
+
+        return body, random_cpg_brain(body, rng, sensory_gain=args.gain, input_hinge=args.input_joint)
+    return body, random_sine_brain(body, rng)
+
+
+def evaluation_failed(error: EvaluationError) -> int:
+    """Report a failed simulation (diverging physics, a failing brain) and return exit code 1."""
+    print(f"error: the simulation failed: {error}", file=sys.stderr)
+    return 1
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "simulate",
+        help="simulate a body under a closed-loop controller and write its trajectory (CSV)",
+        description="Simulate a body in MuJoCo; write the core's trajectory sampled at 5 Hz as CSV.",
+    )
+    add_phenotype_arguments(parser, duration=30.0)
+    parser.add_argument("--out", required=True, metavar="TRAJ.csv", help="the trajectory file to write")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    body, brain = phenotype_from_args(args)
+    try:
+        trajectory = Simulator(body, args.physics).run(brain, args.duration)
+    except EvaluationError as exc:
+        return evaluation_failed(exc)
+    trajectory.to_csv(args.out)
+    summary = trajectory.summary()
+    print(
+        f"{args.out}: {summary['samples']} samples over {summary['duration']:g} s, "
+        f"fitness {summary['fitness']:.4f} m, "
+        f"final (x, y) = ({summary['final_x']:.4f}, {summary['final_y']:.4f}) m, "
+        f"heading {summary['final_heading']:.3f} rad"
+    )
+    return 0

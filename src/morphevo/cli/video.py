@@ -1,0 +1,36 @@
+"""``morphevo video``: a simulation of a body rendered offscreen to MP4 or GIF."""
+
+from __future__ import annotations
+
+import argparse
+
+from morphevo.cli._common import positive_int
+from morphevo.cli.simulate import add_phenotype_arguments, evaluation_failed, phenotype_from_args
+from morphevo.errors import EvaluationError
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "video",
+        help="simulate a body and write a video of it (MP4 or GIF, offscreen)",
+        description="Simulate a body and render every control tick (20 fps) into a video; needs ffmpeg.",
+    )
+    add_phenotype_arguments(parser, duration=10.0)
+    parser.add_argument("--out", required=True, metavar="walk.mp4", help="the video to write (.mp4 or .gif)")
+    parser.add_argument("--width", type=positive_int, default=640, help="width in pixels")
+    parser.add_argument("--height", type=positive_int, default=480, help="height in pixels")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from morphevo.body.render import record_video
+
+    body, brain = phenotype_from_args(args)
+    try:
+        trajectory = record_video(
+            body, brain, args.out, args.duration, width=args.width, height=args.height, physics=args.physics
+        )
+    except EvaluationError as exc:
+        return evaluation_failed(exc)
+    print(f"{args.out}: {args.duration:g} s, fitness {trajectory.fitness:.4f} m")
+    return 0

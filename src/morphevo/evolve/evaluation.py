@@ -1,0 +1,267 @@
+"""Evaluating genomes: one evaluation (develop, measure, simulate), and evaluators that run many.
+
+An evaluation never ends a run: ``EvaluationError`` or any other exception gives fitness 0 and the
+reason. ``ProcessEvaluator`` keeps a pool of worker processes across generations; a worker that dies
+(``BrokenProcessPool``) is replaced and the evaluations it may have held are run again, one at a time, so
+that the one that killed it is known: if it dies again its fitness is 0. ``ExecutorEvaluator`` uses any
+``concurrent.futures.Executor`` (e.g. Dask's). Results come back in task order, whatever the number of
+workers or the order they finish in.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+import multiprocessing.connection
+import os
+import threading
+from collections import deque
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, BrokenExecutor, Executor, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from contextlib import contextmanager
+from dataclasses import dataclass
+from typing import Any
+
+from morphevo.errors import MorphevoError
+
+#: A genome in its ``morphevo.genome.serialize`` form (plain JSON data): what travels and is stored.
+GenomeData = dict[str, Any]
+#: Longest failure reason kept.
+MAX_REASON = 1000
+#: Modules the process server imports once, so that each new worker starts with them.
+_PRELOAD = ["morphevo.evolve.evaluation", "morphevo.genome.serialize", "morphevo.sim.simulate"]
+
+
+@dataclass(frozen=True)
+class EvaluationResult:
+    """What one evaluation gives: ``fitness`` (paper Eq. 4; 0 when it failed, ``failure`` says why), the
+    behaviour summary (final core x, y in m, final heading in rad, xy displacement in m; None when it
+    failed) and the body's morphological measures (None when the body could not be developed)."""
+
+    fitness: float
+    failure: str | None = None
+    final_x: float | None = None
+    final_y: float | None = None
+    heading: float | None = None
+    displacement: float | None = None
+    measures: dict[str, float] | None = None
+
+    def __post_init__(self) -> None:
+        if not math.isfinite(self.fitness):
+            raise ValueError(f"fitness must be finite, not {self.fitness}")
+
+    @classmethod
+    def failed(cls, exc: BaseException | str, measures: dict[str, float] | None = None) -> EvaluationResult:
+        """Fitness 0 with the reason: an exception (its type and message) or a text."""
+        reason = exc if isinstance(exc, str) else f"{type(exc).__name__}: {exc}"
+        return cls(0.0, failure=reason[:MAX_REASON], measures=measures)
+
+
+#: ``evaluate(genome, physics, duration)``: what workers run for each individual.
+EvaluateFunction = Callable[[GenomeData, str, float], EvaluationResult]
+
+
+def evaluate_genome(genome: GenomeData, physics: str, duration: float) -> EvaluationResult:
+    """Develop a genome (``morphevo.genome.serialize`` form), measure its body and simulate it with s = 0.
+
+    A failing simulation gives fitness 0 with the reason (the measures are kept).
+    """
+    from morphevo.body.measures import compute_measures
+    from morphevo.genome.genome import develop
+    from morphevo.genome.serialize import genome_from_dict
+    from morphevo.sim.simulate import Simulator
+
+    body, brain = develop(genome_from_dict(genome))
+    measures = compute_measures(body)
+    try:
+        summary = Simulator(body, physics=physics).run(brain, duration=duration).summary()
+        return EvaluationResult(
+            fitness=summary["fitness"],
+            final_x=summary["final_x"],
+            final_y=summary["final_y"],
+            heading=summary["final_heading"],
+            displacement=summary["fitness"],
+            measures=measures,
+        )
+    except Exception as exc:
+        return EvaluationResult.failed(exc, measures)
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """One task for a worker: ``evaluate(genome, physics, duration)``, any exception turned into a failure."""
+
+    evaluate: EvaluateFunction
+    physics: str
+    duration: float
+
+    def __call__(self, genome: GenomeData) -> EvaluationResult:
+        try:
+            result = self.evaluate(genome, self.physics, self.duration)
+        except Exception as exc:
+            return EvaluationResult.failed(exc)
+        if not isinstance(result, EvaluationResult):
+            return EvaluationResult.failed(f"the evaluation returned {type(result).__name__}, not a result")
+        return result
+
+
+def _exit_with_parent() -> None:
+    """Worker initializer: end this worker as soon as the process that started it dies (even by SIGKILL)."""
+    parent = multiprocessing.parent_process()
+    if parent is not None:
+        threading.Thread(target=_exit_when_ready, args=(parent.sentinel,), daemon=True).start()
+
+
+def _exit_when_ready(sentinel: int) -> None:
+    multiprocessing.connection.wait([sentinel])
+    os._exit(1)
+
+
+def default_workers() -> int:
+    """One worker per core this process may use."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+
+
+class ProcessEvaluator:
+    """Evaluations in a pool of ``workers`` processes, kept across calls and replaced when one dies.
+
+    At most ``workers`` evaluations are submitted at a time, so those a dying worker may have held are
+    the few in flight; each is run again alone, and an evaluation that kills its worker alone gets 0.
+    """
+
+    def __init__(self, evaluation: Evaluation, workers: int | None = None) -> None:
+        self.evaluation = evaluation
+        self.workers = default_workers() if workers is None else workers
+        if self.workers < 1:
+            raise MorphevoError(f"workers must be >= 1, not {self.workers}")
+        self._context = multiprocessing.get_context("forkserver")
+        self._context.set_forkserver_preload(_PRELOAD)
+        self._pool = self._new_pool()
+
+    def _new_pool(self) -> ProcessPoolExecutor:
+        """A fresh pool whose workers are known to start (else ``RuntimeError``: nothing could run)."""
+        pool = ProcessPoolExecutor(self.workers, mp_context=self._context, initializer=_exit_with_parent)
+        try:
+            pool.submit(os.getpid).result()
+        except BrokenProcessPool as exc:
+            pool.shutdown(wait=True)
+            raise RuntimeError(f"worker processes die as they start: {exc}") from exc
+        return pool
+
+    def _replace_pool(self, broken: ProcessPoolExecutor) -> None:
+        if self._pool is broken:
+            broken.shutdown(wait=True, cancel_futures=True)
+            self._pool = self._new_pool()
+
+    def _submit(self, genome: GenomeData) -> tuple[Future[EvaluationResult], ProcessPoolExecutor]:
+        """Submit to the pool, replacing it first when it is already known to be broken."""
+        try:
+            return self._pool.submit(self.evaluation, genome), self._pool
+        except BrokenProcessPool:
+            self._replace_pool(self._pool)
+            return self._pool.submit(self.evaluation, genome), self._pool
+
+    def __call__(self, genomes: Sequence[GenomeData]) -> list[EvaluationResult]:
+        """The results of ``genomes``, in their order."""
+        results: dict[int, EvaluationResult] = {}
+        todo = deque(range(len(genomes)))
+        in_flight: dict[Future[EvaluationResult], tuple[int, ProcessPoolExecutor]] = {}
+        suspects: list[int] = []
+        while todo or in_flight:
+            while todo and len(in_flight) < self.workers:
+                i = todo.popleft()
+                future, pool = self._submit(genomes[i])
+                in_flight[future] = (i, pool)
+            done, _ = wait(in_flight, return_when=FIRST_COMPLETED)
+            for future in done:
+                i, pool = in_flight.pop(future)
+                try:
+                    results[i] = future.result()
+                except BrokenProcessPool:
+                    suspects.append(i)
+                    self._replace_pool(pool)
+                except Exception as exc:
+                    results[i] = _lost(exc)
+        for i in sorted(suspects):
+            results[i] = self._alone(genomes[i])
+        return [results[i] for i in range(len(genomes))]
+
+    def _alone(self, genome: GenomeData) -> EvaluationResult:
+        """Run one evaluation with nothing else in flight (a retry after a worker died)."""
+        future, pool = self._submit(genome)
+        try:
+            return future.result()
+        except BrokenProcessPool:
+            self._replace_pool(pool)
+            return EvaluationResult.failed("the worker process died evaluating it, twice")
+        except Exception as exc:
+            return _lost(exc)
+
+    def describe(self) -> str:
+        """How evaluations run, for the run log."""
+        return f"{self.workers} local processes"
+
+    def close(self) -> None:
+        """Stop the worker processes."""
+        self._pool.shutdown(wait=True, cancel_futures=True)
+
+
+class ExecutorEvaluator:
+    """Evaluations on any ``concurrent.futures.Executor`` the caller owns (it is not shut down here).
+
+    All genomes are submitted at once. A task the executor loses (or whose result it cannot return)
+    gets fitness 0 with the reason; Dask retries lost tasks itself first. A broken executor
+    (``BrokenExecutor``) stops the run: the committed generations are kept for ``--resume``.
+    """
+
+    def __init__(self, evaluation: Evaluation, executor: Executor) -> None:
+        self.evaluation = evaluation
+        self.executor = executor
+
+    def __call__(self, genomes: Sequence[GenomeData]) -> list[EvaluationResult]:
+        """The results of ``genomes``, in their order."""
+        futures = [self.executor.submit(self.evaluation, genome) for genome in genomes]
+        return [self._result(future) for future in futures]
+
+    @staticmethod
+    def _result(future: Future[EvaluationResult]) -> EvaluationResult:
+        try:
+            return future.result()
+        except BrokenExecutor:
+            raise
+        except Exception as exc:
+            return _lost(exc)
+
+    def describe(self) -> str:
+        """How evaluations run, for the run log."""
+        return type(self.executor).__name__
+
+    def close(self) -> None:
+        """Nothing to do: the caller owns the executor."""
+
+
+def _lost(exc: Exception) -> EvaluationResult:
+    """The failure of a task the executor could not run or whose result it could not return."""
+    return EvaluationResult.failed(f"the executor lost it: {type(exc).__name__}: {exc}")
+
+
+@contextmanager
+def dask_executor(address: str, timeout: float = 10.0) -> Iterator[Executor]:
+    """An executor on the Dask distributed cluster whose scheduler is at ``address``.
+
+    Dask is an optional extra (``pip install 'morphevo[dask]'``); a missing Dask or an unreachable
+    scheduler is a ``MorphevoError``. The client is closed on exit.
+    """
+    try:
+        from distributed import Client
+    except ImportError:
+        raise MorphevoError("--dask-scheduler needs Dask distributed: pip install 'morphevo[dask]'") from None
+    try:
+        client = Client(address, timeout=timeout)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise MorphevoError(f"cannot reach the Dask scheduler at {address!r}: {exc}") from None
+    try:
+        yield client.get_executor()
+    finally:
+        client.close()

@@ -1,0 +1,161 @@
+"""An evolutionary run in the store: the experiment row, one atomic commit per generation, and resume.
+
+A generation's commit holds its new individuals (with their evaluation results), its population and a
+``run_log`` row; a run killed at any moment keeps whole generations only. Rows are written in a fixed
+order (generation, then repetition), so an interrupted and resumed run writes the same rows, with the
+same SQLite ids, as one that was never stopped.
+"""
+
+from __future__ import annotations
+
+import datetime
+import secrets
+import subprocess
+from collections.abc import Sequence
+from pathlib import Path
+
+from sqlalchemy import func, select
+from sqlalchemy.orm import Session
+
+from morphevo import __version__
+from morphevo.errors import MorphevoError
+from morphevo.evolve.algorithm import Child, Member, Population
+from morphevo.evolve.evaluation import EvaluationResult, GenomeData
+from morphevo.evolve.settings import EvolutionSettings
+from morphevo.store.db import last_generation
+from morphevo.store.schema import Experiment, Generation, Individual, PopulationMember, Repetition, RunLog
+
+#: Seeds are stored as signed 64-bit integers.
+MAX_SEED = 2**63 - 1
+
+
+def code_version() -> str:
+    """The package version, with the git commit when the code runs from a checkout."""
+    try:
+        commit = subprocess.run(
+            ["git", "-C", str(Path(__file__).parent), "rev-parse", "--short=12", "HEAD"],
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=True,
+        ).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return __version__
+    return f"{__version__}+g{commit}"
+
+
+def open_experiment(
+    session: Session, settings: EvolutionSettings, seed: int | None, resume: bool, store_url: str
+) -> Experiment:
+    """The experiment named ``settings.name``: created, or with ``resume`` the stored one.
+
+    A new experiment with ``seed`` None gets a fresh random seed. Without ``resume`` an existing
+    experiment of that name is refused; with it, its settings and seed must be the stored ones (``seed``
+    None takes the stored seed). Nothing is written on refusal.
+    """
+    if seed is not None and not 0 <= seed <= MAX_SEED:
+        raise MorphevoError(f"seed must be in [0, 2^63 - 1], not {seed}")
+    experiment = session.scalar(select(Experiment).where(Experiment.name == settings.name))
+    if experiment is None:
+        seed = secrets.randbelow(MAX_SEED + 1) if seed is None else seed
+        experiment = Experiment(
+            name=settings.name, settings=settings.to_dict(), seed=seed, code_version=code_version()
+        )
+        session.add(experiment)
+        session.flush()
+        return experiment
+    if not resume:
+        raise MorphevoError(
+            f"experiment {settings.name!r} (id {experiment.id}) already exists in {store_url}; "
+            "add --resume to continue it, or choose another name (--name)"
+        )
+    stored = EvolutionSettings.from_dict(experiment.settings, f"experiment {settings.name!r}")
+    if stored != settings:
+        old, new = stored.to_dict(), settings.to_dict()
+        differences = ", ".join(f"{k} {old[k]!r} -> {new[k]!r}" for k in new if old[k] != new[k])
+        raise MorphevoError(f"cannot resume {settings.name!r} with other settings ({differences})")
+    if seed is not None and seed != experiment.seed:
+        raise MorphevoError(f"cannot resume {settings.name!r} with seed {seed}: it has {experiment.seed}")
+    return experiment
+
+
+def load_populations(session: Session, experiment_id: int) -> dict[int, Population[GenomeData]]:
+    """The last committed population of each started repetition, by repetition index."""
+    populations = {}
+    for repetition in session.scalars(select(Repetition).where(Repetition.experiment_id == experiment_id)):
+        generation = last_generation(session, repetition.id)
+        if generation is None:
+            continue
+        individuals = [member.individual for member in generation.members]
+        members = tuple(Member(i.serial, i.genome, i.fitness) for i in individuals)
+        last_serial = select(func.max(Individual.serial)).where(Individual.repetition_id == repetition.id)
+        born = session.scalar(last_serial)
+        populations[repetition.index] = Population(generation.index, members, born + 1)
+    return populations
+
+
+def save_generation(
+    session: Session,
+    experiment_id: int,
+    repetition_index: int,
+    children: Sequence[Child[GenomeData]],
+    results: Sequence[EvaluationResult],
+    population: Population[GenomeData],
+    seconds: float,
+    workers: str,
+) -> None:
+    """Add one generation of one repetition: its individuals, its population and its run-log row."""
+    same = (Repetition.experiment_id == experiment_id) & (Repetition.index == repetition_index)
+    repetition = session.scalar(select(Repetition).where(same))
+    if repetition is None:
+        repetition = Repetition(experiment_id=experiment_id, index=repetition_index)
+    generation = Generation(repetition=repetition, index=population.generation)
+    session.add(generation)
+    session.flush()
+    ids = _ids(session, repetition.id, {p for c in children for p in c.parents})
+    for child, result in zip(children, results, strict=True):
+        parents = [ids[p] for p in child.parents] + [None, None]
+        session.add(
+            Individual(
+                repetition_id=repetition.id,
+                serial=child.serial,
+                generation_id=generation.id,
+                genome=child.genome,
+                parent1_id=parents[0],
+                parent2_id=parents[1],
+                fitness=result.fitness,
+                failure=result.failure,
+                final_x=result.final_x,
+                final_y=result.final_y,
+                heading=result.heading,
+                displacement=result.displacement,
+                measures=result.measures,
+            )
+        )
+    session.flush()
+    ids = _ids(session, repetition.id, {m.serial for m in population.members})
+    session.add_all(
+        PopulationMember(generation_id=generation.id, slot=slot, individual_id=ids[member.serial])
+        for slot, member in enumerate(population.members)
+    )
+    session.add(
+        RunLog(
+            generation_id=generation.id,
+            committed_at=datetime.datetime.now(datetime.UTC),
+            seconds=seconds,
+            evaluations=len(children),
+            workers=workers,
+        )
+    )
+
+
+def _ids(session: Session, repetition_id: int, serials: set[int]) -> dict[int, int]:
+    """Individual id by serial, within a repetition."""
+    if not serials:
+        return {}
+    rows = session.execute(
+        select(Individual.serial, Individual.id).where(
+            Individual.repetition_id == repetition_id, Individual.serial.in_(serials)
+        )
+    )
+    return {serial: id_ for serial, id_ in rows}

@@ -1,0 +1,159 @@
+"""Run an experiment: all repetitions of the steady-state algorithm, evaluated in parallel, stored, resumable.
+
+The repetitions advance together: one batch holds the next generation of every unfinished repetition,
+so even the paper's 5 offspring per generation keep many workers busy. Generation g of repetition r
+draws from its own ``numpy.random.Generator`` (``SeedSequence(seed, spawn_key=(r, g))``), so results
+depend on neither the number of workers nor where a run was interrupted. Genomes travel as their
+``morphevo.genome.serialize`` dicts, the very form stored and read back on resume.
+"""
+
+from __future__ import annotations
+
+import time
+from concurrent.futures import Executor
+
+import numpy as np
+from tqdm import tqdm
+
+from morphevo.evolve.algorithm import Child, Operators, Population, SteadyState
+from morphevo.evolve.evaluation import (
+    EvaluateFunction,
+    Evaluation,
+    ExecutorEvaluator,
+    GenomeData,
+    ProcessEvaluator,
+    evaluate_genome,
+)
+from morphevo.evolve.persistence import load_populations, open_experiment, save_generation
+from morphevo.evolve.settings import EvolutionSettings
+from morphevo.genome import genome as genomes
+from morphevo.genome.serialize import genome_from_dict, genome_to_dict
+from morphevo.store.db import Store, open_store
+from morphevo.store.schema import Experiment
+
+
+def _random(rng: np.random.Generator) -> GenomeData:
+    return genome_to_dict(genomes.random_genome(rng))
+
+
+def _crossover(first: GenomeData, second: GenomeData, rng: np.random.Generator) -> GenomeData:
+    return genome_to_dict(genomes.crossover(genome_from_dict(first), genome_from_dict(second), rng))
+
+
+def _mutate(genome: GenomeData, rng: np.random.Generator) -> GenomeData:
+    # The algorithm already decided to mutate (mutation_probability): mutate for sure.
+    return genome_to_dict(genomes.mutate(genome_from_dict(genome), rng, probability=1.0))
+
+
+#: The genome operators on the serialised form.
+GENOME_OPERATORS: Operators[GenomeData] = Operators(random=_random, crossover=_crossover, mutate=_mutate)
+
+
+def generation_rng(seed: int, repetition: int, generation: int) -> np.random.Generator:
+    """The random generator of one generation of one repetition."""
+    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(repetition, generation)))
+
+
+def run_experiment(
+    settings: EvolutionSettings,
+    db_url: str,
+    *,
+    seed: int | None,
+    workers: int | None = None,
+    executor: Executor | None = None,
+    resume: bool = False,
+    progress: bool = True,
+    evaluate: EvaluateFunction = evaluate_genome,
+) -> int:
+    """Run (or with ``resume`` continue) the experiment ``settings.name`` into the store at ``db_url``.
+
+    ``seed`` None draws a fresh seed for a new experiment and takes the stored one on resume.
+    Evaluations run on ``executor`` when given (e.g. Dask's), else on ``workers`` local processes (one
+    per core by default); ``evaluate`` is what each runs. Returns the experiment id. Bad input (the
+    store, a name already taken, resuming with other settings) raises ``MorphevoError`` before any
+    evaluation.
+    """
+    store = open_store(db_url)
+    try:
+        with store.session() as session, session.begin():
+            experiment = open_experiment(session, settings, seed, resume, store.url)
+            populations = load_populations(session, experiment.id)
+        evaluation = Evaluation(evaluate, settings.physics, settings.duration)
+        evaluator: Evaluator = (
+            ExecutorEvaluator(evaluation, executor) if executor else ProcessEvaluator(evaluation, workers)
+        )
+        try:
+            _evolve(store, experiment, settings, populations, evaluator, progress)
+        finally:
+            evaluator.close()
+        return experiment.id
+    finally:
+        store.close()
+
+
+Batch = list[tuple[int, int, np.random.Generator, list[Child[GenomeData]]]]
+Populations = dict[int, Population[GenomeData]]
+Evaluator = ProcessEvaluator | ExecutorEvaluator
+
+
+def _evolve(
+    store: Store,
+    experiment: Experiment,
+    settings: EvolutionSettings,
+    populations: Populations,
+    evaluator: Evaluator,
+    progress: bool,
+) -> None:
+    """Advance every repetition to the last generation, one batch of generations at a time."""
+    algorithm = SteadyState(settings, GENOME_OPERATORS)
+    done = sum(settings.evaluations_until(p.generation) for p in populations.values())
+    bar = tqdm(
+        total=settings.repetitions * settings.evaluations_until(settings.generations),
+        initial=done,
+        unit="eval",
+        desc=settings.name,
+        disable=not progress,
+        dynamic_ncols=True,
+    )
+    with bar:
+        while batch := _next_batch(algorithm, experiment.seed, settings, populations):
+            started = time.perf_counter()
+            results = evaluator([child.genome for *_, children in batch for child in children])
+            seconds = time.perf_counter() - started
+            for r, _, rng, children in batch:
+                own, results = results[: len(children)], results[len(children) :]
+                populations[r] = algorithm.tell(populations.get(r), children, [x.fitness for x in own], rng)
+                with store.session() as session, session.begin():
+                    how = evaluator.describe()
+                    save_generation(session, experiment.id, r, children, own, populations[r], seconds, how)
+                bar.update(len(children))
+            _show(bar, batch, populations, settings)
+
+
+def _next_batch(
+    algorithm: SteadyState[GenomeData],
+    seed: int,
+    settings: EvolutionSettings,
+    populations: Populations,
+) -> Batch:
+    """(repetition, generation, its generator, children) of every unfinished repetition, in commit order.
+
+    Commits go by generation, then repetition, so every run writes its rows in one order.
+    """
+    batch = []
+    for r in range(settings.repetitions):
+        population = populations.get(r)
+        generation = 0 if population is None else population.generation + 1
+        if generation <= settings.generations:
+            rng = generation_rng(seed, r, generation)
+            batch.append((r, generation, rng, algorithm.ask(population, rng)))
+    return sorted(batch, key=lambda entry: (entry[1], entry[0]))
+
+
+def _show(bar: tqdm, batch: Batch, populations: Populations, settings: EvolutionSettings) -> None:
+    """Generation, best and mean fitness of the current populations on the progress bar."""
+    fitness = np.array([m.fitness for p in populations.values() for m in p.members])
+    generation = min(g for _, g, _, _ in batch)
+    bar.set_postfix_str(
+        f"generation {generation}/{settings.generations} best {fitness.max():.3f} mean {fitness.mean():.3f}"
+    )

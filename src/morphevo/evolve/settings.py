@@ -1,0 +1,140 @@
+"""Settings of an evolutionary run: a frozen, validated dataclass, loaded from TOML, with named presets.
+
+A settings file is flat TOML whose keys are the fields of ``EvolutionSettings``; only ``name``,
+``population_size``, ``offspring_size``, ``generations`` and ``repetitions`` are required. The presets
+live in ``morphevo/evolve/presets/<name>.toml`` (paper-notes section 6 for the paper's values).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import re
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from morphevo.errors import MorphevoError
+from morphevo.sim.physics import SAMPLE_RATE, physics_settings
+
+_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]{0,99}$")
+_PRESETS = resources.files("morphevo.evolve") / "presets"
+
+#: Names of the shipped presets, sorted.
+PRESET_NAMES: tuple[str, ...] = tuple(
+    sorted(p.name.removesuffix(".toml") for p in _PRESETS.iterdir() if p.name.endswith(".toml"))
+)
+
+
+@dataclass(frozen=True)
+class EvolutionSettings:
+    """Everything that decides an evolutionary experiment, except its seed (paper-notes section 6).
+
+    ``population_size`` is mu, ``offspring_size`` lambda of the steady-state (mu + lambda) algorithm.
+    ``generations`` counts the offspring generations after the initial population (generation 0), so a
+    repetition evaluates ``population_size + generations * offspring_size`` individuals (paper-pop50:
+    3800; its 10 repetitions 38,000).
+    ``tournament_size`` is the size of every tournament (parents and survivors). ``elitism`` keeps the
+    fittest individual among the survivors whatever the tournaments say (the paper's presets turn it off:
+    the paper's algorithm has none). ``physics`` names a ``morphevo.sim.physics`` preset, ``duration``
+    is the simulated time of one evaluation in seconds (a multiple of the 0.2 s sample period).
+    """
+
+    name: str
+    population_size: int
+    offspring_size: int
+    generations: int
+    repetitions: int
+    tournament_size: int = 4
+    crossover_probability: float = 1.0
+    mutation_probability: float = 0.9
+    elitism: bool = True
+    physics: str = "paper"
+    duration: float = 30.0
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not _NAME.match(self.name):
+            raise MorphevoError(
+                f"name {self.name!r} must be 1-100 letters, digits or '_.+-', starting with a letter or digit"
+            )
+        for key in ("population_size", "offspring_size", "generations", "repetitions", "tournament_size"):
+            value = getattr(self, key)
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise MorphevoError(f"{key} must be a whole number, not {value!r}")
+            if value < 1:
+                raise MorphevoError(f"{key} must be >= 1, not {value}")
+        if self.population_size < 2:
+            raise MorphevoError("population_size must be >= 2 (each child has two distinct parents)")
+        for key in ("crossover_probability", "mutation_probability"):
+            value = _number(key, getattr(self, key))
+            if not 0.0 <= value <= 1.0:
+                raise MorphevoError(f"{key} must be in [0, 1], not {value}")
+            object.__setattr__(self, key, value)
+        if not isinstance(self.elitism, bool):
+            raise MorphevoError(f"elitism must be true or false, not {self.elitism!r}")
+        duration = _number("duration", self.duration)
+        periods = duration * SAMPLE_RATE
+        if periods < 1 - 1e-9 or abs(periods - round(periods)) > 1e-6:
+            period = 1 / SAMPLE_RATE
+            raise MorphevoError(f"duration must be a positive multiple of {period:g} s, not {duration}")
+        object.__setattr__(self, "duration", duration)
+        physics_settings(self.physics)
+
+    def evaluations_until(self, generation: int) -> int:
+        """Individuals one repetition has evaluated once ``generation`` is committed (0: the first)."""
+        return self.population_size + generation * self.offspring_size
+
+    def to_dict(self) -> dict[str, Any]:
+        """The settings as plain JSON-able data (what the store keeps)."""
+        return dataclasses.asdict(self)
+
+    def replace(self, **changes: Any) -> EvolutionSettings:
+        """A copy with some fields changed, validated again."""
+        return dataclasses.replace(self, **changes)
+
+    @classmethod
+    def from_dict(cls, data: Any, source: str = "settings") -> EvolutionSettings:
+        """Validated settings from a mapping; a ``MorphevoError`` names ``source`` and the bad key."""
+        if not isinstance(data, dict):
+            raise MorphevoError(f"{source}: settings must be a table of keys, not {type(data).__name__}")
+        fields = {f.name: f for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - set(fields))
+        if unknown:
+            raise MorphevoError(f"{source}: unknown setting(s) {unknown} (known: {sorted(fields)})")
+        missing = [key for key, f in fields.items() if key not in data and f.default is dataclasses.MISSING]
+        if missing:
+            raise MorphevoError(f"{source}: missing setting(s) {missing}")
+        try:
+            return cls(**data)
+        except MorphevoError as exc:
+            raise MorphevoError(f"{source}: {exc}") from None
+
+
+def _number(key: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise MorphevoError(f"{key} must be a finite number, not {value!r}")
+    return float(value)
+
+
+def load_settings(path: str | Path) -> EvolutionSettings:
+    """Settings from a TOML file; an unreadable, malformed or invalid file raises ``MorphevoError``."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise MorphevoError(f"cannot read settings file {path}: {exc}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise MorphevoError(f"{path}: not valid TOML: {exc}") from None
+    return EvolutionSettings.from_dict(data, source=str(path))
+
+
+def preset(name: str) -> EvolutionSettings:
+    """The shipped preset ``name`` (one of ``PRESET_NAMES``)."""
+    if name not in PRESET_NAMES:
+        raise MorphevoError(f"unknown preset {name!r} (presets: {', '.join(PRESET_NAMES)})")
+    resource = _PRESETS / f"{name}.toml"
+    return EvolutionSettings.from_dict(tomllib.loads(resource.read_text(encoding="utf-8")), f"preset {name}")

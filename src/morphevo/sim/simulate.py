@@ -1,0 +1,146 @@
+"""One closed-loop evaluation in MuJoCo (paper-notes section 5).
+
+The controller is called at 20 Hz with the core IMU's readings and the hinge angles; between two ticks
+MuJoCo integrates in C (``mj_step`` with ``nstep``), with no Python per physics step. The IMU readings
+are MuJoCo's sensor values of the last physics step (one timestep old); the hinge angles and the
+trajectory samples are the state at the tick.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import mujoco
+import numpy as np
+
+from morphevo.body.body import Body
+from morphevo.body.mjcf import IMU_SENSORS, build_model
+from morphevo.errors import EvaluationError, MorphevoError
+from morphevo.sim.controller import Brain, Sensors
+from morphevo.sim.physics import (
+    CONTROL_RATE,
+    SAMPLE_RATE,
+    TICKS_PER_SAMPLE,
+    PhysicsSettings,
+    physics_settings,
+)
+from morphevo.sim.trajectory import Trajectory
+
+#: MuJoCo warnings that make an evaluation fail. On a bad qpos, qvel or qacc MuJoCo also resets the
+#: state (its time goes back), which the loop checks per tick; full buffers are checked at the end.
+_FAILURES = {
+    "contact buffer full": mujoco.mjtWarning.mjWARN_CONTACTFULL,
+    "constraint buffer full": mujoco.mjtWarning.mjWARN_CNSTRFULL,
+    "bad qpos": mujoco.mjtWarning.mjWARN_BADQPOS,
+    "bad qvel": mujoco.mjtWarning.mjWARN_BADQVEL,
+    "bad qacc": mujoco.mjtWarning.mjWARN_BADQACC,
+    "bad ctrl": mujoco.mjtWarning.mjWARN_BADCTRL,
+}
+_FAILURE_INDEX = np.array([int(w) for w in _FAILURES.values()])
+
+#: Called at every control tick (before the controller) and once at the end, with the simulation's data.
+Observer = Callable[[mujoco.MjData], None]
+
+
+def _yaw(quaternion: np.ndarray) -> float:
+    """Rotation about the world's z of a unit quaternion (w, x, y, z), rad."""
+    w, x, y, z = quaternion
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def _ticks(duration: float) -> int:
+    """Control ticks in ``duration`` seconds, which must be a positive multiple of the sample period."""
+    periods = duration * SAMPLE_RATE
+    if not (math.isfinite(periods) and periods >= 1 - 1e-9 and abs(periods - round(periods)) < 1e-6):
+        raise MorphevoError(f"duration {duration!r} s is not a positive multiple of {1 / SAMPLE_RATE:g} s")
+    return round(periods) * TICKS_PER_SAMPLE
+
+
+class Simulator:
+    """A body's MuJoCo model, built once; ``run`` evaluates a brain on it as often as asked.
+
+    ``model`` and ``data`` are MuJoCo's; ``data`` is reset at the start of every run.
+    """
+
+    def __init__(self, body: Body, physics: str | PhysicsSettings = "paper") -> None:
+        self.body = body
+        self.physics = physics_settings(physics)
+        self.model = build_model(body, self.physics)
+        self.data = mujoco.MjData(self.model)
+        self._hinge_qpos = np.array([self.model.joint(h.path).qposadr[0] for h in body.hinges], dtype=np.intp)
+        # The IMU's sensors are consecutive in sensordata: one slice for all, then one per sensor in it.
+        dims = [self.model.sensor(n).dim[0] for n in IMU_SENSORS]
+        start, ends = self.model.sensor(IMU_SENSORS[0]).adr[0], np.cumsum(dims)
+        parts = tuple(slice(end - dim, end) for end, dim in zip(ends, dims, strict=True))
+        self._imu = (slice(start, start + ends[-1]), parts)
+
+    def run(self, brain: Brain, duration: float = 30.0, observe: Observer | None = None) -> Trajectory:
+        """Simulate ``duration`` seconds under a fresh controller of ``brain``; samples at 5 Hz.
+
+        Raises ``EvaluationError`` when the physics diverges, MuJoCo warns, or the controller fails.
+        """
+        n_hinges = len(self.body.hinges)
+        if brain.num_hinges != n_hinges:
+            raise MorphevoError(f"the brain drives {brain.num_hinges} hinges, the body has {n_hinges}")
+        n_ticks = _ticks(duration)
+        model, data = self.model, self.data
+        nstep, dt, half_step = self.physics.steps_per_tick, 1.0 / CONTROL_RATE, self.physics.timestep / 2
+        imu, (accelerometer, gyro, orientation) = self._imu
+        mujoco.mj_resetData(model, data)
+        mujoco.mj_forward(model, data)
+        controller = brain.controller()
+        samples = np.empty((n_ticks // TICKS_PER_SAMPLE + 1, 4))
+        s = np.empty(n_ticks)
+        for tick in range(n_ticks + 1):
+            if observe is not None:
+                observe(data)
+            if tick % TICKS_PER_SAMPLE == 0:
+                samples[tick // TICKS_PER_SAMPLE] = (*data.qpos[:3], _yaw(data.qpos[3:7]))
+            if tick == n_ticks:
+                break
+            reading = data.sensordata[imu].copy()
+            sensors = Sensors(
+                t=tick * dt,
+                accelerometer=reading[accelerometer],
+                gyro=reading[gyro],
+                orientation=reading[orientation],
+                hinge_positions=data.qpos[self._hinge_qpos],
+            )
+            try:
+                targets = np.asarray(controller.control(sensors, dt), dtype=float)
+            except EvaluationError as exc:
+                raise EvaluationError(f"controller failed at t = {tick * dt:.2f} s: {exc}") from exc
+            if targets.shape != (n_hinges,) or not np.isfinite(targets).all():
+                raise EvaluationError(f"controller returned bad targets at t = {tick * dt:.2f} s: {targets}")
+            s[tick] = controller.sensory_value
+            data.ctrl[:] = targets
+            mujoco.mj_step(model, data, nstep)
+            if data.time < (tick + 1) * dt - half_step:  # MuJoCo met a bad qpos, qvel or qacc and reset
+                self._fail(tick * dt)
+        if data.warning.number[_FAILURE_INDEX].any():  # a full contact or constraint buffer
+            self._fail(0.0)
+        x, y, z, heading = samples.T
+        return Trajectory(
+            t=np.arange(len(samples)) / SAMPLE_RATE,
+            x=x,
+            y=y,
+            z=z,
+            heading=heading,
+            theta=np.degrees(np.arctan2(y, x)),
+            tick_t=np.arange(n_ticks) * dt,
+            s=s,
+        )
+
+    def _fail(self, t: float) -> None:
+        """Raise ``EvaluationError`` naming the MuJoCo warnings raised since ``t``."""
+        warnings = self.data.warning.number
+        warned = ", ".join(name for name, index in _FAILURES.items() if warnings[int(index)])
+        raise EvaluationError(f"physics diverged after t = {t:.2f} s (MuJoCo warning: {warned})")
+
+
+def simulate(
+    body: Body, brain: Brain, duration: float = 30.0, physics: str | PhysicsSettings = "paper"
+) -> Trajectory:
+    """Build the model of ``body`` and evaluate ``brain`` on it once (see ``Simulator``)."""
+    return Simulator(body, physics).run(brain, duration)

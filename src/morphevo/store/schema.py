@@ -1,0 +1,208 @@
+"""The database schema (SQLAlchemy 2 ORM): experiments, their evolution, and the steering study.
+
+Evolution fills ``experiment``, ``repetition``, ``generation``, ``individual`` and
+``population_member`` (the results, identical for a run and the same run interrupted and resumed) and
+``run_log`` (wall-clock timings, which differ from run to run and are left out of any comparison). The
+steering study fills ``chosen_agent`` and ``steering_run``.
+
+Trajectories of evolution's evaluations are not stored: the genome and the deterministic simulator
+reproduce any of them, and the behaviour summary (final x, y, heading, displacement) is kept.
+Steering runs store theirs, as little-endian float64 arrays (``Float64Array``).
+"""
+
+from __future__ import annotations
+
+import datetime
+from typing import Any
+
+import numpy as np
+from sqlalchemy import (
+    JSON,
+    BigInteger,
+    DateTime,
+    Double,
+    ForeignKey,
+    Integer,
+    LargeBinary,
+    String,
+    Text,
+    TypeDecorator,
+    UniqueConstraint,
+)
+from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
+
+
+class Float64Array(TypeDecorator):
+    """A 1-D float64 NumPy array stored as its little-endian bytes."""
+
+    impl = LargeBinary
+    cache_ok = True
+
+    def process_bind_param(self, value: Any, dialect: Any) -> bytes | None:
+        if value is None:
+            return None
+        return np.ascontiguousarray(value, dtype="<f8").ravel().tobytes()
+
+    def process_result_value(self, value: Any, dialect: Any) -> np.ndarray | None:
+        return None if value is None else np.frombuffer(bytes(value), dtype="<f8").copy()
+
+
+class Base(DeclarativeBase):
+    """Base of every table of the store."""
+
+
+class Experiment(Base):
+    """One configuration run for some repetitions: its full settings, seed and the code that ran it."""
+
+    __tablename__ = "experiment"
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    name: Mapped[str] = mapped_column(String(100), unique=True)
+    settings: Mapped[dict[str, Any]] = mapped_column(JSON)
+    seed: Mapped[int] = mapped_column(BigInteger)
+    code_version: Mapped[str] = mapped_column(String(100))
+
+    repetitions: Mapped[list[Repetition]] = relationship(
+        back_populates="experiment", order_by="Repetition.index"
+    )
+
+
+class Repetition(Base):
+    """One independent evolutionary run of an experiment (``index`` from 0)."""
+
+    __tablename__ = "repetition"
+    __table_args__ = (UniqueConstraint("experiment_id", "index"),)
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    experiment_id: Mapped[int] = mapped_column(ForeignKey("experiment.id"), index=True)
+    index: Mapped[int] = mapped_column(Integer)
+
+    experiment: Mapped[Experiment] = relationship(back_populates="repetitions")
+    generations: Mapped[list[Generation]] = relationship(
+        back_populates="repetition", order_by="Generation.index"
+    )
+
+
+class Generation(Base):
+    """One generation of a repetition: 0 is the initial population, then one per offspring batch."""
+
+    __tablename__ = "generation"
+    __table_args__ = (UniqueConstraint("repetition_id", "index"),)
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    repetition_id: Mapped[int] = mapped_column(ForeignKey("repetition.id"), index=True)
+    index: Mapped[int] = mapped_column(Integer)
+
+    repetition: Mapped[Repetition] = relationship(back_populates="generations")
+    members: Mapped[list[PopulationMember]] = relationship(order_by="PopulationMember.slot")
+
+
+class Individual(Base):
+    """One evaluated genotype: where it was born, its parents, fitness (paper Eq. 4) and behaviour.
+
+    ``serial`` is the birth order within the repetition. ``fitness`` is 0 for a failed evaluation, whose
+    ``failure`` says why (its behaviour columns are then NULL). ``measures`` holds the body's
+    morphological measures (``morphevo.body.measures``), NULL where the body could not be developed.
+    """
+
+    __tablename__ = "individual"
+    __table_args__ = (UniqueConstraint("repetition_id", "serial"),)
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    repetition_id: Mapped[int] = mapped_column(ForeignKey("repetition.id"), index=True)
+    serial: Mapped[int] = mapped_column(Integer)
+    generation_id: Mapped[int] = mapped_column(ForeignKey("generation.id"), index=True)
+    genome: Mapped[dict[str, Any]] = mapped_column(JSON)
+    parent1_id: Mapped[int | None] = mapped_column(ForeignKey("individual.id"))
+    parent2_id: Mapped[int | None] = mapped_column(ForeignKey("individual.id"))
+    fitness: Mapped[float] = mapped_column(Double)
+    failure: Mapped[str | None] = mapped_column(Text)
+    final_x: Mapped[float | None] = mapped_column(Double)
+    final_y: Mapped[float | None] = mapped_column(Double)
+    heading: Mapped[float | None] = mapped_column(Double)
+    displacement: Mapped[float | None] = mapped_column(Double)
+    measures: Mapped[dict[str, float] | None] = mapped_column(JSON)
+
+    repetition: Mapped[Repetition] = relationship()
+    generation: Mapped[Generation] = relationship()
+
+
+class PopulationMember(Base):
+    """Individual ``individual_id`` is in the population of generation ``generation_id`` at ``slot``."""
+
+    __tablename__ = "population_member"
+
+    generation_id: Mapped[int] = mapped_column(ForeignKey("generation.id"), primary_key=True)
+    slot: Mapped[int] = mapped_column(Integer, primary_key=True)
+    individual_id: Mapped[int] = mapped_column(ForeignKey("individual.id"), index=True)
+
+    individual: Mapped[Individual] = relationship()
+
+
+class RunLog(Base):
+    """Wall-clock facts of one committed generation (not results: they differ between equal runs)."""
+
+    __tablename__ = "run_log"
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    generation_id: Mapped[int] = mapped_column(ForeignKey("generation.id"), index=True)
+    committed_at: Mapped[datetime.datetime] = mapped_column(DateTime(timezone=True))
+    seconds: Mapped[float] = mapped_column(Double)
+    evaluations: Mapped[int] = mapped_column(Integer)
+    workers: Mapped[str] = mapped_column(String(200))
+
+
+class ChosenAgent(Base):
+    """An individual chosen for the steering tests (paper-notes section 8), with its ``rank``.
+
+    ``measures`` is the measure vector the choice used (measure name -> value); ``diversity`` its mean
+    distance to the others, where the method computes one.
+    """
+
+    __tablename__ = "chosen_agent"
+    __table_args__ = (UniqueConstraint("experiment_id", "rank"),)
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    experiment_id: Mapped[int] = mapped_column(ForeignKey("experiment.id"), index=True)
+    individual_id: Mapped[int] = mapped_column(ForeignKey("individual.id"), index=True)
+    rank: Mapped[int] = mapped_column(Integer)
+    measures: Mapped[dict[str, float]] = mapped_column(JSON)
+    diversity: Mapped[float | None] = mapped_column(Double)
+
+    experiment: Mapped[Experiment] = relationship()
+    individual: Mapped[Individual] = relationship()
+
+
+class SteeringRun(Base):
+    """One re-simulation of an individual with a sensory gain (paper-notes section 9) and its trajectory.
+
+    ``input_hinge`` is the index (depth-first order) of the hinge whose oscillator gets s. ``t, x, y, z,
+    heading`` are the 5 Hz samples, ``tick_t, s`` the sensory value per control tick (paper Eq. 3).
+    ``fitness`` is paper Eq. 4 of the trajectory; 0 with ``failure`` set when the run failed.
+    """
+
+    __tablename__ = "steering_run"
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    chosen_agent_id: Mapped[int | None] = mapped_column(ForeignKey("chosen_agent.id"), index=True)
+    individual_id: Mapped[int] = mapped_column(ForeignKey("individual.id"), index=True)
+    gain: Mapped[float] = mapped_column(Double)
+    input_hinge: Mapped[int] = mapped_column(Integer)
+    physics: Mapped[str] = mapped_column(String(100))
+    duration: Mapped[float] = mapped_column(Double)
+    t: Mapped[np.ndarray | None] = mapped_column(Float64Array)
+    x: Mapped[np.ndarray | None] = mapped_column(Float64Array)
+    y: Mapped[np.ndarray | None] = mapped_column(Float64Array)
+    z: Mapped[np.ndarray | None] = mapped_column(Float64Array)
+    heading: Mapped[np.ndarray | None] = mapped_column(Float64Array)
+    tick_t: Mapped[np.ndarray | None] = mapped_column(Float64Array)
+    s: Mapped[np.ndarray | None] = mapped_column(Float64Array)
+    fitness: Mapped[float] = mapped_column(Double)
+    failure: Mapped[str | None] = mapped_column(Text)
+
+    chosen_agent: Mapped[ChosenAgent | None] = relationship()
+    individual: Mapped[Individual] = relationship()
+
+
+#: The tables whose rows are results (everything but ``run_log``).
+RESULT_TABLES: tuple[str, ...] = tuple(name for name in Base.metadata.tables if name != RunLog.__tablename__)
