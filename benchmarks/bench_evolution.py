@@ -47,7 +47,9 @@ def stored(path: Path) -> tuple[list[dict], dict[str, list]]:
     with store.session() as session:
         genomes = list(session.scalars(select(Individual.genome).order_by(Individual.id)))
     with store.engine.connect() as connection:
-        rows = {name: list(connection.execute(select(Base.metadata.tables[name]))) for name in RESULT_TABLES}
+        # The experiment row holds the code version, which a commit between the two runs would change.
+        compared = [name for name in RESULT_TABLES if name != "experiment"]
+        rows = {name: list(connection.execute(select(Base.metadata.tables[name]))) for name in compared}
     store.close()
     return genomes, rows
 
