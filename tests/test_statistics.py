@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from scipy import stats
 
@@ -69,6 +69,7 @@ def test_numeric_encoding_gives_the_corrected_table(capsys):
 
 @settings(max_examples=40, deadline=None)
 @given(st.lists(st.tuples(st.floats(-1e3, 1e3), st.floats(-1e3, 1e3)), min_size=3, max_size=12))
+@example(pairs=[(0.0, 0.0), (0.0, 8.550577438042751e-160), (1.0, 0.0)])  # once underflowed
 def test_pearson_agrees_with_scipy(pairs):
     a, b = np.array(pairs).T
     ours = pearson(a, b)

@@ -57,6 +57,8 @@ def pearson(a: Sequence[float] | np.ndarray, b: Sequence[float] | np.ndarray) ->
     if len(a) < 2 or np.all(a == a[0]) or np.all(b == b[0]):
         return math.nan
     da, db = a - a.mean(), b - b.mean()
+    # Scaled to a maximum of 1 first, so the products neither underflow nor overflow.
+    da, db = da / np.abs(da).max(), db / np.abs(db).max()
     return float(np.clip(da @ db / math.sqrt((da @ da) * (db @ db)), -1.0, 1.0))
 
 
@@ -65,6 +67,7 @@ def _pearson_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     constant = np.all(a == a[:, :1], axis=1) | np.all(b == b[:, :1], axis=1)
     da, db = a - a.mean(axis=1, keepdims=True), b - b.mean(axis=1, keepdims=True)
     with np.errstate(invalid="ignore", divide="ignore"):
+        da, db = da / np.abs(da).max(axis=1, keepdims=True), db / np.abs(db).max(axis=1, keepdims=True)
         r = np.einsum("ij,ij->i", da, db) / np.sqrt(
             np.einsum("ij,ij->i", da, da) * np.einsum("ij,ij->i", db, db)
         )
