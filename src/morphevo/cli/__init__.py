@@ -2,13 +2,15 @@
 
 Each sub-command lives in its own module of this package and exposes ``register(subparsers)``, which
 adds its parser and sets ``func`` (taking the parsed arguments, returning the exit code). Modules are
-found by name, so adding a command never touches this file.
+found by name (command ``export-mjcf`` lives in ``export_mjcf.py``), so adding a command never touches
+this file, and a command imports only its own module (start-up stays fast).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import pkgutil
 import sys
 from collections.abc import Sequence
@@ -17,24 +19,31 @@ from morphevo import __version__
 from morphevo.errors import MorphevoError
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The parser with every sub-command registered."""
+def _command_modules() -> list[str]:
+    """Names of the sub-command modules, sorted."""
+    return sorted(m.name for m in pkgutil.iter_modules(__path__) if not m.name.startswith("_"))
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser with sub-command ``command`` registered, or every one (for help and unknown names)."""
     parser = argparse.ArgumentParser(
         prog="morphevo",
         description="Evolve modular creatures in MuJoCo and steer them with sensory input.",
     )
     parser.add_argument("--version", action="version", version=f"morphevo {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
-        if info.name.startswith("_"):
-            continue
-        importlib.import_module(f"{__name__}.{info.name}").register(subparsers)
+    modules = _command_modules()
+    wanted = command.replace("-", "_") if command else None
+    for name in [wanted] if wanted in modules else modules:
+        importlib.import_module(f"{__name__}.{name}").register(subparsers)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run one command; bad input prints ``error: ...`` and returns 2."""
-    parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    first = next((a for a in argv if not a.startswith("-")), None)
+    parser = build_parser(first)
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
@@ -44,6 +53,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except MorphevoError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # output piped into a command that stopped reading (``| head``)
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
     except KeyboardInterrupt:
         print("interrupted; committed work is kept (re-run with --resume where offered)", file=sys.stderr)
         return 130
