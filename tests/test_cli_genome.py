@@ -55,6 +55,20 @@ def test_simulate_accepts_a_genome_file(genome_file, tmp_path):
     assert len(rows) == 6 and float(rows[0]["t"]) == 0.0
 
 
+def test_simulate_steers_a_genome_brain_with_gain_and_input_joint(genome_file, tmp_path, capsys):
+    finals = {}
+    for gain in ("-0.05", "0.05"):
+        out = tmp_path / f"{gain}.csv"
+        assert main(["simulate", str(genome_file), "--gain", gain, "--duration", "2", "--out", str(out)]) == 0
+        rows = list(csv.DictReader(out.open()))
+        finals[gain] = (rows[-1]["x"], rows[-1]["y"], rows[-1]["s"])
+    assert finals["-0.05"] != finals["0.05"]
+    hinges = len(load_phenotype(str(genome_file))[0].hinges)
+    out = tmp_path / "bad.csv"
+    assert main(["simulate", str(genome_file), "--input-joint", str(hinges), "--out", str(out)]) == 2
+    assert f"input_hinge {hinges} does not exist" in capsys.readouterr().err and not out.exists()
+
+
 def _bad_files(tmp_path, genome_file):
     data = json.loads(genome_file.read_text())
     cases = {}

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 
 import numpy as np
@@ -52,13 +53,15 @@ def add_phenotype_arguments(parser: argparse.ArgumentParser, duration: float) ->
 
 
 def phenotype_from_args(args: argparse.Namespace) -> tuple[Body, Brain]:
-    """The body named by ``args.body`` and its brain: the genome's own or a random ``--controller``."""
+    """The body named by ``args.body`` and its brain: the genome's own or a random ``--controller``.
+
+    A genome's CPG takes ``--gain`` and ``--input-joint`` too (the steering study's re-simulation).
+    """
     body, brain = load_phenotype(args.body)
     if brain is not None:
-        if args.controller != "sine" or args.gain or args.input_joint:
-            ignored = "--controller, --gain and --input-joint are ignored"
-            print(f"note: a genome brings its own brain; {ignored}", file=sys.stderr)
-        return body, brain
+        if args.controller != "sine":
+            print("note: a genome brings its own brain; --controller is ignored", file=sys.stderr)
+        return body, dataclasses.replace(brain, sensory_gain=args.gain, input_hinge=args.input_joint)
     rng = np.random.default_rng(args.seed)
     if args.controller == "cpg":
         from morphevo.brain.cpg import random_cpg_brain
