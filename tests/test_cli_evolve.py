@@ -161,6 +161,33 @@ def committed_generations(path) -> int:
         return 0
 
 
+_MAIN = [sys.executable, "-c", "import sys; from morphevo.cli import main; sys.exit(main(sys.argv[1:]))"]
+
+
+def _evolve_argv(db, generations: int) -> list[str]:
+    return [
+        "evolve",
+        *TINY,
+        "--generations",
+        str(generations),
+        "--db",
+        str(db),
+        "--seed",
+        "11",
+        "--workers",
+        "2",
+    ]
+
+
+def _start_and_wait_for_a_commit(argv: list[str], db) -> subprocess.Popen:
+    """``morphevo evolve`` in its own process group, once its first generation is committed."""
+    process = subprocess.Popen([*_MAIN, *argv], stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline = time.monotonic() + 120
+    while committed_generations(db) == 0 and process.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.02)
+    return process
+
+
 def test_a_run_killed_mid_generation_resumes_to_exactly_the_uninterrupted_result(tmp_path):
     generations = 5
     reference = tmp_path / "reference.sqlite"
@@ -169,34 +196,24 @@ def test_a_run_killed_mid_generation_resumes_to_exactly_the_uninterrupted_result
     )
 
     killed = tmp_path / "killed.sqlite"
-    argv = [
-        "evolve",
-        *TINY,
-        "--generations",
-        str(generations),
-        "--db",
-        str(killed),
-        "--seed",
-        "11",
-        "--workers",
-        "2",
-    ]
-    command = [
-        sys.executable,
-        "-c",
-        "import sys; from morphevo.cli import main; sys.exit(main(sys.argv[1:]))",
-    ]
-    process = subprocess.Popen([*command, *argv], stderr=subprocess.PIPE)
+    argv = _evolve_argv(killed, generations)
+    process = _start_and_wait_for_a_commit(argv, killed)
     total = 2 * (generations + 1)
-    deadline = time.monotonic() + 120
-    while committed_generations(killed) == 0 and process.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.02)
     os.kill(process.pid, signal.SIGKILL)
     process.wait()
     assert process.returncode == -signal.SIGKILL
     assert 0 < committed_generations(killed) < total
 
-    resumed = subprocess.run([*command, *argv, "--resume"], stderr=subprocess.PIPE, text=True, timeout=300)
+    resumed = subprocess.run([*_MAIN, *argv, "--resume"], stderr=subprocess.PIPE, text=True, timeout=300)
     assert resumed.returncode == 0, resumed.stderr
     assert committed_generations(killed) == total
     assert result_rows(killed) == result_rows(reference)
+
+
+def test_ctrl_c_stops_the_run_and_its_workers_cleanly(tmp_path):
+    db = tmp_path / "interrupted.sqlite"
+    process = _start_and_wait_for_a_commit(_evolve_argv(db, 40), db)
+    os.killpg(process.pid, signal.SIGINT)  # what Ctrl-C in a terminal does: the whole process group
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == 130, stderr
+    assert "interrupted" in stderr and "Traceback" not in stderr

@@ -14,6 +14,7 @@ import math
 import multiprocessing
 import multiprocessing.connection
 import os
+import signal
 import threading
 from collections import deque
 from collections.abc import Callable, Iterator, Sequence
@@ -106,8 +107,10 @@ class Evaluation:
         return result
 
 
-def _exit_with_parent() -> None:
-    """Worker initializer: end this worker as soon as the process that started it dies (even by SIGKILL)."""
+def _init_worker() -> None:
+    """Worker initializer: leave Ctrl-C to the parent (which stops the pool), and end this worker as soon
+    as the process that started it dies (even by SIGKILL)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     parent = multiprocessing.parent_process()
     if parent is not None:
         threading.Thread(target=_exit_when_ready, args=(parent.sentinel,), daemon=True).start()
@@ -141,7 +144,7 @@ class ProcessEvaluator:
 
     def _new_pool(self) -> ProcessPoolExecutor:
         """A fresh pool whose workers are known to start (else ``RuntimeError``: nothing could run)."""
-        pool = ProcessPoolExecutor(self.workers, mp_context=self._context, initializer=_exit_with_parent)
+        pool = ProcessPoolExecutor(self.workers, mp_context=self._context, initializer=_init_worker)
         try:
             pool.submit(os.getpid).result()
         except BrokenProcessPool as exc:
