@@ -20,10 +20,11 @@ A job file (presets in ``morphevo/job/presets/<name>.toml``)::
     [steering]                      # ``study.steer.run_steering`` (paper-notes section 9)
     gains = [-0.05, 0.0, 0.05]
     input_hinge = 0
-    duration = 20.0
+    duration = 10.0
     # physics = "paper"             # omitted: each experiment's own
 
-Every table and key but ``name``, ``seed`` and ``experiments`` has the paper's value as its default.
+Only ``name``, ``seed`` and ``experiments`` are required; selection and steering default to the paper's
+values, ``timing_sample`` to 0.
 """
 
 from __future__ import annotations
@@ -270,7 +271,9 @@ class JobSettings:
             seed = _whole("seed", data["seed"], 0)
             experiments = data["experiments"]
             if not isinstance(experiments, list):
-                raise MorphevoError(f"experiments must be a list of tables ([[experiments]]), not {experiments!r}")
+                raise MorphevoError(
+                    f"experiments must be a list of tables ([[experiments]]), not {experiments!r}"
+                )
             return cls(
                 name=name,
                 seed=seed,

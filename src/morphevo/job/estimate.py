@@ -1,0 +1,87 @@
+"""An estimate of a job's time from a short timing on this machine, printed before the work starts.
+
+A few random genomes (as evolution's initial populations draw them) are developed and simulated here,
+one after another, in each physics preset the job uses; their mean wall time per simulated second
+scales to the job's remaining evaluations (spread over the workers) and its steering runs (run one
+after another). Evolved bodies cost more than random ones (``EVOLVED_COST``), so the estimate is a
+range: from the random genomes' cost up to that ratio times it.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from morphevo.evolve.evaluation import evaluate_genome
+from morphevo.genome.genome import random_genome
+from morphevo.genome.serialize import genome_to_dict
+from morphevo.job.settings import JobSettings
+
+#: Cost of an evolved body's simulated second over a random one's, measured here (docs/paper-job.md):
+#: the ``quick`` job's evolution and steering took 0.19 core-s per simulated s, random genomes 0.10.
+EVOLVED_COST = 1.8
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """Seconds per simulated second by physics preset, and the job's remaining work in core seconds."""
+
+    sample: int
+    per_simulated_second: dict[str, float]
+    evolution_core_seconds: float
+    evaluations: int
+    steering_seconds: float
+    steering_runs: int
+
+    def describe(self, workers: int | None) -> str:
+        """One paragraph for the user; ``workers`` None: evaluations run on a cluster of unknown size."""
+        speeds = ", ".join(
+            f"{s:.3f} s per simulated s in {p!r}" for p, s in self.per_simulated_second.items()
+        )
+        if workers is None:
+            evolution = f"{_range(self.evolution_core_seconds)} of one core, divided by the cluster's cores"
+        else:
+            evolution = f"{_range(self.evolution_core_seconds / workers)} on {workers} workers"
+        return (
+            f"estimate from timing {self.sample} random genome(s) here ({speeds}; evolved bodies cost up to "
+            f"{EVOLVED_COST:g}x as much): evolution {self.evaluations:,} evaluations, {evolution}; steering "
+            f"up to {self.steering_runs} runs, {_range(self.steering_seconds)} (one after another)"
+        )
+
+
+def _range(seconds: float) -> str:
+    """From ``seconds`` (random bodies) to ``EVOLVED_COST`` times it, in the larger one's unit."""
+    high = seconds * EVOLVED_COST
+    unit, scale = ("s", 1) if high < 120 else ("min", 60) if high < 7200 else ("h", 3600)
+    digits = 1 if unit == "h" else 0
+    return f"{seconds / scale:.{digits}f}-{high / scale:.{digits}f} {unit}"
+
+
+def time_evaluations(sample: int, physics: str, duration: float, rng: np.random.Generator) -> float:
+    """Mean wall seconds per simulated second of ``sample`` random genomes, evaluated here."""
+    started = time.perf_counter()
+    for _ in range(sample):
+        evaluate_genome(genome_to_dict(random_genome(rng)), physics, duration)
+    return (time.perf_counter() - started) / (sample * duration)
+
+
+def estimate_job(job: JobSettings, remaining: dict[str, int], rng: np.random.Generator) -> Estimate:
+    """Time ``job.timing_sample`` genomes per physics preset used; scale to ``remaining`` evaluations
+    (by experiment name) and to every steering run (``selection.n`` agents per experiment)."""
+    steering = [job.steering.setup(e.settings.physics) for e in job.experiments]
+    durations: dict[str, float] = {}
+    for e in job.experiments:
+        durations.setdefault(e.settings.physics, e.settings.duration)
+    for setup in steering:
+        durations.setdefault(setup.physics, setup.duration)
+    speed = {p: time_evaluations(job.timing_sample, p, d, rng) for p, d in durations.items()}
+    evolution = sum(
+        remaining[e.settings.name] * e.settings.duration * speed[e.settings.physics] for e in job.experiments
+    )
+    runs = job.selection.n * len(job.steering.gains)
+    steer = sum(runs * s.duration * speed[s.physics] for s in steering)
+    return Estimate(
+        job.timing_sample, speed, evolution, sum(remaining.values()), steer, runs * len(job.experiments)
+    )

@@ -1,0 +1,208 @@
+"""Run a job: evolve every experiment, choose its agents, steer them, judge them, write the report.
+
+Every stage is idempotent, so re-running an interrupted job continues it: evolution resumes from the
+last committed generation of each repetition, a choice already recorded is kept (the folder's job
+record guarantees it was made with these settings), stored steering runs are skipped, and the
+trajectory folders and the report are written again. The stages run in a fixed order (all evolution,
+then every choice, then every steering run), so an interrupted and resumed job stores the very rows,
+ids included, of one never stopped.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import Counter
+from collections.abc import Callable
+from concurrent.futures import Executor
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from morphevo.errors import MorphevoError
+from morphevo.evolve.evaluation import default_workers
+from morphevo.evolve.run import run_experiment
+from morphevo.job.estimate import estimate_job
+from morphevo.job.folder import JobFolder, check_folder, prepare_folder
+from morphevo.job.settings import JobExperiment, JobSettings
+from morphevo.store.db import Store, find_experiment, open_store, population_fitness
+from morphevo.study.choose import choose_agents, chosen_agents
+from morphevo.study.report import write_report
+from morphevo.study.steer import SteeringSummary, run_steering
+from morphevo.study.trajectories import read_steering_folder
+from morphevo.study.verdicts import Verdict, steering_verdicts
+
+#: Where the stage messages go (a no-op, or a printer to stderr).
+Say = Callable[[str], None]
+#: Spawn key of the estimate's random genomes, apart from the experiments' seeds (keys 0, 1, ...).
+ESTIMATE_STREAM = 2**31
+
+
+@dataclass(frozen=True)
+class ExperimentOutcome:
+    """What one experiment of the job gave: the best fitness of its final populations (paper Eq. 4),
+    its chosen agents (individual ids, by rank), the verdict counts of the robots steered with every
+    gain (criterion ``lateral``), where its trajectories and figures are, and notes."""
+
+    name: str
+    best_fitness: float
+    chosen: list[int]
+    verdicts: dict[str, int]
+    trajectories: Path
+    figures: Path
+    notes: list[str]
+
+
+@dataclass(frozen=True)
+class JobOutcome:
+    """The finished job: its folder (database, report) and every experiment's outcome."""
+
+    job: JobSettings
+    folder: JobFolder
+    experiments: list[ExperimentOutcome]
+    seconds: float
+
+
+def _last_generations(store: Store, name: str) -> dict[int, tuple[int, float]]:
+    """Repetition index -> (last committed generation, its population's max fitness)."""
+    with store.session() as session:
+        try:
+            experiment = find_experiment(session, name)
+        except MorphevoError:
+            return {}
+        rows = population_fitness(session, experiment.id)
+    return {r: (g, best) for r, g, best, _ in rows}
+
+
+def remaining_evaluations(store: Store, experiment: JobExperiment) -> int:
+    """Evaluations the experiment still has to run (all of them before it starts)."""
+    settings = experiment.settings
+    last = _last_generations(store, settings.name)
+    total = settings.evaluations_until(settings.generations)
+    return sum(
+        total - (settings.evaluations_until(last[r][0]) if r in last else 0)
+        for r in range(settings.repetitions)
+    )
+
+
+def _evolve(
+    job: JobSettings,
+    store: Store,
+    db: str,
+    workers: int | None,
+    executor: Executor | None,
+    say: Say,
+    progress: bool,
+) -> None:
+    remaining = {e.settings.name: remaining_evaluations(store, e) for e in job.experiments}
+    if job.timing_sample and any(remaining.values()):
+        rng = np.random.default_rng(np.random.SeedSequence(job.seed, spawn_key=(ESTIMATE_STREAM,)))
+        estimate = estimate_job(job, remaining, rng)
+        say(estimate.describe(None if executor else workers or default_workers()))
+    for experiment in job.experiments:
+        s = experiment.settings
+        left = remaining[s.name]
+        if not left:
+            say(f"evolution {s.name}: complete ({s.repetitions} repetitions x {s.generations} generations)")
+            continue
+        say(
+            f"evolution {s.name}: mu {s.population_size} + lambda {s.offspring_size}, {s.generations} "
+            f"generations, {s.repetitions} repetitions, {s.duration:g} s in {s.physics!r} physics "
+            f"({left} evaluations to go)"
+        )
+        run_experiment(
+            s, db, seed=experiment.seed, workers=workers, executor=executor, resume=True, progress=progress
+        )
+
+
+def _choose(job: JobSettings, store: Store, say: Say) -> None:
+    selection = job.selection
+    for name in job.names:
+        with store.session() as session:
+            kept = chosen_agents(session, find_experiment(session, name).id)
+        if kept:
+            say(f"selection {name}: kept the {len(kept)} agents already chosen")
+            continue
+        chosen = choose_agents(
+            store,
+            name,
+            n=selection.n,
+            top=selection.top,
+            min_distance=selection.min_distance,
+            scaling=selection.scaling,
+        )
+        say(f"selection {name}: {len(chosen.chosen)} agents chosen of {chosen.candidates} final individuals")
+
+
+def _steer(
+    job: JobSettings, store: Store, folder: JobFolder, say: Say, progress: bool
+) -> list[SteeringSummary]:
+    """Steer every experiment's agents and export their runs to its trajectory folder."""
+    summaries = []
+    for name in job.names:
+        summary = run_steering(
+            store,
+            name,
+            job.steering.gains,
+            input_hinge=job.steering.input_hinge,
+            physics=job.steering.physics,
+            duration=job.steering.duration,
+            export=folder.trajectories(name),
+            progress=progress,
+        )
+        say(
+            f"steering {name} ({summary.setup.describe()}): {summary.ran} runs simulated, "
+            f"{summary.already_stored} already stored, {len(summary.failures)} failed"
+        )
+        summaries.append(summary)
+    return summaries
+
+
+def _outcome(store: Store, folder: JobFolder, summary: SteeringSummary) -> ExperimentOutcome:
+    """An experiment's outcome; its verdicts from the robots exported with a run at every gain."""
+    name = summary.experiment
+    with store.session() as session:
+        chosen = [a.individual_id for a in chosen_agents(session, find_experiment(session, name).id)]
+    best = max(fitness for _, fitness in _last_generations(store, name).values())
+    export = summary.export
+    verdicts: dict[str, int] = {}
+    if export is not None and export.robots:
+        counts = Counter(v.verdict for v in steering_verdicts(read_steering_folder(export.folder)))
+        verdicts = {str(verdict): counts[verdict] for verdict in Verdict}
+    notes = summary.notes + [f"failed: {f}" for f in summary.failures] + (export.notes if export else [])
+    return ExperimentOutcome(
+        name, best, chosen, verdicts, folder.trajectories(name), folder.figures(name), notes
+    )
+
+
+def run_job(
+    job: JobSettings,
+    out_dir: str | Path,
+    *,
+    workers: int | None = None,
+    executor: Executor | None = None,
+    progress: bool = False,
+    say: Say = lambda _: None,
+) -> JobOutcome:
+    """Run (or continue) ``job`` into the folder ``out_dir`` and return its outcome.
+
+    Evaluations run on ``executor`` when given (e.g. Dask's), else on ``workers`` local processes (one
+    per core by default); steering runs one after another here. ``say`` gets one line per stage,
+    ``progress`` shows progress bars. A folder that cannot hold the job raises ``MorphevoError`` before
+    anything is written.
+    """
+    started = time.perf_counter()
+    folder = check_folder(job, out_dir)
+    prepare_folder(folder, job)
+    db = str(folder.database)
+    store = open_store(db)
+    try:
+        _evolve(job, store, db, workers, executor, say, progress)
+        _choose(job, store, say)
+        summaries = _steer(job, store, folder, say, progress)
+        say(f"report: {folder.report}")
+        write_report(store, folder.path, job.names, seed=job.seed, progress=progress)
+        outcomes = [_outcome(store, folder, summary) for summary in summaries]
+    finally:
+        store.close()
+    return JobOutcome(job, folder, outcomes, time.perf_counter() - started)
