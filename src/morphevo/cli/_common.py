@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
+from concurrent.futures import Executor
 
 
 def finite_float(text: str) -> float:
@@ -45,3 +47,21 @@ def seed(text: str) -> int:
     if value < 0:
         raise argparse.ArgumentTypeError(f"{text!r} must be >= 0")
     return value
+
+
+def add_executor_arguments(parser: argparse.ArgumentParser, what: str = "evaluate") -> None:
+    """``--workers N`` or ``--dask-scheduler ADDRESS``: where evaluations run."""
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument(
+        "--workers", type=positive_int, metavar="N", help="local worker processes (default: one per core)"
+    )
+    where.add_argument("--dask-scheduler", metavar="ADDRESS", help=f"{what} on this Dask distributed cluster")
+
+
+def executor_from_args(stack: contextlib.ExitStack, args: argparse.Namespace) -> Executor | None:
+    """The Dask cluster's executor, held open by ``stack``, when ``--dask-scheduler`` was given."""
+    if not args.dask_scheduler:
+        return None
+    from morphevo.evolve.evaluation import dask_executor
+
+    return stack.enter_context(dask_executor(args.dask_scheduler))

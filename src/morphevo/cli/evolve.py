@@ -6,8 +6,7 @@ import argparse
 import contextlib
 import sys
 
-from morphevo.cli._common import positive_int, seed
-from morphevo.evolve.evaluation import dask_executor
+from morphevo.cli._common import add_executor_arguments, executor_from_args, positive_int, seed
 from morphevo.evolve.run import run_experiment
 from morphevo.evolve.settings import PRESET_NAMES, EvolutionSettings, load_settings, preset
 
@@ -28,13 +27,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--name", help="the experiment's name (default: the settings' name)")
     parser.add_argument("--repetitions", type=positive_int, metavar="N", help="override the repetitions")
     parser.add_argument("--generations", type=positive_int, metavar="N", help="override the generations")
-    where = parser.add_mutually_exclusive_group()
-    where.add_argument(
-        "--workers", type=positive_int, metavar="N", help="local worker processes (default: one per core)"
-    )
-    where.add_argument(
-        "--dask-scheduler", metavar="ADDRESS", help="evaluate on this Dask distributed cluster"
-    )
+    add_executor_arguments(parser)
     parser.add_argument(
         "--seed", type=seed, help="the random seed (default: a fresh one, or the stored on resume)"
     )
@@ -53,7 +46,7 @@ def settings_from_args(args: argparse.Namespace) -> EvolutionSettings:
 def run(args: argparse.Namespace) -> int:
     settings = settings_from_args(args)
     with contextlib.ExitStack() as stack:
-        executor = stack.enter_context(dask_executor(args.dask_scheduler)) if args.dask_scheduler else None
+        executor = executor_from_args(stack, args)
         experiment_id = run_experiment(
             settings,
             args.db,

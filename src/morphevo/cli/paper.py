@@ -7,8 +7,7 @@ import contextlib
 import sys
 import time
 
-from morphevo.cli._common import positive_int, seed
-from morphevo.evolve.evaluation import dask_executor
+from morphevo.cli._common import add_executor_arguments, executor_from_args, seed
 from morphevo.job.folder import check_folder
 from morphevo.job.run import JobOutcome, run_job
 from morphevo.job.settings import JOB_PRESET_NAMES, JobSettings, job_preset, load_job
@@ -38,13 +37,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="DIR",
         help="the job's folder: database, report, figures, trajectories",
     )
-    where = parser.add_mutually_exclusive_group()
-    where.add_argument(
-        "--workers", type=positive_int, metavar="N", help="local worker processes (default: one per core)"
-    )
-    where.add_argument(
-        "--dask-scheduler", metavar="ADDRESS", help="evaluate the evolution on this Dask distributed cluster"
-    )
+    add_executor_arguments(parser, "evaluate the evolution")
     parser.add_argument(
         "--physics",
         metavar="NAME",
@@ -100,9 +93,7 @@ def run(args: argparse.Namespace) -> int:
     say(f"job {job.name!r} (seed {job.seed}) into {args.out}")
     try:
         with contextlib.ExitStack() as stack:
-            executor = (
-                stack.enter_context(dask_executor(args.dask_scheduler)) if args.dask_scheduler else None
-            )
+            executor = executor_from_args(stack, args)
             outcome = run_job(
                 job,
                 args.out,

@@ -18,6 +18,7 @@ from typing import Any
 
 from morphevo.errors import MorphevoError
 from morphevo.sim.physics import SAMPLE_RATE, physics_settings
+from morphevo.tomlfile import read_toml
 
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]{0,99}$")
 _PRESETS = resources.files("morphevo.evolve") / "presets"
@@ -120,15 +121,7 @@ def _number(key: str, value: Any) -> float:
 
 def load_settings(path: str | Path) -> EvolutionSettings:
     """Settings from a TOML file; an unreadable, malformed or invalid file raises ``MorphevoError``."""
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise MorphevoError(f"cannot read settings file {path}: {exc}") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise MorphevoError(f"{path}: not valid TOML: {exc}") from None
+    data = read_toml(path, "settings")
     return EvolutionSettings.from_dict(data, source=str(path))
 
 

@@ -46,6 +46,7 @@ from morphevo.evolve.persistence import MAX_SEED
 from morphevo.evolve.settings import EvolutionSettings, preset
 from morphevo.study.select import SCALINGS
 from morphevo.study.steer import DEFAULT_DURATION, DEFAULT_GAINS, SteeringSetup, check_gains
+from morphevo.tomlfile import read_toml
 
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]{0,49}$")
 _PRESETS = resources.files("morphevo.job") / "presets"
@@ -290,15 +291,7 @@ class JobSettings:
 
 def load_job(path: str | Path) -> JobSettings:
     """A job from a TOML file; an unreadable, malformed or invalid file raises ``MorphevoError``."""
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise MorphevoError(f"cannot read job file {path}: {exc}") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise MorphevoError(f"{path}: not valid TOML: {exc}") from None
+    data = read_toml(path, "job")
     return JobSettings.from_dict(data, str(path))
 
 
