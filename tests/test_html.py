@@ -36,7 +36,7 @@ def test_page_is_self_contained_and_renders(tmp_path):
     for f in figures:
         f.path.unlink()  # the page must not need them any more
     text = page.read_text()
-    assert "data:image/png;base64," in text and "src=\"file" not in text
+    assert "data:image/png;base64," in text and 'src="file' not in text
     check = check_page(page, height=1200)
     assert (check.images_loaded, check.images_total) == (2, 2)
     assert check.console_errors == []
