@@ -10,7 +10,8 @@ bit), in this process on one core. Each ratio is evaluations/s / (workers x the 
 beside it the CPU seconds of the raw stepping over the workers' (less sensitive to other load). The
 machine is shared, so wall clocks scatter and neighbouring runs are compared: each genome's raw replay
 is followed by its evaluation in every configuration (as many copies as workers, evaluated side by
-side); ``--repeat`` such passes over the genomes, medians of the per-pass ratios. Also: peak RSS per
+side), and by two copies of the replay stepped at once in two processes (what two cores give raw
+MuJoCo here); ``--repeat`` such passes over the genomes, medians of the per-pass ratios. Also: peak RSS per
 worker (VmHWM), run_batch with 2 threads against the same runs one by one, and the projected wall time of
 the paper scale (2 experiments x 10 repetitions x (mu + 150 lambda) evaluations) with 2 workers.
 
@@ -21,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import multiprocessing
 import os
 import time
 from pathlib import Path
@@ -69,6 +71,16 @@ class Replay:
         for control in self.controls:
             data.ctrl[:] = control
             mujoco.mj_step(model, data, self.simulator.physics.steps_per_tick)
+
+
+#: The replays, for the forked helpers that step two at once.
+_REPLAYS: list[Replay] = []
+
+
+def _step_replay(i: int) -> tuple[float, float]:
+    """Wall and CPU seconds of stepping replay ``i`` (in a forked helper process)."""
+    cpu = time.process_time()
+    return wall(_REPLAYS[i].step), time.process_time() - cpu
 
 
 def wall(function, *args) -> float:
@@ -141,6 +153,8 @@ def main() -> None:
         if not np.array_equal(replay.simulator.data.qpos, replay.final_qpos):
             raise SystemExit("the raw replay does not reproduce the evaluation's physics")
     order = np.argsort([-wall(r.step) for r in replays])
+    _REPLAYS[:] = replays
+    pair = multiprocessing.get_context("fork").Pool(2)  # before any thread starts here
     evaluators, workers = {}, {}
     for physics, count in CONFIGURATIONS:
         before = _workers()
@@ -149,18 +163,22 @@ def main() -> None:
         evaluators[physics, count], workers[physics, count] = evaluator, _workers() - before
     print(f"load average before: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
     # Per pass: seconds of raw stepping (wall, CPU) and of each configuration's evaluations (wall, CPU).
+    # The same for raw stepping in two processes at once (per process).
     raw_s, seconds = np.zeros((args.repeat, 2)), np.zeros((len(CONFIGURATIONS), args.repeat, 2))
+    pair_s = np.zeros((args.repeat, 2))
     try:
         for repeat in range(args.repeat):
-            for genome, replay in zip(genomes, replays, strict=True):
+            for i, (genome, replay) in enumerate(zip(genomes, replays, strict=True)):
                 cpu = time.process_time()
                 raw_s[repeat] += wall(replay.step), time.process_time() - cpu
+                pair_s[repeat] += np.mean(pair.map(_step_replay, [i, i], chunksize=1), axis=0)
                 for k, (key, evaluator) in enumerate(evaluators.items()):
                     cpu = cpu_seconds(workers[key])
                     seconds[k, repeat, 0] += wall(evaluator, [genome] * key[1])
                     seconds[k, repeat, 1] += cpu_seconds(workers[key]) - cpu
         peaks = {key: max(peak_rss_mib(pid) for pid in pids) for key, pids in workers.items()}
     finally:
+        pair.terminate()
         for evaluator in evaluators.values():
             evaluator.close()
     print(f"load average after: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
@@ -178,6 +196,12 @@ def main() -> None:
     )
     print("| preset | workers | evaluations/s | per worker / raw limit | raw CPU / worker CPU | peak RSS |")
     print("|---|---|---|---|---|---|")
+    pair_ratio = float(np.median(raw_s[:, 0] / pair_s[:, 0]))
+    pair_cpu = float(np.median(raw_s[:, 1] / pair_s[:, 1]))
+    print(
+        f"| raw mj_step | 2 processes | {2 * len(genomes) / np.median(pair_s[:, 0]):.3f} | {pair_ratio:.3f} "
+        f"| {pair_cpu:.3f} | |"
+    )
     rates = {}
     for k, key in enumerate(CONFIGURATIONS):
         rates[key] = float(np.median(key[1] * len(genomes) / seconds[k, :, 0]))
