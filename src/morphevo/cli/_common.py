@@ -65,3 +65,23 @@ def executor_from_args(stack: contextlib.ExitStack, args: argparse.Namespace) ->
     from morphevo.evolve.evaluation import dask_executor
 
     return stack.enter_context(dask_executor(args.dask_scheduler))
+
+
+def add_db_argument(parser: argparse.ArgumentParser) -> None:
+    """``--db URL``: the store, an SQLite file path or a database URL."""
+    parser.add_argument(
+        "--db", required=True, metavar="URL", help="an SQLite file path, or a URL (postgresql+psycopg://...)"
+    )
+
+
+def add_experiment_argument(parser: argparse.ArgumentParser, repeatable: bool = False) -> None:
+    """``--experiment ID``: one experiment (required), or with ``repeatable`` any number (default all)."""
+    if repeatable:
+        parser.add_argument(
+            "--experiment",
+            action="append",
+            metavar="ID",
+            help="an experiment id or name (repeatable; default: every experiment)",
+        )
+    else:
+        parser.add_argument("--experiment", required=True, metavar="ID", help="an experiment id or name")

@@ -6,7 +6,13 @@ import argparse
 import contextlib
 import sys
 
-from morphevo.cli._common import add_executor_arguments, executor_from_args, positive_int, seed
+from morphevo.cli._common import (
+    add_db_argument,
+    add_executor_arguments,
+    executor_from_args,
+    positive_int,
+    seed,
+)
 from morphevo.evolve.run import run_experiment
 from morphevo.evolve.settings import PRESET_NAMES, EvolutionSettings, load_settings, preset
 
@@ -21,9 +27,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     source = parser.add_mutually_exclusive_group(required=True)
     source.add_argument("--preset", metavar="NAME", help=f"a preset: {', '.join(PRESET_NAMES)}")
     source.add_argument("--config", metavar="FILE", help="a settings TOML file (see docs/evolution.md)")
-    parser.add_argument(
-        "--db", required=True, metavar="URL", help="an SQLite file path, or a URL (postgresql+psycopg://...)"
-    )
+    add_db_argument(parser)
     parser.add_argument("--name", help="the experiment's name (default: the settings' name)")
     parser.add_argument("--repetitions", type=positive_int, metavar="N", help="override the repetitions")
     parser.add_argument("--generations", type=positive_int, metavar="N", help="override the generations")

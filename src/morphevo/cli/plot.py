@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from morphevo.cli._common import add_db_argument, add_experiment_argument
 from morphevo.errors import MorphevoError
 from morphevo.evolve.fitness_plot import fitness_curves, plot_fitness
 from morphevo.store.db import experiments, find_experiment, open_store
@@ -18,13 +19,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="One panel per experiment: the population's max and mean fitness per generation, "
         "mean +- std over the repetitions (paper Fig. 5).",
     )
-    fitness.add_argument("--db", required=True, metavar="URL", help="an SQLite file path or a database URL")
-    fitness.add_argument(
-        "--experiment",
-        action="append",
-        metavar="ID",
-        help="an experiment id or name (repeatable; default: every experiment)",
-    )
+    add_db_argument(fitness)
+    add_experiment_argument(fitness, repeatable=True)
     fitness.add_argument("--out", required=True, metavar="PNG", help="the image to write")
     fitness.set_defaults(func=run_fitness)
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from morphevo.cli._common import seed
+from morphevo.cli._common import add_db_argument, add_experiment_argument, seed
 from morphevo.store.db import open_store
 from morphevo.study.report import write_report
 
@@ -17,14 +17,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Write DIR/report.html, a self-contained page (figures embedded) of every experiment "
         "asked for, read from the database alone; the figures are also kept in DIR.",
     )
-    parser.add_argument("--db", required=True, metavar="URL", help="an SQLite file path or a database URL")
+    add_db_argument(parser)
     parser.add_argument("--out", required=True, metavar="DIR", help="folder of the page and its figures")
-    parser.add_argument(
-        "--experiment",
-        action="append",
-        metavar="ID",
-        help="an experiment id or name (repeatable; default: every experiment)",
-    )
+    add_experiment_argument(parser, repeatable=True)
     parser.add_argument("--seed", type=seed, default=0, help="seed of Table I's bootstrap (default 0)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.set_defaults(func=run)

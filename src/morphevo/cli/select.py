@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from morphevo.body.measures import PAPER_MEASURES
-from morphevo.cli._common import positive_int
+from morphevo.cli._common import add_db_argument, add_experiment_argument, positive_int
 from morphevo.store.db import open_store
 from morphevo.study.choose import Selection, choose_agents
 from morphevo.study.select import SCALINGS
@@ -19,8 +19,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "morphological measures (mean distance to all others), none closer than --min-distance to one "
         "kept. The choice is recorded in the database for `morphevo steer`.",
     )
-    parser.add_argument("--db", required=True, metavar="URL", help="an SQLite file path or a database URL")
-    parser.add_argument("--experiment", required=True, metavar="ID", help="an experiment id or name")
+    add_db_argument(parser)
+    add_experiment_argument(parser)
     parser.add_argument("--n", type=positive_int, default=10, help="agents to choose (default 10)")
     parser.add_argument(
         "--top", type=positive_int, default=30, help="most diverse candidates scanned (default 30)"

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from morphevo.cli._common import add_db_argument, add_experiment_argument
 from morphevo.store.db import open_store
 from morphevo.study.steer import DEFAULT_DURATION, DEFAULT_GAINS, SteeringSummary, run_steering
 
@@ -17,8 +18,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "input (paper Eq. 3) fed into one hinge's oscillator. Runs are stored; runs already stored are "
         "skipped, so an interrupted steer resumes.",
     )
-    parser.add_argument("--db", required=True, metavar="URL", help="an SQLite file path or a database URL")
-    parser.add_argument("--experiment", required=True, metavar="ID", help="an experiment id or name")
+    add_db_argument(parser)
+    add_experiment_argument(parser)
     parser.add_argument(
         "--gains",
         nargs="+",
