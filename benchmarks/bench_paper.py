@@ -34,8 +34,8 @@ from morphevo.evolve.evaluation import Evaluation, ProcessEvaluator, evaluate_ge
 from morphevo.evolve.settings import preset
 from morphevo.genome.genome import develop, random_genome
 from morphevo.genome.serialize import genome_from_dict, genome_to_dict
+from morphevo.physics import PHYSICS_PRESETS
 from morphevo.sim.batch import run_batch
-from morphevo.sim.physics import PHYSICS_PRESETS
 from morphevo.sim.simulate import Simulator
 
 #: The paper's experiments, whose evaluations the projection counts.

@@ -17,7 +17,7 @@ import mujoco
 import numpy as np
 
 from morphevo.body.io import standard_body, standard_body_names
-from morphevo.sim.physics import CONTROL_RATE
+from morphevo.physics import CONTROL_RATE
 from morphevo.sim.simulate import Simulator
 from morphevo.sim.sine import random_sine_brain
 

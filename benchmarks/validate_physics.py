@@ -42,7 +42,7 @@ from morphevo.evolve.run import run_experiment
 from morphevo.evolve.settings import preset
 from morphevo.genome.genome import develop, random_genome
 from morphevo.genome.serialize import genome_from_dict, genome_to_dict
-from morphevo.sim.physics import PHYSICS_PRESETS, PhysicsSettings
+from morphevo.physics import PHYSICS_PRESETS, PhysicsSettings
 from morphevo.sim.simulate import Simulator
 from morphevo.store.db import experiments, open_store
 from morphevo.store.schema import Individual, Repetition
@@ -233,6 +233,11 @@ def main() -> None:
         f"evolved), {args.duration:g} s runs, {minutes:.0f} min on {args.workers} processes; paper runs "
         f"failed: {int((~ran).sum())}; moving (fitness >= {MOVING:g} m): {int(moving.sum())}, of which "
         f"regular: {int(regular.sum())}, chaotic: {int(chaotic.sum())}"
+    )
+    cpu = np.array([t for _, t in results["paper"]])
+    print(
+        f"CPU seconds of a paper run: random bodies {cpu[: args.bodies].mean():.2f} on average, evolved "
+        f"{cpu[args.bodies :].mean() if len(cpu) > args.bodies else math.nan:.2f}"
     )
     print(
         "| physics | median rel. error | 90th percentile | Spearman | speed-up vs paper "

@@ -20,7 +20,7 @@ from morphevo.body.modules import (
     Core,
 )
 from morphevo.errors import MorphevoError
-from morphevo.sim.physics import PHYSICS_PRESETS, PhysicsSettings, physics_settings
+from morphevo.physics import PHYSICS_PRESETS, PhysicsSettings, physics_settings
 
 
 def _at_rest(body: Body) -> tuple[mujoco.MjModel, mujoco.MjData]:

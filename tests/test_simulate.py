@@ -14,7 +14,7 @@ from morphevo.body.body import Body, BodyError
 from morphevo.body.io import body_from_dict, standard_body, standard_body_names
 from morphevo.body.modules import HINGE_RANGE
 from morphevo.errors import EvaluationError, MorphevoError
-from morphevo.sim.physics import CONTROL_RATE
+from morphevo.physics import CONTROL_RATE
 from morphevo.sim.simulate import Simulator, simulate
 from morphevo.sim.sine import SineBrain, random_sine_brain
 from morphevo.sim.trajectory import Trajectory

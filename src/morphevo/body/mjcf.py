@@ -52,7 +52,7 @@ from morphevo.body.modules import (
     Module,
 )
 from morphevo.errors import MorphevoError
-from morphevo.sim.physics import GRAVITY, PhysicsSettings, physics_settings
+from morphevo.physics import GRAVITY, PhysicsSettings, physics_settings
 
 #: Along a hinge's x axis from its attachment point: the servo body's origin, the joint, the child.
 HINGE_SERVO_POSITION = HINGE_FRAME_OFFSET / 2 + HINGE_SERVO_OFFSET

@@ -30,7 +30,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     body, _ = load_phenotype(args.body)
     if args.render:
-        from morphevo.body.render import render_body
+        from morphevo.render import render_body
 
         render_body(body, args.out, width=args.width, height=args.height)
     else:

@@ -11,7 +11,7 @@ from morphevo.cli._common import add_executor_arguments, executor_from_args, see
 from morphevo.job.folder import check_folder
 from morphevo.job.run import JobOutcome, run_job
 from morphevo.job.settings import JOB_PRESET_NAMES, JobSettings, job_preset, load_job
-from morphevo.sim.physics import PHYSICS_PRESETS
+from morphevo.physics import PHYSICS_PRESETS
 
 DEFAULT_PRESET = "quick"
 

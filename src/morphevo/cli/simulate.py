@@ -12,8 +12,8 @@ from morphevo.body.body import Body
 from morphevo.cli._common import finite_float, positive_float, seed
 from morphevo.cli._phenotype import load_phenotype
 from morphevo.errors import EvaluationError
+from morphevo.physics import PHYSICS_PRESETS
 from morphevo.sim.controller import Brain
-from morphevo.sim.physics import PHYSICS_PRESETS
 from morphevo.sim.simulate import Simulator
 from morphevo.sim.sine import random_sine_brain
 
@@ -26,7 +26,7 @@ def add_body_argument(parser: argparse.ArgumentParser) -> None:
 
 
 def add_physics_argument(parser: argparse.ArgumentParser) -> None:
-    """``--physics``: a preset of ``morphevo.sim.physics``."""
+    """``--physics``: a preset of ``morphevo.physics``."""
     parser.add_argument("--physics", choices=list(PHYSICS_PRESETS), default="paper", help="physics preset")
 
 

@@ -23,7 +23,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from morphevo.body.render import record_video
+    from morphevo.render import record_video
 
     body, brain = phenotype_from_args(args)
     try:

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from morphevo.errors import MorphevoError
-from morphevo.sim.physics import SAMPLE_RATE, physics_settings
+from morphevo.physics import SAMPLE_RATE, physics_settings
 from morphevo.tomlfile import read_toml
 
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]{0,99}$")
@@ -39,7 +39,7 @@ class EvolutionSettings:
     3800; its 10 repetitions 38,000).
     ``tournament_size`` is the size of every tournament (parents and survivors). ``elitism`` keeps the
     fittest individual among the survivors whatever the tournaments say (the paper's presets turn it off:
-    the paper's algorithm has none). ``physics`` names a ``morphevo.sim.physics`` preset, ``duration``
+    the paper's algorithm has none). ``physics`` names a ``morphevo.physics`` preset, ``duration``
     is the simulated time of one evaluation in seconds (a multiple of the 0.2 s sample period).
     """
 

@@ -17,14 +17,14 @@ import numpy as np
 from morphevo.body.body import Body
 from morphevo.body.mjcf import IMU_SENSORS, build_model
 from morphevo.errors import EvaluationError, MorphevoError
-from morphevo.sim.controller import Brain, Sensors
-from morphevo.sim.physics import (
+from morphevo.physics import (
     CONTROL_RATE,
     SAMPLE_RATE,
     TICKS_PER_SAMPLE,
     PhysicsSettings,
     physics_settings,
 )
+from morphevo.sim.controller import Brain, Sensors
 from morphevo.sim.trajectory import Trajectory
 
 #: MuJoCo warnings that make an evaluation fail. On a bad qpos, qvel or qacc MuJoCo also resets the

@@ -30,7 +30,7 @@ from morphevo.brain.cpg import CpgBrain
 from morphevo.errors import MorphevoError
 from morphevo.genome.genome import develop
 from morphevo.genome.serialize import genome_from_dict
-from morphevo.sim.physics import SAMPLE_RATE, physics_settings
+from morphevo.physics import SAMPLE_RATE, physics_settings
 from morphevo.sim.simulate import Simulator
 from morphevo.sim.trajectory import Trajectory
 from morphevo.store.db import Store, find_experiment

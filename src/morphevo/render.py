@@ -20,8 +20,8 @@ import numpy as np
 from morphevo.body.body import Body
 from morphevo.body.mjcf import OFFSCREEN_SIZE, build_model
 from morphevo.errors import MorphevoError
+from morphevo.physics import CONTROL_RATE, PhysicsSettings
 from morphevo.sim.controller import Brain
-from morphevo.sim.physics import CONTROL_RATE, PhysicsSettings
 from morphevo.sim.simulate import Simulator
 from morphevo.sim.trajectory import Trajectory
 
