@@ -27,7 +27,7 @@ from morphevo.study.statistics import (
 from morphevo.study.trajectories import read_steering_folder
 from tests.test_study_trajectories import PAPER_DATA, measures_of, write_robot, write_synthetic_folder
 
-# Table I of the paper (shared/seed/paper.txt, "TABLE I: Correlation cascade analysis"), copied as
+# Table I of the paper (the paper, "TABLE I: Correlation cascade analysis"), copied as
 # published: rows = measures, columns = input vs final X, final Y, final theta.
 PUBLISHED_TABLE_I = {
     "attachment_length_max": (0.8859, 0.2340, 0.5719),

@@ -16,7 +16,7 @@ from morphevo.cli import main
 from morphevo.errors import MorphevoError
 from morphevo.study.trajectories import read_steering_folder, run_file_name, write_run
 
-PAPER_DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "reference" / "paper-data"
+PAPER_DATA = Path(__file__).resolve().parents[1] / "data" / "paper"
 GAINS = (-0.05, 0.0, 0.05)
 
 

@@ -1,7 +1,7 @@
 """Trajectory folders of the steering tests (paper section III, Figs. 10-13, Table I).
 
 One CSV per robot and sensory gain, named ``<robot id>_<gain>_input_xy_theta_morphMeasures.csv``, the
-layout of the data published with the paper (``shared/reference/paper-data``). One row per 5-Hz sample;
+layout of the data published with the paper (``data/paper`` in the repository). One row per 5-Hz sample;
 columns ``x``, ``y`` (core position, m), ``theta`` (degrees(atan2(y, x)) of that position, *not* the
 heading) and the nine morphological measures (constant per file). Our own exports add ``t`` (s),
 ``heading`` (true yaw, rad) and, where known, ``s`` (the sensory input of Eq. 3). The published files also
