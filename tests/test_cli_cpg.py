@@ -128,3 +128,66 @@ def test_simulate_with_a_hinge_that_does_not_exist_exits_2(tmp_path, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert "input_hinge 8 does not exist" in err and "8 hinge" in err
+
+
+def _window_mean_x(rows, t_on, t_off):
+    """Mean of x over whole 0.6 s periods inside [t_on, t_off) (the paper-code oscillator's 12 ticks)."""
+    t = np.array([float(r["t"]) for r in rows])
+    x = np.array([float(r["x"]) for r in rows])
+    inside = x[(t >= t_on + 1.0) & (t < t_off - 1e-9)]
+    return inside[: len(inside) // 12 * 12].mean()
+
+
+def test_cpg_demo_runs_the_authors_map_with_fig_2s_input_window(tmp_path, capsys):
+    runs = {}
+    for s in (0.1, 0.0, -0.1):
+        out_csv = tmp_path / f"fig2_{s}.csv"
+        assert main(["cpg-demo", "--dynamics", "paper-code", "--s", str(s), "--out-csv", str(out_csv)]) == 0
+        runs[s] = _rows(out_csv)
+    assert "601 samples" in capsys.readouterr().out  # one row per 0.05 s tick over 30 s
+    rows = runs[0.1]
+    assert (float(rows[0]["x"]), float(rows[0]["y"])) == pytest.approx((math.sqrt(2) / 2,) * 2, abs=1e-9)
+    # First tick by hand (no input yet): x = -sqrt(2)/8, y = 3 sqrt(2)/8 (see test_cpg_dynamics).
+    assert (float(rows[1]["x"]), float(rows[1]["y"])) == pytest.approx((-0.1767767, 0.5303301), abs=1e-7)
+    expected = run_oscillator(
+        0.5, 0.5, math.sqrt(2) / 2, math.sqrt(2) / 2, s=0.1, dt=0.05, dynamics="paper-code"
+    )
+    np.testing.assert_allclose([float(r["x"]) for r in rows], expected.x, rtol=1e-9, atol=1e-12)
+    shift = {s: _window_mean_x(r, 6.0, 14.0) - _window_mean_x(runs[0.0], 6.0, 14.0) for s, r in runs.items()}
+    print(f"paper-code, Fig. 2 window: mean x shifted by {shift[0.1]:+.4f} (s = +0.1), {shift[-0.1]:+.4f}")
+    assert shift[0.1] > 0.005 and shift[-0.1] < -0.005
+    assert shift[0.1] == pytest.approx(-shift[-0.1], rel=0.2)
+    x = np.array([float(r["x"]) for r in rows])
+    up = np.nonzero((x[:-1] < 0) & (x[1:] >= 0))[0]
+    assert set(np.diff(up)) <= {12}  # the frequency is kept in and out of the window: 12 ticks a period
+
+
+@pytest.mark.parametrize("command", ["cpg-demo", "simulate"])
+def test_an_unknown_dynamics_exits_2(tmp_path, capsys, command):
+    out = ["--out-csv", str(tmp_path / "f.csv")] if command == "cpg-demo" else ["spider", "--out", "t.csv"]
+    with pytest.raises(SystemExit) as exit_:
+        main([command, "--dynamics", "euler", *out])
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err
+    assert "--dynamics" in err and "paper-code" in err and "Traceback" not in err
+    assert not (tmp_path / "f.csv").exists()
+
+
+def test_simulate_runs_the_chosen_dynamics(tmp_path):
+    from morphevo.body.io import load_body
+    from morphevo.brain.cpg import random_cpg_brain
+    from morphevo.sim.simulate import Simulator
+
+    finals = {}
+    for dynamics in ("continuous", "paper-code"):
+        out = tmp_path / f"{dynamics}.csv"
+        argv = ["simulate", "spider", "--controller", "cpg", "--gain", "0.05", "--dynamics", dynamics]
+        assert main([*argv, "--duration", "2", "--seed", "4", "--out", str(out)]) == 0
+        finals[dynamics] = float(_rows(out)[-1]["x"])
+        brain = random_cpg_brain(
+            load_body("spider"), np.random.default_rng(4), sensory_gain=0.05, dynamics=dynamics
+        )
+        assert finals[dynamics] == pytest.approx(
+            Simulator(load_body("spider")).run(brain, 2.0).x[-1], abs=1e-9
+        )
+    assert finals["continuous"] != finals["paper-code"]

@@ -15,6 +15,7 @@ from morphevo.body.io import body_from_dict, load_body
 from morphevo.body.modules import HINGE_RANGE
 from morphevo.brain.cpg import (
     DEFAULT_AMPLITUDE,
+    DEFAULT_STEERING_STRENGTH,
     CpgBrain,
     CpgController,
     hinge_neighbourhood,
@@ -53,9 +54,8 @@ TEST_BODY = body_from_dict(
 
 
 def _sensors(t=0.0, accelerometer=AT_REST, n=0):
-    return Sensors(
-        t, np.asarray(accelerometer, dtype=float), np.zeros(3), np.array([1.0, 0, 0, 0]), np.zeros(n)
-    )
+    accelerometer = np.asarray(accelerometer, dtype=float)
+    return Sensors(t, accelerometer, np.zeros(3), np.array([1.0, 0, 0, 0]), np.zeros(n), np.zeros(3))
 
 
 def _tree_distances(body):
@@ -161,10 +161,12 @@ def test_one_tick_integrates_eq_2_with_the_input_on_the_chosen_hinge_only():
     s = sensory_signal(3.0, 4.0, 0.05)
     assert controller.sensory_value == s
     x0, y0 = brain.start_state()
-    x, y = integrate(x0, y0, 0.05, 2, brain.omega, brain.amplitude, weights, np.array([0, 0, s * 0.1, 0]))
+    omega, amplitude = brain.oscillator_omega, brain.oscillator_amplitude
+    assert brain.input_lambda == DEFAULT_STEERING_STRENGTH * omega[2] * amplitude[2]
+    x, y = integrate(x0, y0, 0.05, 2, omega, amplitude, weights, np.array([0, 0, s * brain.input_lambda, 0]))
     np.testing.assert_allclose(controller.state[0], x, rtol=0, atol=1e-15)
     np.testing.assert_allclose(controller.state[1], y, rtol=0, atol=1e-15)
-    np.testing.assert_allclose(targets, np.tanh(x / brain.amplitude) * HINGE_RANGE, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(targets, np.tanh(x / amplitude) * HINGE_RANGE, rtol=0, atol=1e-15)
 
 
 def test_without_coupling_the_sensory_input_reaches_only_the_input_hinge():
@@ -240,7 +242,8 @@ def test_a_non_finite_imu_reading_raises_evaluation_error():
         ({"input_hinge": True}, "input_hinge"),
         ({"input_hinge": 1.0}, "input_hinge"),
         ({"sensory_gain": math.nan}, "sensory_gain"),
-        ({"lam": math.inf}, "lam"),
+        ({"steering_strength": math.inf}, "steering_strength"),
+        ({"dynamics": "euler"}, r"unknown dynamics 'euler' \(dynamics: continuous, paper-code\)"),
         ({"initial_state": np.zeros((4, 2))}, "initial_state"),
         ({"initial_state": np.full((2, 4), math.nan)}, "initial_state"),
         ({"max_step": 0.0}, "max_step"),

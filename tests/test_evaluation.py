@@ -30,12 +30,12 @@ from morphevo.genome.serialize import genome_from_dict, genome_to_dict
 from morphevo.sim.simulate import Simulator
 
 
-def score(genome, physics, duration):
+def score(genome, physics, duration, dynamics="continuous"):
     """A plain, deterministic evaluation: the sum of the genes times the duration."""
     return EvaluationResult(fitness=sum(genome["genes"]) * duration, final_x=float(genome["id"]))
 
 
-def slow_score(genome, physics, duration):
+def slow_score(genome, physics, duration, dynamics="continuous"):
     """``score``, finishing in the reverse order of submission."""
     import time
 
@@ -43,7 +43,7 @@ def slow_score(genome, physics, duration):
     return score(genome, physics, duration)
 
 
-def die_once(markers, genome, physics, duration):
+def die_once(markers, genome, physics, duration, dynamics="continuous"):
     """Kill the worker process the first time a genome marked ``die`` is evaluated."""
     marker = Path(markers) / str(genome["id"])
     if genome.get("die") and not marker.exists():
@@ -52,21 +52,21 @@ def die_once(markers, genome, physics, duration):
     return score(genome, physics, duration)
 
 
-def die_always(genome, physics, duration):
+def die_always(genome, physics, duration, dynamics="continuous"):
     """Kill the worker process whenever a genome marked ``die`` is evaluated."""
     if genome.get("die"):
         os._exit(3)
     return score(genome, physics, duration)
 
 
-def crash(genome, physics, duration):
+def crash(genome, physics, duration, dynamics="continuous"):
     """Raise for genomes marked ``die``: a diverging simulation, or a plain bug."""
     if genome.get("die"):
         raise EvaluationError("physics diverged at t = 0.40 s") if genome["id"] % 2 else KeyError("oops")
     return score(genome, physics, duration)
 
 
-def misbehave(genome, physics, duration):
+def misbehave(genome, physics, duration, dynamics="continuous"):
     """Return something that is not a result, a NaN fitness, or a result that cannot be sent back."""
     kind = genome["id"] % 3
     if kind == 0:

@@ -57,24 +57,24 @@ def digest(genome) -> int:
     return int(hashlib.sha256(json.dumps(genome, sort_keys=True).encode()).hexdigest(), 16)
 
 
-def die_once(markers, genome, physics, duration):
+def die_once(markers, genome, physics, duration, dynamics="continuous"):
     """The real evaluation, but one genome in six kills its worker the first time."""
     marker = Path(markers) / f"{digest(genome):x}"
     if digest(genome) % 6 == 0 and not marker.exists():
         marker.touch()
         os._exit(3)
-    return evaluate_genome(genome, physics, duration)
+    return evaluate_genome(genome, physics, duration, dynamics)
 
 
-def interrupt_after(markers, calls, genome, physics, duration):
+def interrupt_after(markers, calls, genome, physics, duration, dynamics="continuous"):
     """The real evaluation, until the ``calls``-th one, which interrupts the run (Ctrl-C)."""
     (Path(markers) / uuid.uuid4().hex).touch()
     if len(os.listdir(markers)) > calls:
         raise KeyboardInterrupt
-    return evaluate_genome(genome, physics, duration)
+    return evaluate_genome(genome, physics, duration, dynamics)
 
 
-def crash_some(genome, physics, duration):
+def crash_some(genome, physics, duration, dynamics="continuous"):
     """A cheap evaluation that fails for a third of the genomes."""
     if digest(genome) % 3 == 0:
         raise RuntimeError("simulator crashed")

@@ -92,6 +92,43 @@ def test_sensors_at_rest_read_gravity_and_no_rotation():
     assert last.hinge_positions.shape == (len(body.hinges),)
 
 
+class _Sensing:
+    """A sine brain whose controllers keep every Sensors they are given."""
+
+    def __init__(self, brain) -> None:
+        self.brain, self.sensed = brain, []
+
+    @property
+    def num_hinges(self) -> int:
+        return self.brain.num_hinges
+
+    def controller(self):
+        inner, sensed = self.brain.controller(), self.sensed
+
+        class Keeping:
+            sensory_value = math.nan
+
+            def control(self, sensors, dt):
+                sensed.append(sensors)
+                return inner.control(sensors, dt)
+
+        return Keeping()
+
+
+def test_sensors_give_the_core_position_at_the_tick():
+    body = standard_body("spider")
+    brain = _Sensing(random_sine_brain(body, np.random.default_rng(1)))
+    at_tick = []
+    trajectory = Simulator(body).run(brain, 2.0, observe=lambda data: at_tick.append(data.qpos[:3].copy()))
+    positions = np.array([s.position for s in brain.sensed])
+    assert positions.shape == (40, 3)
+    np.testing.assert_array_equal(positions, at_tick[:-1])  # the core's free joint, before the tick
+    np.testing.assert_array_equal(
+        positions[::4], np.column_stack([trajectory.x, trajectory.y, trajectory.z])[:-1]
+    )
+    assert np.ptp(positions[:, :2], axis=0).max() > 1e-3  # it moves, and each tick has its own copy
+
+
 def test_heading_is_the_yaw_of_the_core():
     body = standard_body("snake")
     simulator = Simulator(body)

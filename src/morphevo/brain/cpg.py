@@ -2,12 +2,19 @@
 
 ``CpgBrain`` is pure data; ``brain.controller()`` makes a ``CpgController`` holding the running state
 of one simulation. Each control tick the controller computes s from the core IMU (Eq. 3), holds it
-for the tick, integrates Eq. 2 with RK4 in substeps of at most ``max_step`` seconds, and returns the
-hinge targets ``tanh(x_i / A_i) * pi/3``: x_i normalised by its amplitude (the paper's normalisation
-factor), squashed by tanh into the joint range +-pi/3.
+for the tick, advances the oscillators under one of two ``DYNAMICS`` (docs/cpg.md) and returns the
+hinge targets:
 
-Defaults (documented in docs/cpg.md): omega = 2 pi rad/s (a 1 Hz gait), A = 1, time in seconds; every
-oscillator starts on its limit cycle at x = y = A / sqrt(2).
+- ``continuous``: Eq. 2 in seconds, integrated with RK4 in substeps of at most ``max_step`` seconds;
+  targets ``tanh(x_i / A_i) * pi/3``. Defaults omega = 2 pi rad/s (a 1 Hz gait), A = 1; every
+  oscillator starts on its limit cycle at x = y = A / sqrt(2).
+- ``paper-code``: the authors' map per tick: a unit-step Euler update of the uncoupled Eq. 2 (time in
+  ticks), then one RK4 step over the tick of the linear coupling (internal x-y and external x-x
+  weights); targets ``tanh(x_i) * pi/3``. Defaults omega = A = 0.5; start x = y = sqrt(2)/2.
+
+Under both, s enters the input hinge as +-s * lambda_i on dx and dy with lambda_i = kappa omega_i A_i:
+``steering_strength`` kappa is the dimensionless shift of the oscillation per unit s; its default 0.4
+is the authors' (lambda = 0.1 with omega = A = 0.5).
 """
 
 from __future__ import annotations
@@ -20,21 +27,47 @@ import numpy as np
 
 from morphevo.body.body import Body
 from morphevo.body.modules import HINGE_RANGE
-from morphevo.brain.hopf import integrate, oscillator_parameters
+from morphevo.brain.hopf import (
+    coupling_matrix,
+    hopf_unit_step,
+    integrate,
+    oscillator_parameters,
+    rk4_propagator,
+)
 from morphevo.brain.sensor import sensory_signal
 from morphevo.errors import EvaluationError, MorphevoError
 from morphevo.sim.controller import Sensors
 
-#: Intrinsic frequency of every oscillator, rad/s: a 1 Hz joint oscillation.
+#: The two oscillator dynamics a CpgBrain can run (docs/cpg.md).
+DYNAMICS = ("continuous", "paper-code")
+#: Intrinsic frequency of every oscillator under ``continuous``, rad/s: a 1 Hz joint oscillation.
 DEFAULT_OMEGA = 2 * math.pi
-#: Amplitude of every oscillator (the radius of its limit cycle, in state units).
+#: Amplitude of every oscillator under ``continuous`` (the radius of its limit cycle, in state units).
 DEFAULT_AMPLITUDE = 1.0
-#: The sensory input coefficient lambda of Eq. 2 (paper section III-C).
-DEFAULT_LAMBDA = 0.1
-#: Longest RK4 substep, s: two substeps per 0.05 s control tick.
+#: The authors' omega and A (``paper-code``; omega in rad per tick) and their start x = y.
+PAPER_CODE_OMEGA = 0.5
+PAPER_CODE_AMPLITUDE = 0.5
+PAPER_CODE_START = math.sqrt(2) / 2
+#: The authors' lambda of Eq. 2 (paper section III-C), per tick.
+PAPER_CODE_LAMBDA = 0.1
+#: Default steering strength kappa = lambda / (omega A): the authors' 0.1 / (0.5 * 0.5).
+DEFAULT_STEERING_STRENGTH = 0.4
+#: (omega, A) of each dynamics when a brain leaves them unset.
+_DEFAULTS = {
+    "continuous": (DEFAULT_OMEGA, DEFAULT_AMPLITUDE),
+    "paper-code": (PAPER_CODE_OMEGA, PAPER_CODE_AMPLITUDE),
+}
+#: Longest RK4 substep under ``continuous``, s: two substeps per 0.05 s control tick.
 DEFAULT_MAX_STEP = 0.025
 #: A state component beyond this magnitude means the integration blew up.
 BLOW_UP = 1e6
+
+
+def check_dynamics(name: object) -> str:
+    """``name`` when it is one of ``DYNAMICS``, else a MorphevoError listing them."""
+    if not isinstance(name, str) or name not in DYNAMICS:
+        raise MorphevoError(f"unknown dynamics {name!r} (dynamics: {', '.join(DYNAMICS)})")
+    return name
 
 
 def _tree_steps_up(body: Body, index: int) -> dict[int, int]:
@@ -94,21 +127,28 @@ def _same(a: object, b: object) -> bool:
 class CpgBrain:
     """A network of coupled Hopf oscillators (Eq. 2), one per hinge in the body's depth-first order.
 
-    ``weights[j, i]`` = w_ji, from oscillator j into i (zero outside the neighbourhood; the diagonal is
-    the self-weight, entering as w_ii x_i). ``omega``, ``amplitude``: floats or (n,) arrays (stored as
-    (n,) arrays). The sensory signal s (Eq. 3, with ``sensory_gain``) enters oscillator
-    ``input_hinge`` as +s*lam on dx and -s*lam on dy. ``initial_state``: (2, n), rows x and y; ``None``
-    puts every oscillator on its limit cycle at x = y = A / sqrt(2). ``max_step``: longest RK4 substep, s.
+    ``weights`` (n, n): under ``continuous`` ``weights[j, i]`` = w_ji, from oscillator j into i (zero
+    outside the neighbourhood; the diagonal is the self-weight, entering as w_ii x_i); under
+    ``paper-code`` the diagonal is each oscillator's internal x-y weight and ``weights[a, b]`` (a < b)
+    the pair's external x-x weight (``hopf.coupling_matrix``). ``omega``, ``amplitude``: floats or (n,)
+    arrays, ``None`` for the dynamics' defaults; ``oscillator_omega`` and ``oscillator_amplitude`` give
+    the (n,) values used. The sensory signal s (Eq. 3, with ``sensory_gain``) enters oscillator
+    ``input_hinge`` as +s*lambda on dx and -s*lambda on dy, lambda = ``steering_strength`` * omega * A
+    of that oscillator. ``initial_state``: (2, n), rows x and y; ``None`` for the dynamics' start
+    (``start_state``). ``max_step``: longest RK4 substep under ``continuous``, s. ``dynamics``: one of
+    ``DYNAMICS``. Unset fields stay unset, so ``dataclasses.replace(brain, dynamics=...)`` gives the
+    other dynamics with its own defaults.
     """
 
     weights: np.ndarray
-    omega: np.ndarray | float = DEFAULT_OMEGA
-    amplitude: np.ndarray | float = DEFAULT_AMPLITUDE
+    omega: np.ndarray | float | None = None
+    amplitude: np.ndarray | float | None = None
     input_hinge: int = 0
     sensory_gain: float = 0.0
-    lam: float = DEFAULT_LAMBDA
+    steering_strength: float = DEFAULT_STEERING_STRENGTH
     initial_state: np.ndarray | None = None
     max_step: float = DEFAULT_MAX_STEP
+    dynamics: str = "continuous"
 
     def __post_init__(self) -> None:
         weights = np.asarray(self.weights, dtype=float)
@@ -117,7 +157,12 @@ class CpgBrain:
         if not np.isfinite(weights).all():
             raise MorphevoError("CPG weights must be finite (found NaN or infinity)")
         n = weights.shape[0]
-        omega, amplitude = oscillator_parameters(self.omega, self.amplitude, n)
+        default_omega, default_amplitude = _DEFAULTS[check_dynamics(self.dynamics)]
+        omega, amplitude = oscillator_parameters(
+            default_omega if self.omega is None else self.omega,
+            default_amplitude if self.amplitude is None else self.amplitude,
+            n,
+        )
         if (amplitude == 0).any():
             raise MorphevoError("amplitude must be > 0: the hinge target is tanh(x / A)")
         hinge = self.input_hinge
@@ -130,13 +175,16 @@ class CpgBrain:
             raise MorphevoError(f"max_step must be > 0, not {max_step!r}")
         fields = {
             "weights": _read_only(weights),
-            "omega": omega,
-            "amplitude": amplitude,
             "input_hinge": int(hinge),
             "sensory_gain": _finite_float("sensory_gain", self.sensory_gain),
-            "lam": _finite_float("lam", self.lam),
+            "steering_strength": _finite_float("steering_strength", self.steering_strength),
             "max_step": max_step,
+            "_omega": omega,
+            "_amplitude": amplitude,
         }
+        for name in ("omega", "amplitude"):
+            if getattr(self, name) is not None:
+                fields[name] = fields[f"_{name}"]
         if self.initial_state is not None:
             state = np.asarray(self.initial_state, dtype=float)
             if state.shape != (2, n) or not np.isfinite(state).all():
@@ -150,12 +198,34 @@ class CpgBrain:
         """How many hinges (oscillators) the brain drives."""
         return self.weights.shape[0]
 
+    @property
+    def oscillator_omega(self) -> np.ndarray:
+        """The (n,) intrinsic frequencies used: ``omega`` or the dynamics' default (read-only)."""
+        return self._omega
+
+    @property
+    def oscillator_amplitude(self) -> np.ndarray:
+        """The (n,) amplitudes used: ``amplitude`` or the dynamics' default (read-only)."""
+        return self._amplitude
+
+    @property
+    def input_lambda(self) -> float:
+        """lambda of Eq. 2 at the input hinge: ``steering_strength`` * omega * A there (0 without hinges)."""
+        if self.num_hinges == 0:
+            return 0.0
+        hinge = self.input_hinge
+        return self.steering_strength * float(self._omega[hinge]) * float(self._amplitude[hinge])
+
     def start_state(self) -> tuple[np.ndarray, np.ndarray]:
-        """Fresh copies of the initial (x, y), each (n,)."""
-        if self.initial_state is None:
-            x = self.amplitude / math.sqrt(2)
-            return x.copy(), x.copy()
-        return self.initial_state[0].copy(), self.initial_state[1].copy()
+        """Fresh copies of the initial (x, y), each (n,): ``initial_state``, else x = y = A / sqrt(2)
+        (``continuous``: on the limit cycle) or x = y = sqrt(2)/2 (``paper-code``: the authors' start)."""
+        if self.initial_state is not None:
+            return self.initial_state[0].copy(), self.initial_state[1].copy()
+        if self.dynamics == "paper-code":
+            x = np.full(self.num_hinges, PAPER_CODE_START)
+        else:
+            x = self._amplitude / math.sqrt(2)
+        return x.copy(), x.copy()
 
     def controller(self) -> CpgController:
         """A new controller in the initial state."""
@@ -174,8 +244,12 @@ class CpgController:
 
     def __init__(self, brain: CpgBrain) -> None:
         self._brain = brain
-        self._x, self._y = brain.start_state()
-        self._input = np.arange(brain.num_hinges) == brain.input_hinge
+        self._n = brain.num_hinges
+        self._z = np.concatenate(brain.start_state())
+        self._input = np.arange(self._n) == brain.input_hinge
+        self._lambda = brain.input_lambda
+        self._paper_code = brain.dynamics == "paper-code"
+        self._propagators: dict[float, np.ndarray] = {}
         self._s = math.nan
 
     @property
@@ -186,10 +260,11 @@ class CpgController:
     @property
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         """Copies of the current (x, y), each (n,)."""
-        return self._x.copy(), self._y.copy()
+        return self._z[: self._n].copy(), self._z[self._n :].copy()
 
     def control(self, sensors: Sensors, dt: float) -> np.ndarray:
-        """Compute s from the IMU, advance Eq. 2 by ``dt`` s with s held, return the targets (n,) rad.
+        """Compute s from the IMU, advance the oscillators one tick of ``dt`` s with s held, return the
+        targets (n,) rad.
 
         Raises EvaluationError when the IMU reading or the state stops being finite, or the state
         grows beyond ``BLOW_UP``.
@@ -202,24 +277,51 @@ class CpgController:
         if not math.isfinite(s):
             raise EvaluationError(f"sensory signal not finite at t = {sensors.t:.3f} s (IMU {fx}, {fy})")
         self._s = s
-        substeps = max(1, math.ceil(dt / brain.max_step - 1e-9))
-        s_lambda = self._input * (s * brain.lam)
-        params = (brain.omega, brain.amplitude, brain.weights, s_lambda)
+        s_lambda = self._input * (s * self._lambda)
         with np.errstate(over="ignore", invalid="ignore"):
-            x, y = integrate(self._x, self._y, dt, substeps, *params)
-        peak = max(np.abs(x).max(initial=0.0), np.abs(y).max(initial=0.0))
+            z = (
+                self._paper_code_tick(s_lambda, dt)
+                if self._paper_code
+                else self._continuous_tick(s_lambda, dt)
+            )
+        peak = np.abs(z).max(initial=0.0)
         if not peak <= BLOW_UP:
             raise EvaluationError(
                 f"CPG state blew up at t = {sensors.t:.3f} s (largest |x|, |y| {peak:.3g} > {BLOW_UP:g})"
             )
-        self._x, self._y = x, y
-        return np.tanh(x / brain.amplitude) * HINGE_RANGE
+        self._z = z
+        x = z[: self._n]
+        if self._paper_code:
+            return np.tanh(x) * HINGE_RANGE
+        return np.tanh(x / brain.oscillator_amplitude) * HINGE_RANGE
+
+    def _continuous_tick(self, s_lambda: np.ndarray, dt: float) -> np.ndarray:
+        """Eq. 2 integrated over ``dt`` in equal RK4 substeps of at most ``max_step``."""
+        brain, n = self._brain, self._n
+        substeps = max(1, math.ceil(dt / brain.max_step - 1e-9))
+        params = (brain.oscillator_omega, brain.oscillator_amplitude, brain.weights, s_lambda)
+        x, y = integrate(self._z[:n], self._z[n:], dt, substeps, *params)
+        return np.concatenate((x, y))
+
+    def _paper_code_tick(self, s_lambda: np.ndarray, dt: float) -> np.ndarray:
+        """The authors' map: the unit-step oscillator update, then one RK4 step of the coupling."""
+        brain = self._brain
+        propagator = self._propagators.get(dt)
+        if propagator is None:
+            propagator = self._propagators[dt] = rk4_propagator(coupling_matrix(brain.weights), dt)
+        z = hopf_unit_step(self._z, brain.oscillator_omega, brain.oscillator_amplitude, s_lambda)
+        return propagator @ z
 
 
 def random_cpg_brain(
-    body: Body, rng: np.random.Generator, *, sensory_gain: float = 0.0, input_hinge: int = 0
+    body: Body,
+    rng: np.random.Generator,
+    *,
+    sensory_gain: float = 0.0,
+    input_hinge: int = 0,
+    dynamics: str = "continuous",
 ) -> CpgBrain:
     """A brain for ``body`` with weights uniform in [-1, 1] on the 2-hop neighbourhood, zero elsewhere."""
     mask = hinge_neighbourhood(body)
     weights = np.where(mask, rng.uniform(-1.0, 1.0, size=mask.shape), 0.0)
-    return CpgBrain(weights, input_hinge=input_hinge, sensory_gain=sensory_gain)
+    return CpgBrain(weights, input_hinge=input_hinge, sensory_gain=sensory_gain, dynamics=dynamics)

@@ -8,6 +8,9 @@ The loss of stability is a Hopf bifurcation at r*^2 = A^2 / 2, which gives the c
 |s*| = (A / 2) sqrt(A^4 / 4 + omega^2) / |lambda|; ``stopping_threshold`` finds it by bisection on the
 stability test, and ``limit_cycle_amplitude`` measures by simulation how the oscillation shrinks to
 zero there.
+
+``run_oscillator`` also runs the authors' map (``dynamics="paper-code"``, docs/cpg.md): one unit-step
+update per tick of ``dt`` seconds, time counted in ticks; a lone oscillator has no coupling to advance.
 """
 
 from __future__ import annotations
@@ -19,7 +22,8 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from morphevo.brain.hopf import hopf_jacobian, integrate, oscillator_parameters
+from morphevo.brain.cpg import PAPER_CODE_AMPLITUDE, PAPER_CODE_OMEGA, PAPER_CODE_START, check_dynamics
+from morphevo.brain.hopf import hopf_jacobian, hopf_unit_step, integrate, oscillator_parameters
 from morphevo.errors import MorphevoError
 
 #: The paper's Fig. 1 oscillator: omega, A, x = y at the start.
@@ -28,6 +32,17 @@ PAPER_AMPLITUDE = 0.31415 / 2
 PAPER_START = 0.1
 #: The |s| the paper reports as the first that stops the oscillation (Fig. 3, lambda = 0.1).
 PAPER_STOPPING_S = 7.4
+#: ``run_oscillator``'s omega, A, x0 = y0 and dt per dynamics: the paper's Fig. 1 oscillator integrated
+#: in seconds, and the authors' oscillator and start, one unit step per 0.05 s control tick.
+DEMO_DEFAULTS = {
+    "continuous": {"omega": PAPER_OMEGA, "amplitude": PAPER_AMPLITUDE, "start": PAPER_START, "dt": 0.01},
+    "paper-code": {
+        "omega": PAPER_CODE_OMEGA,
+        "amplitude": PAPER_CODE_AMPLITUDE,
+        "start": PAPER_CODE_START,
+        "dt": 0.05,
+    },
+}
 
 
 @dataclass(frozen=True)
@@ -57,13 +72,16 @@ def run_oscillator(
     t_off: float = 14.0,
     duration: float = 30.0,
     dt: float = 0.01,
+    dynamics: str = "continuous",
 ) -> Oscillation:
-    """Integrate one oscillator of Eq. 2 (RK4, step ``dt``) with input s on during [t_on, t_off).
+    """One oscillator of Eq. 2 with input s on during [t_on, t_off): integrated with RK4 in steps of
+    ``dt`` s (``continuous``), or the authors' unit-step update once per tick of ``dt`` s (``paper-code``).
 
     The input is held over each step and switched at the step whose start time enters the window;
     ``duration`` is rounded to a whole number of steps.
     """
     _finite(x0=x0, y0=y0, s=s, lam=lam, t_on=t_on, t_off=t_off, duration=duration, dt=dt)
+    paper_code = check_dynamics(dynamics) == "paper-code"
     omega_arr, amplitude_arr = oscillator_parameters(omega, amplitude, 1)
     if dt <= 0 or duration <= 0:
         raise MorphevoError(f"dt and duration must be > 0 (dt = {dt}, duration = {duration})")
@@ -76,7 +94,10 @@ def run_oscillator(
     xs[0], ys[0] = x0, y0
     for k in range(steps):
         s_lambda = s * lam if t_on <= t[k] < t_off else 0.0
-        x, y = integrate(x, y, dt, 1, omega_arr, amplitude_arr, None, s_lambda)
+        if paper_code:
+            x, y = np.split(hopf_unit_step(np.concatenate((x, y)), omega_arr, amplitude_arr, s_lambda), 2)
+        else:
+            x, y = integrate(x, y, dt, 1, omega_arr, amplitude_arr, None, s_lambda)
         xs[k + 1], ys[k + 1] = x[0], y[0]
     return Oscillation(t, xs, ys)
 

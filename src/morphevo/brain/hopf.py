@@ -1,4 +1,5 @@
-"""Coupled Hopf oscillators with sensory input (paper Eq. 1, 2) and the fixed-step RK4 that integrates them.
+"""Coupled Hopf oscillators with sensory input (paper Eq. 1, 2): the fixed-step RK4 that integrates them
+(``continuous`` dynamics) and the authors' per-tick map (``paper-code`` dynamics, docs/cpg.md).
 
 For n oscillators with state (x_i, y_i), intrinsic frequency omega_i and amplitude A_i (Eq. 2; Eq. 1 is
 the case s = 0)::
@@ -11,6 +12,10 @@ neighbourhood are zero. The diagonal w_ii (the CPPN queried with one coordinate 
 as ``w_ii x_i``, a linear self-excitation of x_i. ``s_lambda`` is s * lambda per oscillator (zero for
 those without input). All arrays have shape (n,) (scalars broadcast), ``weights`` (n, n), or ``None``
 for n independent, uncoupled oscillators.
+
+The authors' map works on the state z = (x_1..x_n, y_1..y_n) as one (2n,) vector: a unit-step Euler
+update of the uncoupled Eq. 2 (``hopf_unit_step``), then one RK4 step of the linear coupling
+dz/dt = L z (``coupling_matrix``), which for a linear system is the fixed matrix ``rk4_propagator``.
 """
 
 from __future__ import annotations
@@ -102,3 +107,44 @@ def integrate(
         x = x + sixth * (k1x + 2.0 * k2x + 2.0 * k3x + k4x)
         y = y + sixth * (k1y + 2.0 * k2y + 2.0 * k3y + k4y)
     return x, y
+
+
+def hopf_unit_step(z: np.ndarray, omega: np.ndarray, amplitude: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The authors' oscillator update: z + f(z), f the uncoupled Eq. 2 (step 1, no dt), as a new (2n,).
+
+    ``z`` = (x, y) stacked, (2n,); ``omega``, ``amplitude``, ``b`` = s lambda (the input), each (n,).
+    """
+    n = len(omega)
+    x, y = z[:n], z[n:]
+    radial = amplitude * amplitude - x * x - y * y
+    return np.concatenate((x + (-omega * y + x * radial + b), y + (omega * x + y * radial - b)))
+
+
+def coupling_matrix(weights: np.ndarray) -> np.ndarray:
+    """The authors' linear coupling L, (2n, 2n) on z = (x, y), from the CPPN's weights (n, n).
+
+    The diagonal w_ii is oscillator i's internal weight between x_i and y_i: dx_i += w_ii y_i,
+    dy_i -= w_ii x_i. A pair a < b has one external weight w = ``weights[a, b]`` (the CPPN queried with
+    hinge a's cell first), entering antisymmetrically: dx_a += w x_b, dx_b -= w x_a. ``weights[b, a]``
+    is not used.
+    """
+    n = len(weights)
+    upper = np.triu(weights, 1)
+    matrix = np.zeros((2 * n, 2 * n))
+    matrix[:n, :n] = upper - upper.T
+    index = np.arange(n)
+    internal = np.diagonal(weights)
+    matrix[index, n + index] = internal
+    matrix[n + index, index] = -internal
+    return matrix
+
+
+def rk4_propagator(matrix: np.ndarray, h: float) -> np.ndarray:
+    """One classical RK4 step of dz/dt = L z over ``h`` as a matrix P (z -> P z):
+    P = I + hL + (hL)^2/2 + (hL)^3/6 + (hL)^4/24, the stages k1..k4 of RK4 multiplied out."""
+    step = h * matrix
+    identity = np.eye(len(matrix))
+    inner = identity + step / 4
+    for order in (3, 2, 1):
+        inner = identity + step @ inner / order
+    return inner

@@ -9,6 +9,7 @@ import sys
 import numpy as np
 
 from morphevo.body.body import Body
+from morphevo.brain.cpg import DYNAMICS, random_cpg_brain
 from morphevo.cli._common import finite_float, positive_float, seed
 from morphevo.cli._phenotype import load_phenotype
 from morphevo.errors import EvaluationError
@@ -50,23 +51,27 @@ def add_phenotype_arguments(parser: argparse.ArgumentParser, duration: float) ->
     parser.add_argument(
         "--input-joint", type=int, default=0, help="hinge (depth-first index) that gets the sensory input"
     )
+    parser.add_argument(
+        "--dynamics", choices=DYNAMICS, default="continuous", help="the CPG's dynamics (docs/cpg.md)"
+    )
 
 
 def phenotype_from_args(args: argparse.Namespace) -> tuple[Body, Brain]:
     """The body named by ``args.body`` and its brain: the genome's own or a random ``--controller``.
 
-    A genome's CPG takes ``--gain`` and ``--input-joint`` too (the steering study's re-simulation).
+    A genome's CPG takes ``--gain``, ``--input-joint`` and ``--dynamics`` too (the steering study's
+    re-simulation).
     """
     body, brain = load_phenotype(args.body)
     if brain is not None:
         if args.controller != "sine":
             print("note: a genome brings its own brain; --controller is ignored", file=sys.stderr)
-        return body, dataclasses.replace(brain, sensory_gain=args.gain, input_hinge=args.input_joint)
+        changes = {"sensory_gain": args.gain, "input_hinge": args.input_joint, "dynamics": args.dynamics}
+        return body, dataclasses.replace(brain, **changes)
     rng = np.random.default_rng(args.seed)
     if args.controller == "cpg":
-        from morphevo.brain.cpg import random_cpg_brain
-
-        return body, random_cpg_brain(body, rng, sensory_gain=args.gain, input_hinge=args.input_joint)
+        settings = {"sensory_gain": args.gain, "input_hinge": args.input_joint, "dynamics": args.dynamics}
+        return body, random_cpg_brain(body, rng, **settings)
     return body, random_sine_brain(body, rng)
 
 

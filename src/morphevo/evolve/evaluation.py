@@ -59,12 +59,15 @@ class EvaluationResult:
         return cls(0.0, failure=reason[:MAX_REASON], measures=measures)
 
 
-#: ``evaluate(genome, physics, duration)``: what workers run for each individual.
-EvaluateFunction = Callable[[GenomeData, str, float], EvaluationResult]
+#: ``evaluate(genome, physics, duration, dynamics)``: what workers run for each individual.
+EvaluateFunction = Callable[[GenomeData, str, float, str], EvaluationResult]
 
 
-def evaluate_genome(genome: GenomeData, physics: str, duration: float) -> EvaluationResult:
-    """Develop a genome (``morphevo.genome.serialize`` form), measure its body and simulate it with s = 0.
+def evaluate_genome(
+    genome: GenomeData, physics: str, duration: float, dynamics: str = "continuous"
+) -> EvaluationResult:
+    """Develop a genome (``morphevo.genome.serialize`` form) with a CPG of ``dynamics``, measure its body
+    and simulate it with s = 0.
 
     A failing simulation gives fitness 0 with the reason (the measures are kept).
     """
@@ -73,7 +76,7 @@ def evaluate_genome(genome: GenomeData, physics: str, duration: float) -> Evalua
     from morphevo.genome.serialize import genome_from_dict
     from morphevo.sim.simulate import Simulator
 
-    body, brain = develop(genome_from_dict(genome))
+    body, brain = develop(genome_from_dict(genome), dynamics)
     measures = compute_measures(body)
     try:
         summary = Simulator(body, physics=physics).run(brain, duration=duration).summary()
@@ -91,15 +94,17 @@ def evaluate_genome(genome: GenomeData, physics: str, duration: float) -> Evalua
 
 @dataclass(frozen=True)
 class Evaluation:
-    """One task for a worker: ``evaluate(genome, physics, duration)``, any exception turned into a failure."""
+    """One task for a worker: ``evaluate(genome, physics, duration, dynamics)``, any exception turned into a
+    failure."""
 
     evaluate: EvaluateFunction
     physics: str
     duration: float
+    dynamics: str = "continuous"
 
     def __call__(self, genome: GenomeData) -> EvaluationResult:
         try:
-            result = self.evaluate(genome, self.physics, self.duration)
+            result = self.evaluate(genome, self.physics, self.duration, self.dynamics)
         except Exception as exc:
             return EvaluationResult.failed(exc)
         if not isinstance(result, EvaluationResult):

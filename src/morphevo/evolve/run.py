@@ -78,7 +78,7 @@ def run_experiment(
         with store.session() as session, session.begin():
             experiment = open_experiment(session, settings, seed, resume, store.url)
             populations = load_populations(session, experiment.id)
-        evaluation = Evaluation(evaluate, settings.physics, settings.duration)
+        evaluation = Evaluation(evaluate, settings.physics, settings.duration, settings.dynamics)
         evaluator: Evaluator = (
             ExecutorEvaluator(evaluation, executor) if executor else ProcessEvaluator(evaluation, workers)
         )

@@ -16,6 +16,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from morphevo.brain.cpg import check_dynamics
 from morphevo.errors import MorphevoError
 from morphevo.physics import SAMPLE_RATE, physics_settings
 from morphevo.tomlfile import read_toml
@@ -41,6 +42,8 @@ class EvolutionSettings:
     fittest individual among the survivors whatever the tournaments say (the paper's presets turn it off:
     the paper's algorithm has none). ``physics`` names a ``morphevo.physics`` preset, ``duration``
     is the simulated time of one evaluation in seconds (a multiple of the 0.2 s sample period).
+    ``dynamics`` is the CPG's (one of ``morphevo.brain.cpg.DYNAMICS``, docs/cpg.md); the paper's presets
+    run the authors' ``paper-code``.
     """
 
     name: str
@@ -54,6 +57,7 @@ class EvolutionSettings:
     elitism: bool = True
     physics: str = "paper"
     duration: float = 30.0
+    dynamics: str = "continuous"
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not _NAME.match(self.name):
@@ -82,6 +86,7 @@ class EvolutionSettings:
             raise MorphevoError(f"duration must be a positive multiple of {period:g} s, not {duration}")
         object.__setattr__(self, "duration", duration)
         physics_settings(self.physics)
+        check_dynamics(self.dynamics)
 
     def evaluations_until(self, generation: int) -> int:
         """Individuals one repetition has evaluated once ``generation`` is committed (0: the first)."""

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from morphevo.body.body import Body
-from morphevo.brain.cpg import CpgBrain, hinge_neighbourhood
+from morphevo.brain.cpg import CpgBrain, check_dynamics, hinge_neighbourhood
 from morphevo.genome.cppn import Cppn, mutate_brain, query_weights, random_brain_genotype
 from morphevo.genome.grn import BodyGenotype, crossover_body, develop_body, mutate_body, random_body_genotype
 
@@ -52,7 +52,9 @@ def cpg_weights(brain: Cppn, body: Body) -> np.ndarray:
     return weights
 
 
-def develop(genome: Genome) -> tuple[Body, CpgBrain]:
-    """The phenotype: the body the GRN grows and a CPG brain whose weights the CPPN gives."""
+def develop(genome: Genome, dynamics: str = "continuous") -> tuple[Body, CpgBrain]:
+    """The phenotype: the body the GRN grows and a CPG brain whose weights the CPPN gives, running
+    ``dynamics`` (one of ``morphevo.brain.cpg.DYNAMICS``; docs/cpg.md)."""
+    dynamics = check_dynamics(dynamics)
     body = develop_body(genome.body)
-    return body, CpgBrain(cpg_weights(genome.brain, body))
+    return body, CpgBrain(cpg_weights(genome.brain, body), dynamics=dynamics)

@@ -21,6 +21,7 @@ class Sensors:
     (at rest on the ground it reads about (0, 0, +9.81)). ``gyro``: (3,) angular velocity in the core
     frame, rad/s. ``orientation``: (4,) unit quaternion (w, x, y, z) of the core in the world.
     ``hinge_positions``: (n_hinges,) joint angles in rad, in the body's depth-first hinge order.
+    ``position``: (3,) the core's position in the world at the tick, m.
     """
 
     t: float
@@ -28,6 +29,7 @@ class Sensors:
     gyro: np.ndarray
     orientation: np.ndarray
     hinge_positions: np.ndarray
+    position: np.ndarray
 
 
 @runtime_checkable

@@ -106,6 +106,7 @@ class Simulator:
                 gyro=reading[gyro],
                 orientation=reading[orientation],
                 hinge_positions=data.qpos[self._hinge_qpos],
+                position=data.qpos[:3].copy(),
             )
             try:
                 targets = np.asarray(controller.control(sensors, dt), dtype=float)
