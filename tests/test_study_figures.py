@@ -105,4 +105,4 @@ def test_steering_figures_command(tmp_path, capsys):
     assert not (tmp_path / "figs" / "sensory-input.png").exists()  # the published data carry no s
     picture(tmp_path / "figs" / "robot-correlations.png")
     assert main(["steering-figures", str(tmp_path / "missing"), "--out", str(tmp_path / "x")]) == 2
-    assert "not a folder" in capsys.readouterr().err
+    assert "missing: does not exist" in capsys.readouterr().err

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 import shutil
 from pathlib import Path
 
@@ -133,6 +134,58 @@ def test_file_names_follow_the_published_layout():
     assert run_file_name("7", 0.05) == "7_0.05_input_xy_theta_morphMeasures.csv"
 
 
+def test_replicates_have_their_own_file_names():
+    assert run_file_name("20339", 0.0, 0) == "20339_0_input_xy_theta_morphMeasures.csv"
+    assert run_file_name("20339", -0.05, 1) == "20339_-0.05_rep1_input_xy_theta_morphMeasures.csv"
+    assert run_file_name("7", 0.05, replicate=12) == "7_0.05_rep12_input_xy_theta_morphMeasures.csv"
+    for bad in (-1, True, 1.0):
+        with pytest.raises(MorphevoError, match="replicate must be a whole number >= 0"):
+            run_file_name("7", 0.05, bad)
+
+
+def test_published_folders_have_one_replicate():
+    data = read_steering_folder(PAPER_DATA / "pop50")
+    assert data.replicates == 1
+    for robot in data.robots.values():
+        assert all(robot.replicates[gain] == (run,) for gain, run in robot.runs.items())
+
+
+def write_replicated(folder: Path, count: int) -> Path:
+    """Robots 1 and 2 at the paper's gains, ``count`` replicates each (replicate k a little faster)."""
+    for robot_id in ("1", "2"):
+        for gain in GAINS:
+            for replicate in range(count):
+                t, x, y, heading = arc(gain, speed=0.1 + 0.01 * replicate)
+                arrays = {"t": t, "x": x, "y": y, "heading": heading}
+                write_run(folder, robot_id, gain, replicate=replicate, measures=measures_of(1), **arrays)
+    return folder
+
+
+def test_replicated_folder_reads_every_replicate(tmp_path):
+    data = read_steering_folder(write_replicated(tmp_path, 3))
+    assert data.replicates == 3 and data.gains == GAINS
+    assert (tmp_path / "2_0.05_rep2_input_xy_theta_morphMeasures.csv").is_file()
+    runs = data.robots["2"].replicates[0.05]
+    assert [run.replicate for run in runs] == [0, 1, 2] and runs[0] is data.robots["2"].runs[0.05]
+    assert np.array_equal(runs[2].x, arc(0.05, speed=0.12)[1])
+
+
+def test_replicate_names_and_gaps_are_refused(tmp_path, capsys):
+    folder = write_replicated(tmp_path, 3)
+    (folder / "1_0_rep1_input_xy_theta_morphMeasures.csv").unlink()
+    err = error_of(folder, capsys)
+    assert "robot 1 lacks replicate(s)" in err and "1_0_rep1_input_xy_theta_morphMeasures.csv" in err
+    (folder / "1_0_rep1_input_xy_theta_morphMeasures.csv").write_text("x\n")
+    (folder / "1_0_rep1_input_xy_theta_morphMeasures.csv").rename(
+        folder / "1_0_rep01_input_xy_theta_morphMeasures.csv"
+    )
+    assert "without leading zeros" in error_of(folder, capsys)
+    (folder / "1_0_rep01_input_xy_theta_morphMeasures.csv").rename(
+        folder / "1_0_rep0_input_xy_theta_morphMeasures.csv"
+    )
+    assert "replicate 0 has no _rep part" in error_of(folder, capsys)
+
+
 @pytest.mark.parametrize(
     ("change", "arguments"),
     [
@@ -141,6 +194,7 @@ def test_file_names_follow_the_published_layout():
         ("length", {"x": np.zeros(3)}),
         ("finite", {"y": np.full(151, np.nan)}),
         ("order", {"t": np.zeros(151)}),
+        ("replicate", {"replicate": -1}),
     ],
 )
 def test_writer_rejects_bad_arrays(tmp_path, change, arguments):
@@ -210,7 +264,10 @@ def test_malformed_csv_names_the_file(tmp_path, capsys, corrupt, message):
 
 
 def test_bad_names_and_folders(tmp_path, capsys):
-    assert "not a folder" in error_of(tmp_path / "nowhere", capsys)
+    assert "nowhere: does not exist" in error_of(tmp_path / "nowhere", capsys)
+    (tmp_path / "a-file").write_text("x\n")
+    assert "a-file: not a folder" in error_of(tmp_path / "a-file", capsys)
+    (tmp_path / "a-file").unlink()
     assert "no *_input_xy_theta_morphMeasures.csv files" in error_of(tmp_path, capsys)
     (tmp_path / "1_zero_input_xy_theta_morphMeasures.csv").write_text("x\n")
     assert "is not a finite number" in error_of(tmp_path, capsys)
@@ -224,7 +281,8 @@ def test_two_files_for_one_gain(tmp_path, capsys):
     shutil.copy(
         folder / "1_0_input_xy_theta_morphMeasures.csv", folder / "1_0.0_input_xy_theta_morphMeasures.csv"
     )
-    assert "a second file for robot 1 and gain 0" in error_of(folder, capsys)
+    err = error_of(folder, capsys)
+    assert "a second file for robot 1, gain 0 and replicate 0" in err and "1_0_input" in err
 
 
 def test_heading_present_in_some_files_only(tmp_path, capsys):
@@ -239,12 +297,13 @@ _gain = st.floats(min_value=-10, max_value=10, allow_nan=False).filter(lambda g:
 
 
 @st.composite
-def steering_folders(draw):
-    """Random small folders: robots -> gains -> arrays, plus whether s is recorded."""
+def steering_folders(draw, min_replicates: int = 1, max_replicates: int = 3):
+    """Random small folders: robots -> gains -> one array set per replicate, plus whether s is recorded."""
     negative = draw(st.lists(_gain.map(lambda g: -abs(g)), min_size=1, max_size=2, unique=True))
     positive = draw(st.lists(_gain.map(abs), min_size=1, max_size=2, unique=True))
     gains = sorted({*negative, 0.0, *positive})
     n = draw(st.integers(1, 6))
+    count = draw(st.integers(min_replicates, max_replicates))
     robot_ids = draw(
         st.lists(st.from_regex(r"[A-Za-z0-9-]{1,6}", fullmatch=True), min_size=1, max_size=3, unique=True)
     )
@@ -254,20 +313,23 @@ def steering_folders(draw):
         measures = dict(zip(PAPER_MEASURES, draw(st.lists(_finite, min_size=9, max_size=9)), strict=True))
         runs = {}
         for gain in gains:
-            steps = draw(st.lists(st.floats(0.01, 10), min_size=n - 1, max_size=n - 1))
-            arrays = {
-                name: np.array(draw(st.lists(_finite, min_size=n, max_size=n)))
-                for name in ("x", "y", "heading", *(["s"] if with_s else []))
-            }
-            runs[gain] = {"t": np.concatenate([[0.0], np.cumsum(steps)]), **arrays}
+            runs[gain] = []
+            for _ in range(count):
+                steps = draw(st.lists(st.floats(0.01, 10), min_size=n - 1, max_size=n - 1))
+                arrays = {
+                    name: np.array(draw(st.lists(_finite, min_size=n, max_size=n)))
+                    for name in ("x", "y", "heading", *(["s"] if with_s else []))
+                }
+                runs[gain].append({"t": np.concatenate([[0.0], np.cumsum(steps)]), **arrays})
         robots[robot_id] = (measures, runs)
     return robots
 
 
 def _write(folder: Path, robots) -> None:
     for robot_id, (measures, runs) in robots.items():
-        for gain, arrays in runs.items():
-            write_run(folder, robot_id, gain, measures=measures, **arrays)
+        for gain, replicates in runs.items():
+            for replicate, arrays in enumerate(replicates):
+                write_run(folder, robot_id, gain, replicate=replicate, measures=measures, **arrays)
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
@@ -277,14 +339,31 @@ def test_written_folders_round_trip(tmp_path_factory, robots):
     _write(folder, robots)
     data = read_steering_folder(folder)
     assert set(data.robots) == set(robots)
+    count = len(next(iter(robots.values()))[1][0.0])
+    assert data.replicates == count
     for robot_id, (measures, runs) in robots.items():
         loaded = data.robots[robot_id]
         assert loaded.measures == measures and tuple(loaded.runs) == data.gains == tuple(sorted(runs))
-        for gain, arrays in runs.items():
-            run = loaded.runs[gain]
-            for name, values in arrays.items():
-                assert np.array_equal(getattr(run, name), values), name
-            assert np.array_equal(run.theta, np.degrees(np.arctan2(arrays["y"], arrays["x"])))
+        assert tuple(loaded.replicates) == data.gains
+        for gain, replicates in runs.items():
+            assert len(loaded.replicates[gain]) == count and loaded.replicates[gain][0] is loaded.runs[gain]
+            for replicate, (run, arrays) in enumerate(zip(loaded.replicates[gain], replicates, strict=True)):
+                assert run.replicate == replicate and run.gain == gain
+                for name, values in arrays.items():
+                    assert np.array_equal(getattr(run, name), values), name
+                assert np.array_equal(run.theta, np.degrees(np.arctan2(arrays["y"], arrays["x"])))
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(robots=steering_folders(min_replicates=2), which=st.integers(0, 1000))
+def test_any_missing_file_of_a_replicated_folder_is_named(tmp_path_factory, robots, which):
+    folder = tmp_path_factory.mktemp("missing")
+    _write(folder, robots)
+    files = sorted(folder.iterdir())
+    path = files[which % len(files)]
+    path.unlink()
+    with pytest.raises(MorphevoError, match=re.escape(str(path))):
+        read_steering_folder(folder)
 
 
 _corruptions = st.sampled_from(["truncate", "byte", "drop line", "insert"])

@@ -1,15 +1,18 @@
 """Trajectory folders of the steering tests (paper section III, Figs. 10-13, Table I).
 
-One CSV per robot and sensory gain, named ``<robot id>_<gain>_input_xy_theta_morphMeasures.csv``, the
-layout of the data published with the paper (``data/paper`` in the repository). One row per 5-Hz sample;
+One CSV per robot, sensory gain and replicate: replicate 0 (the unperturbed run, the paper's protocol) is
+named ``<robot id>_<gain>_input_xy_theta_morphMeasures.csv``, the layout of the data published with the
+paper (``data/paper`` in the repository); replicate k >= 1 is
+``<robot id>_<gain>_rep<k>_input_xy_theta_morphMeasures.csv``. One row per 5-Hz sample;
 columns ``x``, ``y`` (core position, m), ``theta`` (degrees(atan2(y, x)) of that position, *not* the
 heading) and the nine morphological measures (constant per file). Our own exports add ``t`` (s),
 ``heading`` (true yaw, rad) and, where known, ``s`` (the sensory input of Eq. 3). The published files also
 carry per-run constants (energy, efficiency, fitness); they are kept in ``Trajectory.run_values``.
 
-``read_steering_folder`` validates a whole folder (same gains for every robot, the same measures in all of
-a robot's files, the same number of samples everywhere, numbers that parse and are finite) and raises
-``MorphevoError`` naming the file; ``write_run`` writes one file of the same layout from plain arrays.
+``read_steering_folder`` validates a whole folder (the same gains and replicates 0..K-1 for every robot,
+the same measures in all of a robot's files, the same number of samples everywhere, numbers that parse
+and are finite) and raises ``MorphevoError`` naming the file; ``write_run`` writes one file of the same
+layout from plain arrays.
 """
 
 from __future__ import annotations
@@ -35,7 +38,10 @@ SAMPLE_RATE_HZ = 5.0
 
 FILE_SUFFIX = "_input_xy_theta_morphMeasures.csv"
 _ROBOT_ID = re.compile(r"[A-Za-z0-9-]+")
-_FILE_NAME = re.compile(r"(?P<robot>[^_]*)_(?P<gain>[^_]*)" + re.escape(FILE_SUFFIX))
+_FILE_NAME = re.compile(
+    r"(?P<robot>[^_]*)_(?P<gain>[^_]*)(?:_rep(?P<replicate>[0-9]+))?" + re.escape(FILE_SUFFIX)
+)
+_NAME_FORMS = f"<robot id>_<gain>{FILE_SUFFIX} or <robot id>_<gain>_rep<k>{FILE_SUFFIX}"
 _REQUIRED = ("x", "y", "theta")
 _OPTIONAL_SERIES = ("t", "heading", "s")
 
@@ -55,24 +61,33 @@ class Trajectory:
     s: np.ndarray | None = None
     """Sensory input of Eq. 3 at each sample; None where not recorded."""
     run_values: Mapping[str, float] = field(default_factory=dict)
+    replicate: int = 0
+    """Replicate index: 0 the unperturbed run, k >= 1 a perturbed repetition (docs/steering-analysis.md)."""
 
 
 @dataclass(frozen=True, eq=False)
 class RobotRuns:
-    """All steering runs of one robot, keyed by gain (ascending), and its morphological measures."""
+    """All steering runs of one robot, keyed by gain (ascending), and its morphological measures.
+
+    ``runs[gain]`` is replicate 0 (what Table I, the figures and the single-run verdict use);
+    ``replicates[gain]`` holds every replicate of that gain, indexed by replicate (``[0]`` is ``runs[gain]``).
+    """
 
     robot_id: str
     measures: Mapping[str, float]
     runs: Mapping[float, Trajectory]
+    replicates: Mapping[float, tuple[Trajectory, ...]]
 
 
 @dataclass(frozen=True, eq=False)
 class SteeringData:
-    """A validated trajectory folder: every robot has a run for every gain in ``gains``."""
+    """A validated trajectory folder: every robot has replicates 0..K-1 for every gain in ``gains``."""
 
     robots: Mapping[str, RobotRuns]
     gains: tuple[float, ...]
     folder: Path
+    replicates: int = 1
+    """Replicates per robot and gain, K (1 for the published data)."""
 
     def _first_run(self) -> Trajectory:
         return next(iter(self.robots.values())).runs[0.0]
@@ -88,11 +103,21 @@ class SteeringData:
         return self._first_run().s is not None
 
 
-def run_file_name(robot_id: str, gain: float) -> str:
-    """``<robot id>_<gain>_input_xy_theta_morphMeasures.csv``; whole gains are written as integers ("0")."""
+def _check_replicate(replicate: int) -> int:
+    if isinstance(replicate, bool) or not isinstance(replicate, int | np.integer) or replicate < 0:
+        raise MorphevoError(f"replicate must be a whole number >= 0, not {replicate!r}")
+    return int(replicate)
+
+
+def run_file_name(robot_id: str, gain: float, replicate: int = 0) -> str:
+    """``<robot id>_<gain>_input_xy_theta_morphMeasures.csv`` for replicate 0 (the published name),
+    ``<robot id>_<gain>_rep<k>_input_xy_theta_morphMeasures.csv`` for replicate k >= 1; whole gains are
+    written as integers ("0")."""
     gain = float(gain) + 0.0  # -0.0 -> 0.0
     text = str(int(gain)) if gain.is_integer() else repr(gain)
-    return f"{robot_id}_{text}{FILE_SUFFIX}"
+    replicate = _check_replicate(replicate)
+    tag = f"_rep{replicate}" if replicate else ""
+    return f"{robot_id}_{text}{tag}{FILE_SUFFIX}"
 
 
 def _robot_sort_key(robot_id: str) -> tuple[int, int, str]:
@@ -147,7 +172,7 @@ def _constant(path: Path, table: Mapping[str, np.ndarray], name: str) -> float:
     return float(column[0])
 
 
-def read_run(path: Path, gain: float) -> tuple[Trajectory, dict[str, float]]:
+def read_run(path: Path, gain: float, replicate: int = 0) -> tuple[Trajectory, dict[str, float]]:
     """One file: its trajectory and the robot's measures."""
     table = _parse_table(path)
     measures = {name: _constant(path, table, name) for name in PAPER_MEASURES}
@@ -165,6 +190,7 @@ def read_run(path: Path, gain: float) -> tuple[Trajectory, dict[str, float]]:
         heading=table.get("heading"),
         s=table.get("s"),
         run_values=run_values,
+        replicate=replicate,
     )
     return run, measures
 
@@ -173,82 +199,136 @@ def _series_present(run: Trajectory) -> tuple[bool, bool]:
     return run.heading is not None, run.s is not None
 
 
-def _index_folder(folder: Path) -> dict[str, dict[float, Path]]:
+Files = dict[str, dict[tuple[float, int], Path]]
+"""A folder's files: robot id -> (gain, replicate) -> path."""
+
+
+def _replicate_of(path: Path, text: str | None) -> int:
+    """The replicate index in a file name: none for replicate 0, ``rep<k>`` (k >= 1, no leading 0) else."""
+    if text is None:
+        return 0
+    if text != str(int(text)) or int(text) == 0:
+        raise MorphevoError(
+            f"{path}: replicate {text!r} in the file name: replicate 0 has no _rep part and k >= 1 is "
+            "written without leading zeros (rep1, rep2, ...)"
+        )
+    return int(text)
+
+
+def _index_folder(folder: Path) -> Files:
+    if not folder.exists():
+        raise MorphevoError(f"{folder}: does not exist (expected a folder of steering trajectories)")
     if not folder.is_dir():
         raise MorphevoError(f"{folder}: not a folder of steering trajectories")
-    files: dict[str, dict[float, Path]] = {}
+    files: Files = {}
     for path in sorted(folder.iterdir()):
         if not path.name.endswith(FILE_SUFFIX):
             continue
         match = _FILE_NAME.fullmatch(path.name)
         if not match or not _ROBOT_ID.fullmatch(match["robot"]):
-            raise MorphevoError(f"{path}: name is not <robot id>_<gain>{FILE_SUFFIX}")
+            raise MorphevoError(f"{path}: name is not {_NAME_FORMS}")
         try:
             gain = float(match["gain"]) + 0.0
         except ValueError:
             gain = math.nan
         if not math.isfinite(gain):
             raise MorphevoError(f"{path}: gain {match['gain']!r} in the file name is not a finite number")
+        replicate = _replicate_of(path, match["replicate"])
         runs = files.setdefault(match["robot"], {})
-        if gain in runs:
-            raise MorphevoError(f"{path}: a second file for robot {match['robot']} and gain {gain:g}")
-        runs[gain] = path
+        if (gain, replicate) in runs:
+            raise MorphevoError(
+                f"{path}: a second file for robot {match['robot']}, gain {gain:g} and replicate {replicate} "
+                f"(the other is {runs[gain, replicate].name})"
+            )
+        runs[gain, replicate] = path
     if not files:
         raise MorphevoError(f"{folder}: no *{FILE_SUFFIX} files")
     return files
 
 
-def _check_gains(folder: Path, files: Mapping[str, Mapping[float, Path]]) -> tuple[float, ...]:
-    gains = tuple(sorted(set().union(*(runs.keys() for runs in files.values()))))
+def _missing(folder: Path, robot_id: str, keys: list[tuple[float, int]]) -> str:
+    shown = ", ".join(str(folder / run_file_name(robot_id, gain, rep)) for gain, rep in keys[:5])
+    return shown + (f" and {len(keys) - 5} more" if len(keys) > 5 else "")
+
+
+def _check_design(folder: Path, files: Files) -> tuple[tuple[float, ...], int]:
+    """The folder's gains and replicate count K: every robot needs every gain with replicates 0..K-1."""
+    gains = tuple(sorted({gain for runs in files.values() for gain, _ in runs}))
     for robot_id, runs in files.items():
-        lacking = [gain for gain in gains if gain not in runs]
+        lacking = [(gain, 0) for gain in gains if not any(g == gain for g, _ in runs)]
         if lacking:
-            missing = ", ".join(str(folder / run_file_name(robot_id, gain)) for gain in lacking)
+            missing = _missing(folder, robot_id, lacking)
             raise MorphevoError(f"robot {robot_id} lacks a gain the other robots have: missing {missing}")
     if 0.0 not in gains or gains[0] >= 0 or gains[-1] <= 0:
         raise MorphevoError(
             f"{folder}: the gains {[f'{g:g}' for g in gains]} need a zero gain and at least one negative "
             "and one positive gain (the paper's -0.05, 0, 0.05)"
         )
-    return gains
+    count = 1 + max(rep for runs in files.values() for _, rep in runs)
+    for robot_id, runs in files.items():
+        lacking = [(gain, rep) for gain in gains for rep in range(count) if (gain, rep) not in runs]
+        if lacking:
+            raise MorphevoError(
+                f"robot {robot_id} lacks replicate(s) the folder's other files imply (every robot and gain "
+                f"needs replicates 0..{count - 1}): missing {_missing(folder, robot_id, lacking)}"
+            )
+    return gains, count
+
+
+class _FolderChecks:
+    """What every file of a folder must share with the first one read, and a robot's files with its first."""
+
+    def __init__(self) -> None:
+        self.reference: tuple[Path, Trajectory] | None = None
+        self.measures: tuple[Path, dict[str, float]] | None = None
+
+    def check(self, path: Path, run: Trajectory, measures: dict[str, float]) -> None:
+        if self.reference is None:
+            self.reference = (path, run)
+        elif len(run.x) != len(self.reference[1].x):
+            first, n = self.reference[0], len(self.reference[1].x)
+            raise MorphevoError(f"{path}: {len(run.x)} samples, but {first} has {n}")
+        elif _series_present(run) != _series_present(self.reference[1]):
+            raise MorphevoError(
+                f"{path}: columns 'heading'/'s' present in {self.reference[0]} but not here, or the reverse"
+            )
+        if self.measures is None:
+            self.measures = (path, measures)
+            return
+        differing = [name for name in PAPER_MEASURES if measures[name] != self.measures[1][name]]
+        if differing:
+            raise MorphevoError(
+                f"{path}: measure(s) {differing} differ from those in {self.measures[0]} "
+                "(one robot has one set of measures)"
+            )
 
 
 def read_steering_folder(folder: str | Path) -> SteeringData:
     """Load and validate a trajectory folder; any defect raises ``MorphevoError`` naming the file."""
     folder = Path(folder)
     files = _index_folder(folder)
-    gains = _check_gains(folder, files)
+    gains, count = _check_design(folder, files)
     robots: dict[str, RobotRuns] = {}
-    reference: tuple[Path, Trajectory] | None = None
+    checks = _FolderChecks()
     for robot_id in sorted(files, key=_robot_sort_key):
-        runs: dict[float, Trajectory] = {}
-        robot_measures: tuple[Path, dict[str, float]] | None = None
+        checks.measures = None
+        replicates: dict[float, tuple[Trajectory, ...]] = {}
         for gain in gains:
-            path = files[robot_id][gain]
-            run, measures = read_run(path, gain)
-            if reference is None:
-                reference = (path, run)
-            elif len(run.x) != len(reference[1].x):
-                raise MorphevoError(
-                    f"{path}: {len(run.x)} samples, but {reference[0]} has {len(reference[1].x)}"
-                )
-            elif _series_present(run) != _series_present(reference[1]):
-                raise MorphevoError(
-                    f"{path}: columns 'heading'/'s' present in {reference[0]} but not here, or the reverse"
-                )
-            if robot_measures is None:
-                robot_measures = (path, measures)
-            else:
-                differing = [name for name in PAPER_MEASURES if measures[name] != robot_measures[1][name]]
-                if differing:
-                    raise MorphevoError(
-                        f"{path}: measure(s) {differing} differ from those in {robot_measures[0]} "
-                        "(one robot has one set of measures)"
-                    )
-            runs[gain] = run
-        assert robot_measures is not None
-        robots[robot_id] = RobotRuns(robot_id=robot_id, measures=robot_measures[1], runs=runs)
-    return SteeringData(robots=robots, gains=gains, folder=folder)
+            runs = []
+            for replicate in range(count):
+                path = files[robot_id][gain, replicate]
+                run, measures = read_run(path, gain, replicate)
+                checks.check(path, run, measures)
+                runs.append(run)
+            replicates[gain] = tuple(runs)
+        assert checks.measures is not None
+        robots[robot_id] = RobotRuns(
+            robot_id=robot_id,
+            measures=checks.measures[1],
+            runs={gain: runs[0] for gain, runs in replicates.items()},
+            replicates=replicates,
+        )
+    return SteeringData(robots=robots, gains=gains, folder=folder, replicates=count)
 
 
 def _series(name: str, values: Sequence[float] | np.ndarray, n: int) -> np.ndarray:
@@ -265,6 +345,7 @@ def write_run(
     robot_id: str | int,
     gain: float,
     *,
+    replicate: int = 0,
     t: Sequence[float] | np.ndarray,
     x: Sequence[float] | np.ndarray,
     y: Sequence[float] | np.ndarray,
@@ -272,9 +353,10 @@ def write_run(
     measures: Mapping[str, float],
     s: Sequence[float] | np.ndarray | None = None,
 ) -> Path:
-    """Write one steering run in the published layout and return its path.
+    """Write one steering run in the published layout and return its path (``run_file_name``).
 
-    ``t`` (s), ``x``, ``y`` (m), ``heading`` (rad) and ``s`` are arrays of one length; ``measures`` holds
+    ``replicate`` 0 is the unperturbed run (the published name), k >= 1 a perturbed repetition. ``t``
+    (s), ``x``, ``y`` (m), ``heading`` (rad) and ``s`` are arrays of one length; ``measures`` holds
     exactly the nine ``PAPER_MEASURES``. ``theta`` is computed as degrees(atan2(y, x)), as published.
     """
     robot_id = str(robot_id)
@@ -282,6 +364,7 @@ def write_run(
         raise MorphevoError(f"robot id {robot_id!r}: use letters, digits and '-' only")
     if not math.isfinite(gain):
         raise MorphevoError(f"robot {robot_id}: gain {gain!r} is not finite")
+    replicate = _check_replicate(replicate)
     if set(measures) != set(PAPER_MEASURES):
         raise MorphevoError(
             f"robot {robot_id}: measures must be exactly {list(PAPER_MEASURES)}, got {sorted(measures)}"
@@ -290,7 +373,7 @@ def write_run(
     if times.ndim != 1 or len(times) == 0:
         raise MorphevoError(f"robot {robot_id}, gain {gain:g}: t must be a non-empty 1-D array")
     n = len(times)
-    label = f"robot {robot_id}, gain {gain:g}"
+    label = f"robot {robot_id}, gain {gain:g}" + (f", replicate {replicate}" if replicate else "")
     columns = {
         "t": _series(f"{label}: t", times, n),
         "x": _series(f"{label}: x", x, n),
@@ -309,7 +392,7 @@ def write_run(
         columns[name] = np.full(n, value)
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    path = folder / run_file_name(robot_id, gain)
+    path = folder / run_file_name(robot_id, gain, replicate)
     with path.open("w", newline="") as handle:
         writer = csv.writer(handle)
         writer.writerow(columns)
