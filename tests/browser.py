@@ -5,7 +5,6 @@ Tests that need it skip with a reason where Chromium is missing, but fail when `
 
 from __future__ import annotations
 
-import os
 import re
 import shutil
 import subprocess
@@ -14,8 +13,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import pytest
 from matplotlib import image as mpimg
+
+from tests.conftest import service_missing
 
 _FLAGS = [
     "--headless",
@@ -52,9 +52,7 @@ def chromium() -> str:
     """Path of Chromium, or skip (fail under CI)."""
     path = shutil.which("chromium") or shutil.which("chromium-browser")
     if path is None:
-        if os.environ.get("CI") == "true":
-            pytest.fail("Chromium is required under CI (scripts/install-services.sh installs it)")
-        pytest.skip("Debian's chromium is not installed")
+        service_missing("Chromium is not installed (pip cannot carry it; .ci/run installs Debian's chromium)")
     return path
 
 

@@ -6,9 +6,6 @@ and copied for every test that writes.
 
 from __future__ import annotations
 
-import hashlib
-import shutil
-from concurrent.futures import ThreadPoolExecutor
 from itertools import combinations
 from pathlib import Path
 
@@ -21,40 +18,11 @@ from sqlalchemy import func, select
 from morphevo.body.measures import PAPER_MEASURES
 from morphevo.cli import main
 from morphevo.errors import MorphevoError
-from morphevo.evolve.run import run_experiment
-from morphevo.evolve.settings import preset
 from morphevo.store.db import final_individuals, open_store
 from morphevo.store.schema import ChosenAgent, Experiment
 from morphevo.study.choose import choose_agents, chosen_agents
 from morphevo.study.select import scale
-
-#: The experiment every study test starts from: the ``tiny`` preset (2 repetitions of 3) with this seed.
-EXPERIMENT = "study"
-SEED = 1
-_BUILT: dict[str, Path] = {}
-
-
-def tiny_store(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """An SQLite store holding the evolved ``tiny`` experiment (built once per session; do not write)."""
-    if "evolved" not in _BUILT:
-        path = tmp_path_factory.mktemp("evolved") / "evolved.db"
-        with ThreadPoolExecutor(2) as pool:  # threads: no worker processes to start
-            run_experiment(
-                preset("tiny").replace(name=EXPERIMENT), str(path), seed=SEED, executor=pool, progress=False
-            )
-        _BUILT["evolved"] = path
-    return _BUILT["evolved"]
-
-
-def copy_store(source: Path, folder: Path, name: str = "study.db") -> Path:
-    """A private copy of a store file, to write into."""
-    folder.mkdir(parents=True, exist_ok=True)
-    return Path(shutil.copyfile(source, folder / name))
-
-
-def digest(path: Path) -> str:
-    """The SHA-256 of a file: equal before and after means the database was not touched."""
-    return hashlib.sha256(path.read_bytes()).hexdigest()
+from tests.conftest import EXPERIMENT, copy_store, digest, tiny_store
 
 
 @pytest.fixture(scope="module")

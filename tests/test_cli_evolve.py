@@ -3,7 +3,6 @@ any work and leaves files as they were; a run killed with SIGKILL resumes to the
 
 import os
 import signal
-import sqlite3
 import subprocess
 import sys
 import time
@@ -13,7 +12,7 @@ import pytest
 from morphevo.cli import main
 from morphevo.evolve.run import run_experiment
 from morphevo.evolve.settings import preset
-from tests.test_evolve_run import result_rows
+from tests.conftest import committed_generations, result_rows
 
 TINY = ["--preset", "tiny", "--quiet"]
 
@@ -150,15 +149,6 @@ def test_plot_fitness_writes_fig5(tmp_path, capsys, finished):
     assert f"cannot write {tmp_path / 'folder.png'}" in capsys.readouterr().err
     assert main(["plot", "fitness", "--db", str(finished), "--out", str(tmp_path / "f.nope")]) == 2
     assert "Format 'nope' is not supported" in capsys.readouterr().err
-
-
-def committed_generations(path) -> int:
-    """Generations committed so far in an SQLite file another process is writing (0 before any)."""
-    try:
-        with sqlite3.connect(f"file:{path}?mode=ro", uri=True, timeout=5) as connection:
-            return connection.execute("select count(*) from generation").fetchone()[0]
-    except sqlite3.OperationalError:
-        return 0
 
 
 _MAIN = [sys.executable, "-c", "import sys; from morphevo.cli import main; sys.exit(main(sys.argv[1:]))"]

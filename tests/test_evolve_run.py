@@ -19,8 +19,6 @@ from morphevo.evolve.run import run_experiment
 from morphevo.evolve.settings import preset
 from morphevo.store.db import open_store
 from morphevo.store.schema import (
-    RESULT_TABLES,
-    Base,
     Experiment,
     Generation,
     Individual,
@@ -28,28 +26,10 @@ from morphevo.store.schema import (
     Repetition,
     RunLog,
 )
-from tests.test_store import postgres_url  # noqa: F401 (a fixture, used by name)
+from tests.conftest import result_rows
 
 TINY = preset("tiny")
 SEED = 5
-
-
-def result_rows(url) -> dict[str, list[tuple]]:
-    """Every row of every result table (all but ``run_log``), by primary key."""
-    store = open_store(url, create=False)
-    try:
-        with store.engine.connect() as connection:
-            return {
-                name: [
-                    tuple(v.tobytes() if isinstance(v, np.ndarray) else v for v in row)
-                    for row in connection.execute(
-                        select(table).order_by(*Base.metadata.tables[name].primary_key.columns)
-                    )
-                ]
-                for name, table in ((n, Base.metadata.tables[n]) for n in RESULT_TABLES)
-            }
-    finally:
-        store.close()
 
 
 def digest(genome) -> int:
@@ -140,7 +120,7 @@ def test_the_number_of_workers_does_not_change_the_results(baseline, tmp_path):
 
 def test_a_postgresql_run_interrupted_and_resumed_equals_the_plain_sqlite_run(
     baseline,
-    postgres_url,  # noqa: F811 (the fixture)
+    postgres_url,
     tmp_path,
 ):
     with pytest.raises(KeyboardInterrupt):

@@ -33,8 +33,7 @@ from morphevo.study.choose import chosen_agents
 from morphevo.study.trajectories import read_steering_folder
 from morphevo.study.verdicts import steering_verdicts
 from tests.browser import check_page
-from tests.test_cli_evolve import committed_generations
-from tests.test_evolve_run import result_rows
+from tests.conftest import committed_generations, result_rows
 
 TINY = job_preset("tiny")
 PRESET_FILES = Path(__file__).parents[1] / "src" / "morphevo" / "job" / "presets"

@@ -8,8 +8,7 @@ from morphevo.study.choose import chosen_agents
 from morphevo.study.report import write_report
 from morphevo.study.steer import run_steering
 from tests.browser import check_page
-from tests.test_choose import EXPERIMENT, copy_store, digest, tiny_store
-from tests.test_steer import GAINS, chosen_store, steered_store
+from tests.conftest import EXPERIMENT, GAINS, chosen_store, copy_store, digest, steered_store, tiny_store
 
 PARTS = ("settings", "Fig. 5", "Figs. 8-9", "Fig. 6", "Figs. 10, 12", "Figs. 11, 13", "Table I", "verdicts")
 FIGURES = ("fitness", "chosen-bodies", "sensory-input", "paths", "correlations", "cascade")

@@ -25,7 +25,7 @@ from morphevo.study.statistics import (
     robot_correlations,
 )
 from morphevo.study.trajectories import read_steering_folder
-from tests.test_study_trajectories import PAPER_DATA, measures_of, write_robot, write_synthetic_folder
+from tests.conftest import PAPER_DATA, measures_of, write_robot, write_synthetic_folder
 
 # Table I of the paper (the paper, "TABLE I: Correlation cascade analysis"), copied as
 # published: rows = measures, columns = input vs final X, final Y, final theta.

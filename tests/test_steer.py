@@ -1,7 +1,7 @@
 """Steering runs (paper-notes section 9) on a real store: stored, resumable, exported into the analysis.
 
 Every run is a real MuJoCo simulation of a chosen agent of the session's ``tiny`` experiment
-(``tests.test_choose.tiny_store``), 1 s long (0.2 s where only the bookkeeping is tested).
+(``tests.conftest.tiny_store``), 1 s long (0.2 s where only the bookkeeping is tested).
 """
 
 from __future__ import annotations
@@ -29,37 +29,16 @@ from morphevo.study.statistics import correlation_cascade
 from morphevo.study.steer import run_steering
 from morphevo.study.trajectories import read_steering_folder
 from morphevo.study.verdicts import steering_verdicts
-from tests.test_choose import EXPERIMENT, copy_store, digest, tiny_store
-
-GAINS = (-0.05, 0.0, 0.05)
-DURATION = 1.0
-_BUILT: dict[str, Path] = {}
-
-
-def chosen_store(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The ``tiny`` store with its agents chosen (paper defaults); built once per session, do not write."""
-    if "chosen" not in _BUILT:
-        path = copy_store(tiny_store(tmp_path_factory), tmp_path_factory.mktemp("chosen"))
-        store = open_store(path, create=False)
-        try:
-            choose_agents(store, EXPERIMENT)
-        finally:
-            store.close()
-        _BUILT["chosen"] = path
-    return _BUILT["chosen"]
-
-
-def steered_store(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The chosen store with every agent steered with ``GAINS`` for ``DURATION`` s; do not write."""
-    if "steered" not in _BUILT:
-        path = copy_store(chosen_store(tmp_path_factory), tmp_path_factory.mktemp("steered"))
-        store = open_store(path, create=False)
-        try:
-            run_steering(store, EXPERIMENT, GAINS, duration=DURATION)
-        finally:
-            store.close()
-        _BUILT["steered"] = path
-    return _BUILT["steered"]
+from tests.conftest import (
+    DURATION,
+    EXPERIMENT,
+    GAINS,
+    chosen_store,
+    copy_store,
+    digest,
+    steered_store,
+    tiny_store,
+)
 
 
 @pytest.fixture(scope="module")

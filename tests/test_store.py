@@ -1,15 +1,13 @@
 """Store: round trips on SQLite and PostgreSQL, its queries, and refusals that leave data as it was."""
 
-import os
 import sqlite3
-import uuid
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
-from sqlalchemy import create_engine, make_url, select
+from sqlalchemy import select
 
 from morphevo.errors import MorphevoError
 from morphevo.store.db import (
@@ -31,29 +29,6 @@ from morphevo.store.schema import (
     Repetition,
     SteeringRun,
 )
-
-
-@pytest.fixture
-def postgres_url():
-    """A URL into a fresh schema of the test PostgreSQL server, dropped afterwards.
-
-    Skips when ``MORPHEVO_TEST_POSTGRES_URL`` is unset, but fails under ``CI=true``.
-    """
-    url = os.environ.get("MORPHEVO_TEST_POSTGRES_URL")
-    if not url:
-        if os.environ.get("CI") == "true":
-            pytest.fail("CI=true but MORPHEVO_TEST_POSTGRES_URL is unset (.ci/run exports it)")
-        pytest.skip("MORPHEVO_TEST_POSTGRES_URL is unset (bash scripts/start-postgres.sh prints one)")
-    schema = f"test_{uuid.uuid4().hex[:12]}"
-    admin = create_engine(url)
-    with admin.begin() as connection:
-        connection.exec_driver_sql(f'CREATE SCHEMA "{schema}"')
-    try:
-        yield make_url(url).update_query_dict({"options": f"-csearch_path={schema}"}).render_as_string(False)
-    finally:
-        with admin.begin() as connection:
-            connection.exec_driver_sql(f'DROP SCHEMA "{schema}" CASCADE')
-        admin.dispose()
 
 
 def fill(store) -> dict[str, int]:

@@ -19,7 +19,7 @@ from morphevo.study.figures import (
 )
 from morphevo.study.statistics import correlation_cascade, robot_correlations
 from morphevo.study.trajectories import read_steering_folder
-from tests.test_study_trajectories import PAPER_DATA, write_synthetic_folder
+from tests.conftest import PAPER_DATA, write_synthetic_folder
 
 
 def picture(path) -> np.ndarray:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import shutil
 from pathlib import Path
 
@@ -15,55 +14,9 @@ from morphevo.body.measures import PAPER_MEASURES
 from morphevo.cli import main
 from morphevo.errors import MorphevoError
 from morphevo.study.trajectories import read_steering_folder, run_file_name, write_run
+from tests.conftest import PAPER_DATA, arc, measures_of, write_synthetic_folder
 
-PAPER_DATA = Path(__file__).resolve().parents[1] / "data" / "paper"
 GAINS = (-0.05, 0.0, 0.05)
-
-
-def measures_of(seed: int) -> dict[str, float]:
-    """Nine distinct measure values for a synthetic robot."""
-    rng = np.random.default_rng(seed)
-    return {name: float(value) for name, value in zip(PAPER_MEASURES, rng.uniform(0, 1, 9), strict=True)}
-
-
-def arc(turn_rate: float, speed: float = 0.1, heading0: float = 0.0, n: int = 151):
-    """A path at constant speed (m/s) and turn rate (rad/s) from the origin, sampled at 5 Hz: t, x, y, yaw."""
-    t = np.arange(n) / 5.0
-    heading = heading0 + turn_rate * t
-    if turn_rate == 0:
-        x, y = speed * t * math.cos(heading0), speed * t * math.sin(heading0)
-    else:
-        x = speed / turn_rate * (np.sin(heading) - math.sin(heading0))
-        y = -speed / turn_rate * (np.cos(heading) - math.cos(heading0))
-    return t, x, y, heading
-
-
-def write_robot(
-    folder: Path,
-    robot_id: str,
-    turn_rates: dict[float, float],
-    measures: dict[str, float],
-    speed: float = 0.1,
-    heading0: float = 0.0,
-    with_s: bool = False,
-) -> None:
-    """One synthetic robot: per gain, an arc with that turn rate; s = gain * sin(t) where asked."""
-    for gain, turn_rate in turn_rates.items():
-        t, x, y, heading = arc(turn_rate, speed, heading0)
-        s = gain * np.sin(t) if with_s else None
-        write_run(folder, robot_id, gain, t=t, x=x, y=y, heading=heading, measures=measures, s=s)
-
-
-def write_synthetic_folder(folder: Path, with_s: bool = False) -> Path:
-    """Robots 1 (positive gain turns left), 2 (swapped: it turns right) and 3 (every gain turns left)."""
-    write_robot(folder, "1", {-0.05: -0.05, 0.0: 0.0, 0.05: 0.05}, measures_of(1), with_s=with_s)
-    write_robot(
-        folder, "2", {-0.05: 0.08, 0.0: 0.0, 0.05: -0.03}, measures_of(2), heading0=2.5, with_s=with_s
-    )
-    write_robot(
-        folder, "3", {-0.05: 0.02, 0.0: 0.01, 0.05: 0.04}, measures_of(3), heading0=-1.0, with_s=with_s
-    )
-    return folder
 
 
 def copy_published(tmp_path: Path, population: str = "pop10") -> Path:

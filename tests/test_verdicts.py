@@ -18,7 +18,7 @@ from morphevo.study.verdicts import (
     lateral_deviation,
     steering_verdicts,
 )
-from tests.test_study_trajectories import PAPER_DATA, arc, measures_of, write_robot, write_synthetic_folder
+from tests.conftest import PAPER_DATA, arc, measures_of, write_robot, write_synthetic_folder
 
 
 def test_classify_the_signs_of_the_deviations():

@@ -31,7 +31,7 @@ GL_BACKENDS = ("egl", "osmesa", "glfw")
 VIDEO_SUFFIXES = (".mp4", ".gif")
 
 
-def _gl_context(width: int, height: int):
+def gl_context(width: int, height: int):
     """An OpenGL context of the back-end ``MUJOCO_GL`` names (EGL by default), made current."""
     backend = os.environ.get("MUJOCO_GL", "egl").strip().lower() or "egl"
     if backend not in GL_BACKENDS:
@@ -59,7 +59,7 @@ class OffscreenRenderer:
             limit = f"{OFFSCREEN_SIZE[0]} x {OFFSCREEN_SIZE[1]}"
             raise MorphevoError(f"image size {width} x {height} is outside 1 x 1 .. {limit}")
         self._model = model
-        self._gl = _gl_context(width, height)
+        self._gl = gl_context(width, height)
         self._context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._context)
         self._scene = mujoco.MjvScene(model, maxgeom=max(1000, 2 * model.ngeom))
