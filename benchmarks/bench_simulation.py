@@ -1,34 +1,84 @@
-"""How close one evaluation comes to raw MuJoCo: wall time of a 30-s closed-loop evaluation divided by the
-wall time of bare ``mj_step(model, data, nstep)`` calls over the same model, the same number of steps and
-the same controls (so the same physics, checked bit for bit). Target: <= 1.05.
+"""How close one evaluation comes to raw MuJoCo: CPU time of a closed-loop evaluation divided by the CPU
+time of bare ``mj_step(model, data, nstep)`` calls over the same model, the same number of steps and the
+same controls (so the same physics, checked bit for bit). Target: <= 1.03 with a CPG brain.
 
-Run: ``python benchmarks/bench_simulation.py [--repeat 7] [--duration 30] [--controller sine cpg]``.
-Evaluation and raw runs alternate, ``--repeat`` times each. The ratio is of the fastest runs of each
-kind (the least disturbed by other jobs, as ``timeit`` advises); the median ratio of each evaluation to
-the raw run after it is printed beside it.
+Run: ``python benchmarks/bench_simulation.py [--repeat 9] [--duration 30] [--brain sine continuous
+paper-code hold] [--bodies snake spider gecko genome:0 genome:1]``.
+
+Bodies: the standard ones and ``genome:K``, the K-th random genome (``random_genome`` from seed 2024,
+those with at least 4 hinges) developed. Brains: ``continuous`` and ``paper-code`` CPGs (docs/cpg.md;
+random weights uniform in [-1, 1] on a standard body, the genome's own CPPN weights on a genome), both
+with sensory gain 0.05 into hinge 0 (so s changes every tick); ``sine`` the open-loop sine; ``hold`` a
+controller that returns the same array every tick (what the simulator's own loop costs).
+Evaluation and raw runs alternate, ``--repeat`` times each, timed in process CPU seconds (other jobs on
+the machine then count less). The ratio is of the fastest runs of each kind (the least disturbed, as
+``timeit`` advises); the median ratio of each evaluation to the raw run after it is printed beside it,
+and us/tick is the difference of the fastest runs per control tick (controller and loop together).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
 
 import mujoco
 import numpy as np
 
 from morphevo.body.io import standard_body, standard_body_names
+from morphevo.brain.cpg import random_cpg_brain
+from morphevo.genome.genome import develop, random_genome
 from morphevo.physics import CONTROL_RATE
 from morphevo.sim.simulate import Simulator
 from morphevo.sim.sine import random_sine_brain
 
+BRAINS = ("sine", "continuous", "paper-code", "hold")
+GENOME_SEED = 2024
 
-def make_brain(kind: str, body, seed: int):
-    rng = np.random.default_rng(seed)
-    if kind == "cpg":
-        from morphevo.brain.cpg import random_cpg_brain
 
-        return random_cpg_brain(body, rng, sensory_gain=0.05, input_hinge=0)
-    return random_sine_brain(body, rng)
+def genome_body_and_brain(index: int, dynamics: str):
+    """The ``index``-th random genome with at least 4 hinges, developed with ``dynamics``."""
+    rng = np.random.default_rng(GENOME_SEED)
+    found = -1
+    while True:
+        genome = random_genome(rng)
+        body, brain = develop(genome, dynamics)
+        found += len(body.hinges) >= 4
+        if found == index:
+            return body, brain
+
+
+def body_and_brain(name: str, kind: str):
+    """The body ``name`` and a brain of ``kind`` for it (seeded)."""
+    dynamics = "continuous" if kind in ("sine", "hold") else kind
+    if name.startswith("genome:"):
+        body, brain = genome_body_and_brain(int(name.removeprefix("genome:")), dynamics)
+    else:
+        body = standard_body(name)
+        brain = random_cpg_brain(body, np.random.default_rng(0), dynamics=dynamics)
+    if kind == "sine":
+        return body, random_sine_brain(body, np.random.default_rng(0))
+    brain = dataclasses.replace(brain, sensory_gain=0.05, input_hinge=0)
+    return body, (Hold(brain) if kind == "hold" else brain)
+
+
+class Hold:
+    """A brain whose controller returns the first targets of ``brain`` at every tick."""
+
+    def __init__(self, brain) -> None:
+        self.num_hinges = brain.num_hinges
+        self._brain = brain
+
+    def controller(self):
+        targets = np.array(np.tanh(self._brain.start_state()[0]), dtype=float)
+
+        class Holding:
+            sensory_value = 0.0
+
+            def control(self, sensors, dt):
+                return targets
+
+        return Holding()
 
 
 class Recorder:
@@ -59,10 +109,10 @@ class Recorder:
 
 
 def timed(function, *args) -> float:
-    """Wall seconds of one call."""
-    start = time.perf_counter()
+    """CPU seconds of one call."""
+    start = time.process_time()
     function(*args)
-    return time.perf_counter() - start
+    return time.process_time() - start
 
 
 def raw_replay(simulator: Simulator, controls: np.ndarray, data: mujoco.MjData) -> None:
@@ -76,9 +126,8 @@ def raw_replay(simulator: Simulator, controls: np.ndarray, data: mujoco.MjData) 
 
 
 def bench(name: str, kind: str, duration: float, repeat: int) -> dict[str, float]:
-    body = standard_body(name)
+    body, brain = body_and_brain(name, kind)
     simulator = Simulator(body, "paper")
-    brain = make_brain(kind, body, seed=0)
     recorder = Recorder(brain)
     reference = simulator.run(recorder, duration)
     controls = np.array(recorder.targets).reshape(-1, len(body.hinges))
@@ -93,6 +142,7 @@ def bench(name: str, kind: str, duration: float, repeat: int) -> dict[str, float
     evaluation, raw = np.array(evaluation), np.array(raw)
     ticks, steps = len(controls), len(controls) * simulator.physics.steps_per_tick
     return {
+        "hinges": len(body.hinges),
         "evaluation_s": float(evaluation.min()),
         "raw_s": float(raw.min()),
         "us_per_step": float(raw.min()) / steps * 1e6,
@@ -104,23 +154,25 @@ def bench(name: str, kind: str, duration: float, repeat: int) -> dict[str, float
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeat", type=int, default=7)
+    parser.add_argument("--repeat", type=int, default=9)
     parser.add_argument("--duration", type=float, default=30.0)
-    parser.add_argument("--controller", nargs="+", default=["sine", "cpg"], choices=["sine", "cpg"])
+    parser.add_argument("--brain", nargs="+", default=["continuous", "paper-code", "hold"], choices=BRAINS)
+    parser.add_argument("--bodies", nargs="+", default=[*standard_body_names(), "genome:0", "genome:1"])
     args = parser.parse_args()
     ticks = round(args.duration * CONTROL_RATE)
     print(f"{args.duration:g} s evaluations ({ticks} ticks), paper physics, {args.repeat} runs of each")
-    print("ratio: fastest evaluation / fastest raw run (the runs least disturbed by other jobs);")
+    print("ratio: fastest evaluation / fastest raw run (CPU time; the runs least disturbed by other jobs);")
     print("pair ratio: median of evaluation / the raw run after it; us/tick: the difference per control tick")
-    header = [("evaluation s", 12), ("raw s", 8), ("us/step", 8), ("ratio", 6), ("pair ratio", 10)]
-    header.append(("us/tick", 8))
-    print(f"{'body':8s} {'brain':5s} " + " ".join(f"{h:>{w}s}" for h, w in header))
-    for name in standard_body_names():
-        for kind in args.controller:
+    header = [("hinges", 6), ("evaluation s", 12), ("raw s", 8), ("us/step", 8), ("ratio", 6)]
+    header += [("pair ratio", 10), ("us/tick", 8)]
+    print(f"{'body':9s} {'brain':10s} " + " ".join(f"{h:>{w}s}" for h, w in header))
+    for name in args.bodies:
+        for kind in args.brain:
             r = bench(name, kind, args.duration, args.repeat)
             print(
-                f"{name:8s} {kind:5s} {r['evaluation_s']:12.3f} {r['raw_s']:8.3f} "
-                f"{r['us_per_step']:8.1f} {r['ratio']:6.3f} {r['pair_ratio']:10.3f} {r['us_per_tick']:8.1f}"
+                f"{name:9s} {kind:10s} {r['hinges']:6d} {r['evaluation_s']:12.3f} {r['raw_s']:8.3f} "
+                f"{r['us_per_step']:8.1f} {r['ratio']:6.3f} {r['pair_ratio']:10.3f} {r['us_per_tick']:8.1f}",
+                flush=True,
             )
 
 

@@ -152,21 +152,24 @@ def test_extreme_weights_on_a_29_hinge_chain_stay_bounded_and_oscillate(weight):
     assert np.all(swing > 0.1)  # every joint still moves in the last 5 s
 
 
-def test_one_tick_integrates_eq_2_with_the_input_on_the_chosen_hinge_only():
+def test_each_tick_integrates_eq_2_with_the_input_on_the_chosen_hinge_only_bit_for_bit():
     rng = np.random.default_rng(4)
     weights = np.where(hinge_neighbourhood(TEST_BODY), rng.uniform(-1, 1, (4, 4)), 0.0)
     brain = CpgBrain(weights, input_hinge=2, sensory_gain=0.05)
     controller = brain.controller()
-    targets = controller.control(_sensors(accelerometer=[3.0, 4.0, 9.81], n=4), 0.05)
-    s = sensory_signal(3.0, 4.0, 0.05)
-    assert controller.sensory_value == s
-    x0, y0 = brain.start_state()
+    x, y = brain.start_state()
     omega, amplitude = brain.oscillator_omega, brain.oscillator_amplitude
     assert brain.input_lambda == DEFAULT_STEERING_STRENGTH * omega[2] * amplitude[2]
-    x, y = integrate(x0, y0, 0.05, 2, omega, amplitude, weights, np.array([0, 0, s * brain.input_lambda, 0]))
-    np.testing.assert_allclose(controller.state[0], x, rtol=0, atol=1e-15)
-    np.testing.assert_allclose(controller.state[1], y, rtol=0, atol=1e-15)
-    np.testing.assert_allclose(targets, np.tanh(x / amplitude) * HINGE_RANGE, rtol=0, atol=1e-15)
+    readings = [[3.0, 4.0], [3.0, 4.0], [0.0, 0.0], [-2.0, 1.0], [-2.0, 1.0], [5.0, -0.5]]
+    for tick, (fx, fy) in enumerate(readings):
+        targets = controller.control(_sensors(tick * 0.05, [fx, fy, 9.81], n=4), 0.05)
+        s = sensory_signal(fx, fy, 0.05)
+        assert controller.sensory_value == s
+        s_lambda = np.arange(4) == 2
+        x, y = integrate(x, y, 0.05, 2, omega, amplitude, weights, s_lambda * (s * brain.input_lambda))
+        np.testing.assert_array_equal(controller.state[0], x)
+        np.testing.assert_array_equal(controller.state[1], y)
+        np.testing.assert_array_equal(targets, np.tanh(x / amplitude) * HINGE_RANGE)
 
 
 def test_without_coupling_the_sensory_input_reaches_only_the_input_hinge():
@@ -215,7 +218,8 @@ def test_a_state_that_blows_up_mid_run_raises_evaluation_error():
     controller = brain.controller()
     for tick in range(10):
         controller.control(_sensors(tick * 0.05, n=2), 0.05)  # at rest: s = 0
-    with pytest.raises(EvaluationError, match=r"blew up at t = 0\.500 s"):
+    # The state overflows on the way: NumPy's warning of it is off, as the simulator has it.
+    with np.errstate(all="ignore"), pytest.raises(EvaluationError, match=r"blew up at t = 0\.500 s"):
         controller.control(_sensors(0.5, [5.0, 5.0, 9.81], n=2), 0.05)
 
 

@@ -110,6 +110,37 @@ def test_rk4_converges_at_fourth_order():
     assert np.all((ratios > 12) & (ratios < 20)), ratios  # 2^4 = 16
 
 
+def _staged_rk4(x, y, duration, substeps, omega, amplitude, weights, s_lambda):
+    """Classical RK4 written out on ``hopf_derivative``: the oracle for ``integrate``'s in-place kernel."""
+    h = duration / substeps
+    half, sixth = 0.5 * h, h / 6.0
+    params = (omega, amplitude, weights, s_lambda)
+    for _ in range(substeps):
+        k1x, k1y = hopf_derivative(x, y, *params)
+        k2x, k2y = hopf_derivative(x + half * k1x, y + half * k1y, *params)
+        k3x, k3y = hopf_derivative(x + half * k2x, y + half * k2y, *params)
+        k4x, k4y = hopf_derivative(x + h * k3x, y + h * k3y, *params)
+        x = x + sixth * (k1x + 2.0 * k2x + 2.0 * k3x + k4x)
+        y = y + sixth * (k1y + 2.0 * k2y + 2.0 * k3y + k4y)
+    return x, y
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 30), st.integers(0, 2**32 - 1), st.integers(1, 3), st.booleans())
+def test_the_in_place_kernel_gives_the_bits_of_the_staged_rk4(n, seed, substeps, coupled):
+    rng = np.random.default_rng(seed)
+    omega, amplitude = rng.uniform(0.1, 8, n), rng.uniform(0.1, 2, n)
+    weights = rng.uniform(-1, 1, (n, n)) * (rng.random((n, n)) < 0.5) if coupled else None
+    s_lambda = np.where(np.arange(n) == rng.integers(0, max(n, 1)), rng.normal(0, 2), 0.0)
+    x, y = rng.normal(0, 0.7, n), rng.normal(0, 0.7, n)
+    for _ in range(20):  # 20 ticks: every result feeds the next, as in a controller
+        expected = _staged_rk4(x, y, 0.05, substeps, omega, amplitude, weights, s_lambda)
+        x, y = integrate(x, y, 0.05, substeps, omega, amplitude, weights, s_lambda)
+        np.testing.assert_array_equal(x, expected[0])
+        np.testing.assert_array_equal(y, expected[1])
+    assert np.isfinite(x).all() and np.isfinite(y).all()
+
+
 @pytest.mark.parametrize("s", [1.0, -1.0])
 def test_small_constant_input_shifts_the_oscillation_but_keeps_its_frequency(s):
     omega, amplitude = TWO_PI, 1.0

@@ -27,13 +27,7 @@ import numpy as np
 
 from morphevo.body.body import Body
 from morphevo.body.modules import HINGE_RANGE
-from morphevo.brain.hopf import (
-    coupling_matrix,
-    hopf_unit_step,
-    integrate,
-    oscillator_parameters,
-    rk4_propagator,
-)
+from morphevo.brain.hopf import HopfNetwork, coupling_matrix, oscillator_parameters, rk4_propagator
 from morphevo.brain.sensor import sensory_signal
 from morphevo.errors import EvaluationError, MorphevoError
 from morphevo.sim.controller import Sensors
@@ -240,15 +234,26 @@ class CpgBrain:
 
 
 class CpgController:
-    """The running state of one CpgBrain in one simulation."""
+    """The running state of one CpgBrain in one simulation, held in a ``HopfNetwork`` stepped in place.
+
+    The overflow of a state that blows up is caught by the check after each tick (NumPy may warn of it
+    first; the simulator turns those warnings off).
+    """
 
     def __init__(self, brain: CpgBrain) -> None:
         self._brain = brain
-        self._n = brain.num_hinges
-        self._z = np.concatenate(brain.start_state())
-        self._input = np.arange(self._n) == brain.input_hinge
-        self._lambda = brain.input_lambda
+        n = brain.num_hinges
         self._paper_code = brain.dynamics == "paper-code"
+        self._network = HopfNetwork(
+            brain.oscillator_omega, brain.oscillator_amplitude, None if self._paper_code else brain.weights
+        )
+        self._network.load(np.stack(brain.start_state()).reshape(2, n))
+        self._z, self._inputs = self._network.state, self._network.inputs
+        self._x, self._abs = self._z[0], np.zeros((2, n))
+        self._amplitude = brain.oscillator_amplitude
+        self._input = np.arange(n) == brain.input_hinge
+        self._lambda = brain.input_lambda
+        self._inputs_for: float | None = None  # the s the inputs were made for
         self._propagators: dict[float, np.ndarray] = {}
         self._s = math.nan
 
@@ -260,7 +265,7 @@ class CpgController:
     @property
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         """Copies of the current (x, y), each (n,)."""
-        return self._z[: self._n].copy(), self._z[self._n :].copy()
+        return self._z[0].copy(), self._z[1].copy()
 
     def control(self, sensors: Sensors, dt: float) -> np.ndarray:
         """Compute s from the IMU, advance the oscillators one tick of ``dt`` s with s held, return the
@@ -269,48 +274,45 @@ class CpgController:
         Raises EvaluationError when the IMU reading or the state stops being finite, or the state
         grows beyond ``BLOW_UP``.
         """
-        brain = self._brain
         if not dt > 0:
             raise MorphevoError(f"control period must be > 0 s, not {dt!r}")
-        fx, fy = float(sensors.accelerometer[0]), float(sensors.accelerometer[1])
-        s = sensory_signal(fx, fy, brain.sensory_gain)
+        accelerometer = sensors.accelerometer
+        fx, fy = float(accelerometer[0]), float(accelerometer[1])
+        s = sensory_signal(fx, fy, self._brain.sensory_gain)
         if not math.isfinite(s):
             raise EvaluationError(f"sensory signal not finite at t = {sensors.t:.3f} s (IMU {fx}, {fy})")
         self._s = s
-        s_lambda = self._input * (s * self._lambda)
-        with np.errstate(over="ignore", invalid="ignore"):
-            z = (
-                self._paper_code_tick(s_lambda, dt)
-                if self._paper_code
-                else self._continuous_tick(s_lambda, dt)
-            )
-        peak = np.abs(z).max(initial=0.0)
+        self._set_inputs(s)
+        if self._paper_code:
+            self._network.unit_step()
+            self._network.apply(self._propagator(dt))
+        else:
+            self._network.rk4(dt, max(1, math.ceil(dt / self._brain.max_step - 1e-9)))
+        peak = np.abs(self._z, out=self._abs).max(initial=0.0)
         if not peak <= BLOW_UP:
             raise EvaluationError(
                 f"CPG state blew up at t = {sensors.t:.3f} s (largest |x|, |y| {peak:.3g} > {BLOW_UP:g})"
             )
-        self._z = z
-        x = z[: self._n]
-        if self._paper_code:
-            return np.tanh(x) * HINGE_RANGE
-        return np.tanh(x / brain.oscillator_amplitude) * HINGE_RANGE
+        targets = np.tanh(self._x) if self._paper_code else np.tanh(self._x / self._amplitude)
+        targets *= HINGE_RANGE
+        return targets
 
-    def _continuous_tick(self, s_lambda: np.ndarray, dt: float) -> np.ndarray:
-        """Eq. 2 integrated over ``dt`` in equal RK4 substeps of at most ``max_step``."""
-        brain, n = self._brain, self._n
-        substeps = max(1, math.ceil(dt / brain.max_step - 1e-9))
-        params = (brain.oscillator_omega, brain.oscillator_amplitude, brain.weights, s_lambda)
-        x, y = integrate(self._z[:n], self._z[n:], dt, substeps, *params)
-        return np.concatenate((x, y))
+    def _set_inputs(self, s: float) -> None:
+        """Rows +s lambda and -s lambda of the input hinge (signed zeros elsewhere), unless made for s."""
+        last = self._inputs_for
+        if last is not None and s == last and math.copysign(1.0, s) == math.copysign(1.0, last):
+            return
+        np.multiply(self._input, s * self._lambda, out=self._inputs[0])
+        np.negative(self._inputs[0], out=self._inputs[1])
+        self._inputs_for = s
 
-    def _paper_code_tick(self, s_lambda: np.ndarray, dt: float) -> np.ndarray:
-        """The authors' map: the unit-step oscillator update, then one RK4 step of the coupling."""
-        brain = self._brain
+    def _propagator(self, dt: float) -> np.ndarray:
+        """The RK4 step of the authors' linear coupling over ``dt``, made once per control period."""
         propagator = self._propagators.get(dt)
         if propagator is None:
-            propagator = self._propagators[dt] = rk4_propagator(coupling_matrix(brain.weights), dt)
-        z = hopf_unit_step(self._z, brain.oscillator_omega, brain.oscillator_amplitude, s_lambda)
-        return propagator @ z
+            propagator = rk4_propagator(coupling_matrix(self._brain.weights), dt)
+            self._propagators[dt] = propagator
+        return propagator
 
 
 def random_cpg_brain(

@@ -82,6 +82,154 @@ def hopf_jacobian(
     return jacobian
 
 
+_multiply, _subtract, _add, _copyto, _dot = np.multiply, np.subtract, np.add, np.copyto, np.dot
+
+
+def _derivative(
+    z: np.ndarray,
+    swapped: np.ndarray,
+    x: np.ndarray,
+    out: np.ndarray,
+    out_x: np.ndarray,
+    square: np.ndarray,
+    square_x: np.ndarray,
+    square_y: np.ndarray,
+    radial: np.ndarray,
+    radial_x: np.ndarray,
+    radial_y: np.ndarray,
+    a2: np.ndarray,
+    rotation: np.ndarray,
+    product: np.ndarray,
+    inputs: np.ndarray,
+    weights: np.ndarray | None,
+    coupling: np.ndarray,
+) -> None:
+    """``out`` = (dx/dt, dy/dt) of Eq. 2 at ``z`` = (x, y), with the operations of ``hopf_derivative``:
+    radial = (A^2 - x^2) - y^2, dx = ((-omega y + x radial) + s lambda) + x @ W, dy = (omega x +
+    y radial) + (-s lambda). ``swapped`` = (y, x); the other arrays are views and scratch of
+    ``HopfNetwork`` (the arguments are all positional locals: a tick calls this 8 times)."""
+    _multiply(z, z, square)
+    _subtract(a2, square_x, radial_x)
+    _subtract(radial_x, square_y, radial_x)
+    _copyto(radial_y, radial_x)
+    _multiply(swapped, rotation, out)
+    _multiply(z, radial, product)
+    _add(out, product, out)
+    _add(out, inputs, out)
+    if weights is not None:
+        _dot(x, weights, coupling)
+        _add(out_x, coupling, out_x)
+
+
+class HopfNetwork:
+    """n oscillators of Eq. 2 stepped in place, every buffer and view made once: what a controller runs at
+    every tick, about a hundred NumPy calls on small contiguous arrays (classical RK4, two substeps).
+
+    ``state`` is the (2, n) state, rows x and y (write it with ``load``); ``inputs`` the (2, n) input,
+    rows +s lambda and -s lambda per oscillator (write it in place). ``rk4`` is classical RK4 on
+    ``hopf_derivative`` made of the same floating-point operations in the same order, so it gives the
+    same bits; ``unit_step`` and ``apply`` are the authors' two updates (docs/cpg.md).
+
+    A state that enters the derivative is kept as rows (y, x, y), so that both (x, y) and (y, x) are
+    contiguous (``sync`` copies y into row 0 after (x, y) changed).
+    """
+
+    def __init__(self, omega: np.ndarray, amplitude: np.ndarray, weights: np.ndarray | None) -> None:
+        n = len(omega)
+        self._coupled = weights is not None
+        self._main, self._stage = np.zeros((3, n)), np.zeros((3, n))
+        self.state = self._main[1:]
+        self.inputs = np.zeros((2, n))
+        self._k = np.zeros((4, 2, n))
+        self._sum, self._product, self._two = np.zeros((2, n)), np.zeros((2, n)), np.full((2, n), 2.0)
+        self._linear = np.zeros(2 * n)
+        self._flat = self.state.reshape(-1)  # the state as (x_1..x_n, y_1..y_n), a view
+        square, radial = np.zeros((2, n)), np.zeros((2, n))
+        scratch = (square, *square, radial, *radial, amplitude * amplitude, np.stack((-omega, omega)))
+        scratch += (self._product, self.inputs, weights, np.zeros(n))
+        self._arguments = [
+            (rows[1:], rows[:2], rows[1], self._k[i], self._k[i][0], *scratch)
+            for i, rows in enumerate((self._main, self._stage, self._stage, self._stage))
+        ]
+        self._steps: dict[float, tuple[np.ndarray, ...]] = {}
+
+    def load(self, state: np.ndarray) -> None:
+        """Set the (2, n) state (rows x, y)."""
+        self.state[:] = state
+        self._main[0] = self._main[2]
+
+    def rk4(self, duration: float, substeps: int) -> None:
+        """Advance the state by ``duration`` in ``substeps`` equal RK4 steps, the input held: per step
+        k1..k4 at z, z + h/2 k1, z + h/2 k2, z + h k3; z + h/6 (((k1 + 2 k2) + 2 k3) + k4)."""
+        h = duration / substeps
+        steps = self._steps.get(h)
+        if steps is None:
+            steps = self._steps[h] = tuple(np.full(self.state.shape, v) for v in (0.5 * h, h, h / 6.0))
+        half, full, sixth = steps
+        (k1, k2, k3, k4), total, product, two = self._k, self._sum, self._product, self._two
+        state, stage, main_y, main_first = self.state, self._stage[1:], self._main[2], self._main[0]
+        stage_y, stage_first = self._stage[2], self._stage[0]
+        at_z, at_k1, at_k2, at_k3 = self._arguments
+        for _ in range(substeps):
+            _derivative(*at_z)
+            _multiply(k1, half, product)
+            _add(state, product, stage)
+            _copyto(stage_first, stage_y)
+            _derivative(*at_k1)
+            _multiply(k2, half, product)
+            _add(state, product, stage)
+            _copyto(stage_first, stage_y)
+            _derivative(*at_k2)
+            _multiply(k3, full, product)
+            _add(state, product, stage)
+            _copyto(stage_first, stage_y)
+            _derivative(*at_k3)
+            _multiply(k2, two, total)
+            _add(k1, total, total)
+            _multiply(k3, two, product)
+            _add(total, product, total)
+            _add(total, k4, total)
+            _multiply(total, sixth, total)
+            _add(state, total, state)
+            _copyto(main_first, main_y)
+
+    def unit_step(self) -> None:
+        """The authors' oscillator update: z <- z + f(z), f the uncoupled Eq. 2 (no dt), for a network
+        made without weights (the authors couple the oscillators in a separate linear step)."""
+        if self._coupled:
+            raise MorphevoError("the unit step is of uncoupled oscillators: make the network without weights")
+        _derivative(*self._arguments[0])
+        _add(self.state, self._k[0], self.state)
+        _copyto(self._main[0], self._main[2])
+
+    def apply(self, matrix: np.ndarray) -> None:
+        """z <- matrix @ z on the state as one (2n,) vector (x_1..x_n, y_1..y_n)."""
+        _dot(matrix, self._flat, self._linear)
+        _copyto(self._flat, self._linear)
+        _copyto(self._main[0], self._main[2])
+
+
+def _network(
+    x: np.ndarray,
+    y: np.ndarray,
+    omega: np.ndarray | float,
+    amplitude: np.ndarray | float,
+    weights: np.ndarray | None,
+    s_lambda: np.ndarray | float,
+) -> HopfNetwork:
+    """A network loaded with (x, y) and the input s * lambda (numbers or (n,) arrays broadcast)."""
+    z = np.stack(np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float)))
+    n = z.shape[1]
+    omega, amplitude, s_lambda = (
+        np.broadcast_to(np.asarray(v, dtype=float), (n,)) for v in (omega, amplitude, s_lambda)
+    )
+    network = HopfNetwork(omega, amplitude, weights)
+    network.load(z)
+    network.inputs[0] = s_lambda
+    np.negative(s_lambda, out=network.inputs[1])
+    return network
+
+
 def integrate(
     x: np.ndarray,
     y: np.ndarray,
@@ -94,19 +242,11 @@ def integrate(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Advance Eq. 2 by ``duration`` in ``substeps`` equal classical fourth-order Runge-Kutta steps.
 
-    s is held constant over the whole ``duration`` (one control tick).
+    s is held constant over the whole ``duration`` (one control tick). Returns new (x, y).
     """
-    h = duration / substeps
-    half, sixth = 0.5 * h, h / 6.0
-    params = (omega, amplitude, weights, s_lambda)
-    for _ in range(substeps):
-        k1x, k1y = hopf_derivative(x, y, *params)
-        k2x, k2y = hopf_derivative(x + half * k1x, y + half * k1y, *params)
-        k3x, k3y = hopf_derivative(x + half * k2x, y + half * k2y, *params)
-        k4x, k4y = hopf_derivative(x + h * k3x, y + h * k3y, *params)
-        x = x + sixth * (k1x + 2.0 * k2x + 2.0 * k3x + k4x)
-        y = y + sixth * (k1y + 2.0 * k2y + 2.0 * k3y + k4y)
-    return x, y
+    network = _network(x, y, omega, amplitude, weights, s_lambda)
+    network.rk4(duration, substeps)
+    return network.state[0].copy(), network.state[1].copy()
 
 
 def hopf_unit_step(z: np.ndarray, omega: np.ndarray, amplitude: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -114,10 +254,10 @@ def hopf_unit_step(z: np.ndarray, omega: np.ndarray, amplitude: np.ndarray, b: n
 
     ``z`` = (x, y) stacked, (2n,); ``omega``, ``amplitude``, ``b`` = s lambda (the input), each (n,).
     """
-    n = len(omega)
-    x, y = z[:n], z[n:]
-    radial = amplitude * amplitude - x * x - y * y
-    return np.concatenate((x + (-omega * y + x * radial + b), y + (omega * x + y * radial - b)))
+    x, y = np.split(np.asarray(z, dtype=float), 2)
+    network = _network(x, y, omega, amplitude, None, b)
+    network.unit_step()
+    return network.state.reshape(-1).copy()
 
 
 def coupling_matrix(weights: np.ndarray) -> np.ndarray:

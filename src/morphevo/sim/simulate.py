@@ -24,7 +24,7 @@ from morphevo.physics import (
     PhysicsSettings,
     physics_settings,
 )
-from morphevo.sim.controller import Brain, Sensors
+from morphevo.sim.controller import Brain, Controller, Sensors
 from morphevo.sim.trajectory import Trajectory
 
 #: MuJoCo warnings that make an evaluation fail. On a bad qpos, qvel or qacc MuJoCo also resets the
@@ -79,59 +79,74 @@ class Simulator:
         """Simulate ``duration`` seconds under a fresh controller of ``brain``; samples at 5 Hz.
 
         Raises ``EvaluationError`` when the physics diverges, MuJoCo warns, or the controller fails.
+        NumPy's floating-point warnings are off during the run: a controller whose numbers overflow is
+        caught by its own checks or by the check of its targets.
         """
         n_hinges = len(self.body.hinges)
         if brain.num_hinges != n_hinges:
             raise MorphevoError(f"the brain drives {brain.num_hinges} hinges, the body has {n_hinges}")
         n_ticks = _ticks(duration)
         model, data = self.model, self.data
-        nstep, dt, half_step = self.physics.steps_per_tick, 1.0 / CONTROL_RATE, self.physics.timestep / 2
-        imu, (accelerometer, gyro, orientation) = self._imu
         mujoco.mj_resetData(model, data)
         mujoco.mj_forward(model, data)
         controller = brain.controller()
-        samples = np.empty((n_ticks // TICKS_PER_SAMPLE + 1, 4))
-        s = np.empty(n_ticks)
-        for tick in range(n_ticks + 1):
-            if observe is not None:
-                observe(data)
-            if tick % TICKS_PER_SAMPLE == 0:
-                samples[tick // TICKS_PER_SAMPLE] = (*data.qpos[:3], _yaw(data.qpos[3:7]))
-            if tick == n_ticks:
-                break
-            reading = data.sensordata[imu].copy()
-            sensors = Sensors(
-                t=tick * dt,
-                accelerometer=reading[accelerometer],
-                gyro=reading[gyro],
-                orientation=reading[orientation],
-                hinge_positions=data.qpos[self._hinge_qpos],
-                position=data.qpos[:3].copy(),
-            )
-            try:
-                targets = np.asarray(controller.control(sensors, dt), dtype=float)
-            except EvaluationError as exc:
-                raise EvaluationError(f"controller failed at t = {tick * dt:.2f} s: {exc}") from exc
-            if targets.shape != (n_hinges,) or not np.isfinite(targets).all():
-                raise EvaluationError(f"controller returned bad targets at t = {tick * dt:.2f} s: {targets}")
-            s[tick] = controller.sensory_value
-            data.ctrl[:] = targets
-            mujoco.mj_step(model, data, nstep)
-            if data.time < (tick + 1) * dt - half_step:  # MuJoCo met a bad qpos, qvel or qacc and reset
-                self._fail(tick * dt)
+        with np.errstate(all="ignore"):
+            poses, s = self._loop(controller, n_ticks, observe)
         if data.warning.number[_FAILURE_INDEX].any():  # a full contact or constraint buffer
             self._fail(0.0)
-        x, y, z, heading = samples.T
+        x, y, z = poses[:, :3].T
+        heading = np.array([_yaw(quaternion) for quaternion in poses[:, 3:]])
         return Trajectory(
-            t=np.arange(len(samples)) / SAMPLE_RATE,
+            t=np.arange(len(poses)) / SAMPLE_RATE,
             x=x,
             y=y,
             z=z,
             heading=heading,
             theta=np.degrees(np.arctan2(y, x)),
-            tick_t=np.arange(n_ticks) * dt,
+            tick_t=np.arange(n_ticks) * (1.0 / CONTROL_RATE),
             s=s,
         )
+
+    def _loop(
+        self, controller: Controller, n_ticks: int, observe: Observer | None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The control loop: the core's pose (position, quaternion) at every sample and s at every tick."""
+        model, data, n_hinges = self.model, self.data, len(self.body.hinges)
+        nstep, dt, half_step = self.physics.steps_per_tick, 1.0 / CONTROL_RATE, self.physics.timestep / 2
+        imu, (accelerometer, gyro, orientation) = self._imu
+        hinge_qpos, step = self._hinge_qpos, mujoco.mj_step
+        qpos, ctrl, sensordata = data.qpos, data.ctrl, data.sensordata  # views of MuJoCo's own arrays
+        control, zeros = controller.control, np.zeros(n_hinges)
+        poses = np.empty((n_ticks // TICKS_PER_SAMPLE + 1, 7))
+        s = np.empty(n_ticks)
+        for tick in range(n_ticks + 1):
+            if observe is not None:
+                observe(data)
+            if tick % TICKS_PER_SAMPLE == 0:
+                poses[tick // TICKS_PER_SAMPLE] = qpos[:7]
+            if tick == n_ticks:
+                break
+            reading = sensordata[imu].copy()
+            sensors = Sensors(
+                tick * dt,
+                reading[accelerometer],
+                reading[gyro],
+                reading[orientation],
+                qpos[hinge_qpos],
+                qpos[:3].copy(),
+            )
+            try:
+                targets = np.asarray(control(sensors, dt), dtype=float)
+            except EvaluationError as exc:
+                raise EvaluationError(f"controller failed at t = {tick * dt:.2f} s: {exc}") from exc
+            if targets.shape != (n_hinges,) or not targets.dot(zeros) == 0:  # NaN for inf or NaN
+                raise EvaluationError(f"controller returned bad targets at t = {tick * dt:.2f} s: {targets}")
+            s[tick] = controller.sensory_value
+            ctrl[:] = targets
+            step(model, data, nstep)
+            if data.time < (tick + 1) * dt - half_step:  # MuJoCo met a bad qpos, qvel or qacc and reset
+                self._fail(tick * dt)
+        return poses, s
 
     def _fail(self, t: float) -> None:
         """Raise ``EvaluationError`` naming the MuJoCo warnings raised since ``t``."""
