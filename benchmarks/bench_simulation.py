@@ -13,7 +13,9 @@ controller that returns the same array every tick (what the simulator's own loop
 Evaluation and raw runs alternate, ``--repeat`` times each, timed in process CPU seconds (other jobs on
 the machine then count less). The ratio is of the fastest runs of each kind (the least disturbed, as
 ``timeit`` advises); the median ratio of each evaluation to the raw run after it is printed beside it,
-and us/tick is the difference of the fastest runs per control tick (controller and loop together).
+and us/tick is the difference of the fastest runs per control tick (controller and loop together, in
+place: after 50 physics steps the caches are cold). ctrl us is the controller alone per tick, fed the
+evaluation's recorded sensors outside the simulator (warm caches; fastest of ``--repeat`` runs).
 """
 
 from __future__ import annotations
@@ -82,10 +84,12 @@ class Hold:
 
 
 class Recorder:
-    """Wraps a brain and keeps the targets its controller returned (for the raw replay)."""
+    """Wraps a brain and keeps the sensors its controller saw and the targets it returned (for the raw
+    replay and the controller alone)."""
 
     def __init__(self, brain) -> None:
         self.brain = brain
+        self.sensors: list = []
         self.targets: list[np.ndarray] = []
 
     @property
@@ -93,10 +97,11 @@ class Recorder:
         return self.brain.num_hinges
 
     def controller(self):
-        inner, targets = self.brain.controller(), self.targets
+        inner, seen, targets = self.brain.controller(), self.sensors, self.targets
 
         class Recording:
             def control(self, sensors, dt):
+                seen.append(sensors)
                 out = np.array(inner.control(sensors, dt), dtype=float)
                 targets.append(out)
                 return out
@@ -113,6 +118,13 @@ def timed(function, *args) -> float:
     start = time.process_time()
     function(*args)
     return time.process_time() - start
+
+
+def controller_alone(brain, sensors: list, dt: float) -> None:
+    """A fresh controller of ``brain`` fed the recorded ``sensors``, outside the simulator (warm caches)."""
+    control = brain.controller().control
+    for reading in sensors:
+        control(reading, dt)
 
 
 def raw_replay(simulator: Simulator, controls: np.ndarray, data: mujoco.MjData) -> None:
@@ -141,6 +153,7 @@ def bench(name: str, kind: str, duration: float, repeat: int) -> dict[str, float
         raw.append(timed(raw_replay, simulator, controls, raw_data))
     evaluation, raw = np.array(evaluation), np.array(raw)
     ticks, steps = len(controls), len(controls) * simulator.physics.steps_per_tick
+    alone = min(timed(controller_alone, brain, recorder.sensors, 1.0 / CONTROL_RATE) for _ in range(repeat))
     return {
         "hinges": len(body.hinges),
         "evaluation_s": float(evaluation.min()),
@@ -149,6 +162,7 @@ def bench(name: str, kind: str, duration: float, repeat: int) -> dict[str, float
         "ratio": float(evaluation.min() / raw.min()),
         "pair_ratio": float(np.median(evaluation / raw)),
         "us_per_tick": float(evaluation.min() - raw.min()) / ticks * 1e6,
+        "controller_us": alone / ticks * 1e6,
     }
 
 
@@ -164,14 +178,15 @@ def main() -> None:
     print("ratio: fastest evaluation / fastest raw run (CPU time; the runs least disturbed by other jobs);")
     print("pair ratio: median of evaluation / the raw run after it; us/tick: the difference per control tick")
     header = [("hinges", 6), ("evaluation s", 12), ("raw s", 8), ("us/step", 8), ("ratio", 6)]
-    header += [("pair ratio", 10), ("us/tick", 8)]
+    header += [("pair ratio", 10), ("us/tick", 8), ("ctrl us", 7)]
     print(f"{'body':9s} {'brain':10s} " + " ".join(f"{h:>{w}s}" for h, w in header))
     for name in args.bodies:
         for kind in args.brain:
             r = bench(name, kind, args.duration, args.repeat)
             print(
                 f"{name:9s} {kind:10s} {r['hinges']:6d} {r['evaluation_s']:12.3f} {r['raw_s']:8.3f} "
-                f"{r['us_per_step']:8.1f} {r['ratio']:6.3f} {r['pair_ratio']:10.3f} {r['us_per_tick']:8.1f}",
+                f"{r['us_per_step']:8.1f} {r['ratio']:6.3f} {r['pair_ratio']:10.3f} {r['us_per_tick']:8.1f} "
+                f"{r['controller_us']:7.1f}",
                 flush=True,
             )
 

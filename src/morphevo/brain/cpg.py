@@ -247,7 +247,7 @@ class CpgController:
         self._network = HopfNetwork(
             brain.oscillator_omega, brain.oscillator_amplitude, None if self._paper_code else brain.weights
         )
-        self._network.load(np.stack(brain.start_state()).reshape(2, n))
+        self._network.load(np.stack(brain.start_state()))
         self._z, self._inputs = self._network.state, self._network.inputs
         self._x, self._abs = self._z[0], np.zeros((2, n))
         self._amplitude = brain.oscillator_amplitude

@@ -23,7 +23,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from morphevo.brain.cpg import PAPER_CODE_AMPLITUDE, PAPER_CODE_OMEGA, PAPER_CODE_START, check_dynamics
-from morphevo.brain.hopf import hopf_jacobian, hopf_unit_step, integrate, oscillator_parameters
+from morphevo.brain.hopf import HopfNetwork, hopf_jacobian, integrate, oscillator_parameters
 from morphevo.errors import MorphevoError
 
 #: The paper's Fig. 1 oscillator: omega, A, x = y at the start.
@@ -89,17 +89,19 @@ def run_oscillator(
         raise MorphevoError(f"the input window ends (t_off = {t_off}) before it starts (t_on = {t_on})")
     steps = max(1, round(duration / dt))
     t = np.arange(steps + 1) * dt
-    xs, ys = np.empty(steps + 1), np.empty(steps + 1)
-    x, y = np.array([x0], dtype=float), np.array([y0], dtype=float)
-    xs[0], ys[0] = x0, y0
+    states = np.empty((steps + 1, 2))
+    states[0] = x0, y0
+    network = HopfNetwork(omega_arr, amplitude_arr, None)
+    network.load(states[:1].T)
     for k in range(steps):
         s_lambda = s * lam if t_on <= t[k] < t_off else 0.0
+        network.inputs[:, 0] = s_lambda, -s_lambda
         if paper_code:
-            x, y = np.split(hopf_unit_step(np.concatenate((x, y)), omega_arr, amplitude_arr, s_lambda), 2)
+            network.unit_step()
         else:
-            x, y = integrate(x, y, dt, 1, omega_arr, amplitude_arr, None, s_lambda)
-        xs[k + 1], ys[k + 1] = x[0], y[0]
-    return Oscillation(t, xs, ys)
+            network.rk4(dt, 1)
+        states[k + 1] = network.state[:, 0]
+    return Oscillation(t, states[:, 0].copy(), states[:, 1].copy())
 
 
 def _check_sweep_parameters(omega: float, amplitude: float, lam: float) -> None:

@@ -13,9 +13,10 @@ as ``w_ii x_i``, a linear self-excitation of x_i. ``s_lambda`` is s * lambda per
 those without input). All arrays have shape (n,) (scalars broadcast), ``weights`` (n, n), or ``None``
 for n independent, uncoupled oscillators.
 
-The authors' map works on the state z = (x_1..x_n, y_1..y_n) as one (2n,) vector: a unit-step Euler
-update of the uncoupled Eq. 2 (``hopf_unit_step``), then one RK4 step of the linear coupling
-dz/dt = L z (``coupling_matrix``), which for a linear system is the fixed matrix ``rk4_propagator``.
+``HopfNetwork`` steps n oscillators in place (what a controller runs every tick): RK4 with the bits of
+``integrate``, and the authors' map on the state z = (x_1..x_n, y_1..y_n) as one (2n,) vector: a
+unit-step Euler update of the uncoupled Eq. 2, then one RK4 step of the linear coupling dz/dt = L z
+(``coupling_matrix``), which for a linear system is the fixed matrix ``rk4_propagator``.
 """
 
 from __future__ import annotations
@@ -247,17 +248,6 @@ def integrate(
     network = _network(x, y, omega, amplitude, weights, s_lambda)
     network.rk4(duration, substeps)
     return network.state[0].copy(), network.state[1].copy()
-
-
-def hopf_unit_step(z: np.ndarray, omega: np.ndarray, amplitude: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """The authors' oscillator update: z + f(z), f the uncoupled Eq. 2 (step 1, no dt), as a new (2n,).
-
-    ``z`` = (x, y) stacked, (2n,); ``omega``, ``amplitude``, ``b`` = s lambda (the input), each (n,).
-    """
-    x, y = np.split(np.asarray(z, dtype=float), 2)
-    network = _network(x, y, omega, amplitude, None, b)
-    network.unit_step()
-    return network.state.reshape(-1).copy()
 
 
 def coupling_matrix(weights: np.ndarray) -> np.ndarray:
