@@ -171,20 +171,14 @@ class HopfNetwork:
         state, stage, main_y, main_first = self.state, self._stage[1:], self._main[2], self._main[0]
         stage_y, stage_first = self._stage[2], self._stage[0]
         at_z, at_k1, at_k2, at_k3 = self._arguments
+        stages = ((k1, half, at_k1), (k2, half, at_k2), (k3, full, at_k3))
         for _ in range(substeps):
             _derivative(*at_z)
-            _multiply(k1, half, product)
-            _add(state, product, stage)
-            _copyto(stage_first, stage_y)
-            _derivative(*at_k1)
-            _multiply(k2, half, product)
-            _add(state, product, stage)
-            _copyto(stage_first, stage_y)
-            _derivative(*at_k2)
-            _multiply(k3, full, product)
-            _add(state, product, stage)
-            _copyto(stage_first, stage_y)
-            _derivative(*at_k3)
+            for k, step, arguments in stages:  # the stage z + step k, then the next k there
+                _multiply(k, step, product)
+                _add(state, product, stage)
+                _copyto(stage_first, stage_y)
+                _derivative(*arguments)
             _multiply(k2, two, total)
             _add(k1, total, total)
             _multiply(k3, two, product)
