@@ -7,15 +7,20 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy import stats
 
 from morphevo.cli import main
-from morphevo.study.trajectories import Trajectory, read_steering_folder
+from morphevo.study.trajectories import Trajectory, read_steering_folder, write_run
 from morphevo.study.verdicts import (
     CRITERIA,
     Verdict,
     classify,
+    coin_probabilities,
     course,
     lateral_deviation,
+    multinomial_p,
     steering_verdicts,
 )
 from tests.test_study_trajectories import PAPER_DATA, arc, measures_of, write_robot, write_synthetic_folder
@@ -87,7 +92,9 @@ def test_published_robots_the_paper_names():
 def test_verdicts_command_formats(tmp_path, capsys):
     write_synthetic_folder(tmp_path)
     assert main(["verdicts", str(tmp_path), "--format", "json", "--criterion", "heading"]) == 0
-    rows = json.loads(capsys.readouterr().out)
+    document = json.loads(capsys.readouterr().out)
+    rows = document["robots"]
+    assert document["replicates"] == 1 and document["criterion"] == "heading"
     assert [row["verdict"] for row in rows] == ["as intended", "swapped", "not bounded"]
     assert rows[0]["deviation_0.05"] > 0 > rows[0]["deviation_-0.05"] and rows[0]["paper"] == "not named"
     assert main(["verdicts", str(PAPER_DATA / "pop10"), "--format", "csv"]) == 0
@@ -102,3 +109,97 @@ def test_heading_criterion_needs_a_heading_column(capsys):
     assert main(["verdicts", str(PAPER_DATA / "pop10"), "--criterion", "heading"]) == 2
     err = capsys.readouterr().err
     assert "pop10" in err and "'heading' column" in err
+
+
+def test_the_chance_test_of_the_published_data(capsys):
+    # docs/steering-analysis.md: pop10 1 / 3 / 4 and pop50 1 / 3 / 5 (as intended / swapped / not bounded).
+    for population, counts, p in (("pop10", (1, 3, 4), 0.7334), ("pop50", (1, 3, 5), 0.7539)):
+        assert main(["verdicts", str(PAPER_DATA / population), "--format", "json"]) == 0
+        chance = json.loads(capsys.readouterr().out)["chance"]
+        assert tuple(chance["counts"].values()) == counts and chance["p"] == pytest.approx(p, abs=1e-4)
+        n = sum(counts)
+        assert list(chance["expected"].values()) == pytest.approx([n / 4, n / 4, n / 2])
+    assert main(["verdicts", str(PAPER_DATA / "pop10"), "--chance"]) == 0
+    assert "4 not bounded (expected 4.00); p = 0.733" in capsys.readouterr().out
+
+
+def test_exact_multinomial_p_values():
+    # issue 11: 2 / 7 / 8 of 17 against 1/4, 1/4, 1/2 gives p = 0.24; the paper's 4 / 2 / 12 of 18, 0.32
+    assert multinomial_p([2, 7, 8], [0.25, 0.25, 0.5]) == pytest.approx(0.2371, abs=1e-4)
+    assert multinomial_p([4, 2, 12], [0.25, 0.25, 0.5]) == pytest.approx(0.3218, abs=1e-4)
+    assert multinomial_p([1, 1, 2], [0.25, 0.25, 0.5]) == pytest.approx(1.0)  # the most probable outcome
+    assert coin_probabilities(3)[Verdict.AS_INTENDED] == 0.125
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    counts=st.lists(st.integers(0, 6), min_size=3, max_size=3),
+    weights=st.lists(st.floats(0.05, 1), min_size=3, max_size=3),
+)
+def test_multinomial_p_is_the_sum_over_no_more_probable_outcomes(counts, weights):
+    probabilities = np.array(weights) / sum(weights)
+    n = sum(counts)
+    observed = stats.multinomial.pmf(counts, n, probabilities)
+    outcomes = [(a, b, n - a - b) for a in range(n + 1) for b in range(n + 1 - a)]
+    pmf = np.array([stats.multinomial.pmf(o, n, probabilities) for o in outcomes])
+    expected = pmf[pmf <= observed * (1 + 1e-7)].sum()
+    assert multinomial_p(counts, probabilities) == pytest.approx(min(1.0, expected), rel=1e-6, abs=1e-12)
+
+
+def test_replicated_folder_gets_the_significance_verdict(tmp_path, capsys):
+    # robot 1 turns left at +3 deg/s per +0.05 and right at -0.05, robot 2 the reverse, robot 3 not at all;
+    # replicate k adds k * 0.3 deg/s to every gain: the spread between replicates.
+    for robot_id, sign in (("1", 1.0), ("2", -1.0), ("3", 0.0)):
+        for gain in (-0.05, 0.0, 0.05):
+            for replicate in range(4):
+                turn = math.radians(sign * 3.0 * np.sign(gain) + 0.3 * replicate)
+                t, x, y, heading = arc(turn)
+                arrays = {"t": t, "x": x, "y": y, "heading": heading}
+                write_run(tmp_path, robot_id, gain, replicate=replicate, measures=measures_of(1), **arrays)
+    assert main(["verdicts", str(tmp_path), "--format", "json"]) == 0
+    document = json.loads(capsys.readouterr().out)
+    assert document["replicates"] == 4 and document["alpha"] == 0.05 and "chance" not in document
+    robots = document["robots"]
+    assert [(r["robot"], r["verdict"]) for r in robots] == [
+        ("1", "as intended"),
+        ("2", "swapped"),
+        ("3", "no effect"),
+    ]
+    effects = {e["gain"]: e for e in robots[0]["effects"]}
+    assert effects[0.05]["effect"] == pytest.approx(3.0, abs=0.05) and effects[-0.05][
+        "effect"
+    ] == pytest.approx(-3.0, abs=0.05)
+    assert effects[0.05]["low"] < 3.0 < effects[0.05]["high"] or effects[0.05]["low"] == effects[0.05]["high"]
+    assert main(["verdicts", str(tmp_path), "--min-effect", "5"]) == 0
+    assert "| 1 | no effect |" in capsys.readouterr().out  # 3 deg/s is below a minimum effect of 5
+    assert main(["verdicts", str(tmp_path), "--single-run", "--chance", "--format", "json"]) == 0
+    single = json.loads(capsys.readouterr().out)
+    assert [r["verdict"] for r in single["robots"]] == ["as intended", "swapped", "not bounded"] and single[
+        "chance"
+    ]
+    assert main(["verdicts", str(tmp_path), "--format", "csv"]) == 0
+    assert capsys.readouterr().out.startswith(
+        "robot,verdict,effect_-0.05,low_-0.05,high_-0.05,p_-0.05,effect_0.05"
+    )
+
+
+@pytest.mark.parametrize(
+    ("arguments", "message"),
+    [
+        (["--chance"], "--chance tests single-run verdicts"),
+        (["--gains", "0.2"], "are not steered gains of this folder"),
+        (["--gains", "0"], "are not steered gains of this folder"),
+        (["--alpha", "0"], "alpha must be in (0, 1)"),
+        (["--single-run", "--gains", "0.05"], "--gains chooses the steered gains"),
+    ],
+)
+def test_bad_verdict_options(tmp_path, capsys, arguments, message):
+    for gain in (-0.05, 0.0, 0.05):
+        for replicate in range(2):
+            t, x, y, heading = arc(0.01 * replicate)
+            arrays = {"t": t, "x": x, "y": y, "heading": heading}
+            write_run(tmp_path, "1", gain, replicate=replicate, measures=measures_of(1), **arrays)
+    assert main(["verdicts", str(tmp_path), *arguments]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and message in err
+    assert main(["verdicts", str(PAPER_DATA / "pop10"), "--chance", "--format", "csv"]) == 2

@@ -1,38 +1,86 @@
-"""``morphevo verdicts``: the computed steering verdict of every robot in a trajectory folder."""
+"""``morphevo verdicts``: the steering verdict of every robot in a trajectory folder.
+
+A folder with replicates gets the statistical verdict (``morphevo.study.significance``): "as intended",
+"swapped" or "no effect". A folder with one run per gain (the paper's protocol, the published data), or
+any folder with ``--single-run`` (its replicate 0), gets the single-run verdict
+(``morphevo.study.verdicts``): "as intended", "swapped" or "not bounded", and the chance test of the counts.
+"""
 
 from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import io
 import json
 import math
+from collections.abc import Sequence
 
-from morphevo.study.trajectories import read_steering_folder
-from morphevo.study.verdicts import CRITERIA, CRITERION_UNITS, PAPER_VERDICTS, RobotVerdict, steering_verdicts
+from morphevo.errors import MorphevoError
+from morphevo.study.significance import ALPHA, MIN_EFFECT, RobotSignificance, steering_significance
+from morphevo.study.trajectories import SteeringData, read_steering_folder
+from morphevo.study.verdicts import (
+    CRITERIA,
+    CRITERION_UNITS,
+    PAPER_VERDICTS,
+    ChanceTest,
+    RobotVerdict,
+    Verdict,
+    chance_test,
+    steering_verdicts,
+)
 
 FORMATS = ("markdown", "csv", "json")
+Row = dict[str, object]
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
-        "verdicts", help="per robot: steered as intended, swapped, or not bounded (a computed criterion)"
+        "verdicts",
+        help="per robot: steered as intended, swapped or not (a test on replicates, or one run per gain)",
     )
     parser.add_argument("traj_dir", metavar="TRAJ_DIR", help="trajectory folder (docs/steering-analysis.md)")
     parser.add_argument(
         "--criterion",
         choices=CRITERIA,
         default="lateral",
-        help="deviation from the zero-gain run: final lateral offset (default), final heading, final course",
+        help="single-run verdict: deviation from the zero-gain run: final lateral offset (default), final "
+        "heading, final course",
+    )
+    parser.add_argument(
+        "--single-run",
+        action="store_true",
+        help="judge a replicated folder's replicate 0 by the single-run verdict (the paper's protocol)",
+    )
+    parser.add_argument(
+        "--chance",
+        action="store_true",
+        help="single-run verdicts: also print the chance test (in --format json it is always there)",
+    )
+    parser.add_argument(
+        "--gains",
+        type=float,
+        nargs="+",
+        metavar="G",
+        help="replicated folders: the steered gains the verdict needs (default: every steered gain)",
+    )
+    parser.add_argument(
+        "--alpha", type=float, default=ALPHA, help=f"family-wise error rate (default {ALPHA})"
+    )
+    parser.add_argument(
+        "--min-effect",
+        type=float,
+        default=MIN_EFFECT,
+        help=f"smallest |effect| on the turning rate that counts, deg/s (default {MIN_EFFECT})",
     )
     parser.add_argument("--format", choices=FORMATS, default="markdown")
     parser.set_defaults(func=run)
 
 
-def _rows(verdicts: list[RobotVerdict]) -> list[dict[str, object]]:
+def _single_rows(verdicts: list[RobotVerdict]) -> list[Row]:
     rows = []
     for verdict in verdicts:
-        row: dict[str, object] = {"robot": verdict.robot_id, "verdict": str(verdict.verdict)}
+        row: Row = {"robot": verdict.robot_id, "verdict": str(verdict.verdict)}
         for gain, deviation in verdict.deviations.items():
             row[f"deviation_{gain:g}"] = None if math.isnan(deviation) else deviation
         stated = PAPER_VERDICTS.get(verdict.robot_id)
@@ -41,29 +89,120 @@ def _rows(verdicts: list[RobotVerdict]) -> list[dict[str, object]]:
     return rows
 
 
-def _markdown(rows: list[dict[str, object]], unit: str) -> str:
-    columns = list(rows[0])
-    titles = [f"{c} ({unit})" if c.startswith("deviation_") else c for c in columns]
+def _significance_rows(results: list[RobotSignificance]) -> list[Row]:
+    """One flat row per robot (CSV): verdict, then effect, interval and p per gain, then the robot's p."""
+    rows = []
+    for result in results:
+        row: Row = {"robot": result.robot_id, "verdict": str(result.verdict)}
+        for e in result.effects:
+            row |= {f"effect_{e.gain:g}": e.effect, f"low_{e.gain:g}": e.low, f"high_{e.gain:g}": e.high}
+            row[f"p_{e.gain:g}"] = e.p
+        rows.append(row | {"p": result.p, "p_holm": result.p_adjusted})
+    return rows
 
-    def cell(value: object) -> str:
-        return "n/a" if value is None else f"{value:+.3f}" if isinstance(value, float) else str(value)
 
-    lines = ["| " + " | ".join(titles) + " |", "|" + "---|" * len(columns)]
-    lines += ["| " + " | ".join(cell(row[c]) for c in columns) + " |" for row in rows]
+def _significance_json(result: RobotSignificance) -> Row:
+    effects = [dataclasses.asdict(e) for e in result.effects]
+    return {
+        "robot": result.robot_id,
+        "verdict": str(result.verdict),
+        "p": result.p,
+        "p_holm": result.p_adjusted,
+        "effects": effects,
+    }
+
+
+def _significance_markdown(result: RobotSignificance) -> Row:
+    row: Row = {"robot": result.robot_id, "verdict": str(result.verdict), "p_holm": result.p_adjusted}
+    for e in result.effects:
+        row[f"gain {e.gain:g}"] = f"{e.effect:+.2f} [{e.low:+.2f}, {e.high:+.2f}] p {e.p:.2g}"
+    return row
+
+
+def _chance_json(test: ChanceTest) -> dict[str, object]:
+    return {
+        "p": test.p,
+        "counts": {str(v): test.counts[v] for v in Verdict},
+        "expected": {str(v): test.expected[v] for v in Verdict},
+    }
+
+
+def _cell(column: str, value: object) -> str:
+    if value is None:
+        return "n/a"
+    if isinstance(value, float):
+        return f"{value:.2g}" if column.startswith("p") else f"{value:+.3f}"
+    return str(value)
+
+
+def _markdown(rows: list[Row], titles: Sequence[str]) -> str:
+    lines = ["| " + " | ".join(titles) + " |", "|" + "---|" * len(titles)]
+    lines += ["| " + " | ".join(_cell(c, value) for c, value in row.items()) + " |" for row in rows]
     return "\n".join(lines) + "\n"
 
 
-def run(args: argparse.Namespace) -> int:
-    verdicts = steering_verdicts(read_steering_folder(args.traj_dir), args.criterion)
-    rows = _rows(verdicts)
+def _chance_markdown(test: ChanceTest) -> str:
+    counts = ", ".join(f"{test.counts[v]} {v} (expected {test.expected[v]:.2f})" for v in Verdict)
+    model = "fair coins for the deviations' signs, exact multinomial"
+    return f"\nchance test ({model}): {counts}; p = {test.p:.3f}\n"
+
+
+def _csv(rows: list[Row]) -> str:
+    out = io.StringIO()
+    writer = csv.DictWriter(out, fieldnames=list(rows[0]), lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(rows)
+    return out.getvalue()
+
+
+def _single_run(args: argparse.Namespace, data: SteeringData) -> str:
+    verdicts = steering_verdicts(data, args.criterion)
+    rows = _single_rows(verdicts)
+    test = chance_test(verdicts)
     if args.format == "json":
-        print(json.dumps(rows, indent=2))
-    elif args.format == "csv":
-        out = io.StringIO()
-        writer = csv.DictWriter(out, fieldnames=list(rows[0]), lineterminator="\n")
-        writer.writeheader()
-        writer.writerows(rows)
-        print(out.getvalue(), end="")
-    else:
-        print(_markdown(rows, CRITERION_UNITS[args.criterion]), end="")
+        document = {"replicates": data.replicates, "criterion": args.criterion, "robots": rows}
+        return json.dumps({**document, "chance": _chance_json(test)}, indent=2) + "\n"
+    if args.format == "csv":
+        return _csv(rows)
+    unit = CRITERION_UNITS[args.criterion]
+    titles = [f"{c} ({unit})" if c.startswith("deviation_") else c for c in rows[0]]
+    return _markdown(rows, titles) + (_chance_markdown(test) if args.chance else "")
+
+
+def _replicated(args: argparse.Namespace, data: SteeringData) -> str:
+    results = steering_significance(data, args.gains, alpha=args.alpha, min_effect=args.min_effect)
+    if args.format == "json":
+        document = {
+            "replicates": data.replicates,
+            "measure": "course turning rate, deg/s, left positive",
+            "test": "Welch's t per gain; robot p = largest over its gains, Holm-corrected across robots",
+            "alpha": args.alpha,
+            "min_effect": args.min_effect,
+            "robots": [_significance_json(result) for result in results],
+        }
+        return json.dumps(document, indent=2) + "\n"
+    if args.format == "csv":
+        return _csv(_significance_rows(results))
+    rows = [_significance_markdown(result) for result in results]
+    titles = [f"{c}: effect (deg/s) [CI]" if c.startswith("gain") else c for c in rows[0]]
+    note = (
+        f"\n{data.replicates} replicates per gain; course turning rate (deg/s, left > 0); Welch's t per "
+        f"gain, robot p = largest over its gains, Holm across robots; alpha {args.alpha:g}, minimum effect "
+        f"{args.min_effect:g} deg/s\n"
+    )
+    return _markdown(rows, titles) + note
+
+
+def run(args: argparse.Namespace) -> int:
+    data = read_steering_folder(args.traj_dir)
+    single = data.replicates == 1 or args.single_run
+    if args.chance and not single:
+        raise MorphevoError("--chance tests single-run verdicts: give --single-run for a replicated folder")
+    if args.chance and args.format == "csv":
+        raise MorphevoError("--chance: the chance test is printed with --format markdown or json")
+    if args.gains and single:
+        raise MorphevoError(
+            "--gains chooses the steered gains of the replicated verdict, not of --single-run"
+        )
+    print(_single_run(args, data) if single else _replicated(args, data), end="")
     return 0

@@ -14,17 +14,23 @@ steered run (gain != 0) gets a signed deviation from the zero-gain run, positive
 Verdict: "as intended" if every positive gain deviates left (> 0) and every negative gain right (< 0);
 "swapped" if the reverse; "not bounded" otherwise (including an undefined deviation: a zero-gain run or a
 final window without displacement).
+
+This verdict is for folders with one run per gain (the paper's protocol; replicated folders get
+``morphevo.study.significance``). ``chance_test`` compares a folder's verdict counts with what
+independent fair coins for the signs of the deviations give (1/4 as intended, 1/4 swapped, 1/2 not
+bounded with two steered gains): an exact multinomial test.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from enum import StrEnum
 from typing import Literal
 
 import numpy as np
+from scipy.special import gammaln
 
 from morphevo.errors import MorphevoError
 from morphevo.study.trajectories import SteeringData, Trajectory
@@ -123,3 +129,57 @@ def steering_verdicts(data: SteeringData, criterion: Criterion = "lateral") -> l
         deviations = {gain: deviation(zero, run) for gain, run in robot.runs.items() if gain != 0}
         verdicts.append(RobotVerdict(robot_id, classify(deviations), deviations, criterion))
     return verdicts
+
+
+@dataclass(frozen=True)
+class ChanceTest:
+    """Observed verdict counts, those expected if the sign of every deviation were a fair coin, and the
+    exact multinomial p of the counts under that model."""
+
+    counts: Mapping[Verdict, int]
+    expected: Mapping[Verdict, float]
+    p: float
+
+
+def coin_probabilities(steered_gains: int) -> dict[Verdict, float]:
+    """P(verdict) when each of ``steered_gains`` deviations is left or right with probability 1/2."""
+    if steered_gains < 1:
+        raise MorphevoError("the chance test needs at least one steered gain")
+    bounded = 0.5**steered_gains
+    return {Verdict.AS_INTENDED: bounded, Verdict.SWAPPED: bounded, Verdict.NOT_BOUNDED: 1 - 2 * bounded}
+
+
+def multinomial_p(counts: Sequence[int], probabilities: Sequence[float]) -> float:
+    """Exact two-sided multinomial test of three counts: the total probability of every outcome with
+    the same total that is no more probable than the observed one (ties within 1e-7 relative)."""
+    if len(counts) != 3 or len(probabilities) != 3:
+        raise MorphevoError("the exact multinomial test here takes three categories")
+    n = int(sum(counts))
+    a, b = np.meshgrid(np.arange(n + 1), np.arange(n + 1), indexing="ij")
+    c = n - a - b
+    possible = c >= 0
+    a, b, c = a[possible], b[possible], c[possible]
+    with np.errstate(divide="ignore"):
+        logs = np.log(np.asarray(probabilities, dtype=float))
+
+    def log_pmf(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
+        terms = [np.where(k > 0, k * log, 0.0) for k, log in zip((x, y, z), logs, strict=True)]
+        return gammaln(n + 1) - gammaln(x + 1) - gammaln(y + 1) - gammaln(z + 1) + sum(terms)
+
+    observed = log_pmf(*(np.array([k]) for k in counts))[0]
+    every = log_pmf(a, b, c)
+    return float(min(1.0, np.exp(every[every <= observed + 1e-7]).sum()))
+
+
+def chance_test(verdicts: Sequence[RobotVerdict]) -> ChanceTest:
+    """The verdict counts of one folder against independent fair coins for the deviations' signs."""
+    if not verdicts:
+        raise MorphevoError("no verdicts to test")
+    steered = {len(v.deviations) for v in verdicts}
+    if len(steered) != 1:
+        raise MorphevoError("the robots of one chance test must have the same steered gains")
+    probabilities = coin_probabilities(steered.pop())
+    counts = {verdict: sum(v.verdict is verdict for v in verdicts) for verdict in Verdict}
+    expected = {verdict: probabilities[verdict] * len(verdicts) for verdict in Verdict}
+    p = multinomial_p([counts[v] for v in Verdict], [probabilities[v] for v in Verdict])
+    return ChanceTest(counts, expected, p)

@@ -1,0 +1,153 @@
+"""Real steering replicates for docs/steering-analysis.md: the null spread of the steering measures and
+the effect of the gain, on the standard bodies and a few random genomes.
+
+``run`` writes a trajectory folder with replicates (``morphevo.study.trajectories``): per agent, gain
+and replicate r one 30-s run. Replicate 0 starts the CPG in its usual start state; r >= 1 adds
+independent N(0, (1e-3 A)^2) to every component, drawn from
+``default_rng(SeedSequence(seed, spawn_key=(agent, r)))`` (the noise model of the steering runs), the
+same perturbation at every gain (a paired design). Files already written are skipped, so an
+interrupted run resumes. ``analyse`` prints, per agent, the spread of each measure over the zero-gain
+replicates, the effect of every gain (mean difference from gain 0, in units of that spread) and the
+significance verdicts.
+
+Run (each run ~2 s of one core; 6 agents x 7 gains x 8 replicates ~ 15 min)::
+
+    nice -n 15 python benchmarks/steering_replicates.py run --out /tmp/steer-K8 --strength 0.4
+    python benchmarks/steering_replicates.py analyse /tmp/steer-K8
+
+``--strength`` is the constant-input shift s*lambda/(omega*A) per unit s (docs/cpg.md): 0.4 is the
+authors' effective strength, 0.016 the continuous Eq. 2 with lambda = 0.1 in seconds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+
+from morphevo.body.io import standard_body
+from morphevo.body.measures import PAPER_MEASURES, compute_measures
+from morphevo.brain.cpg import CpgBrain, random_cpg_brain
+from morphevo.errors import EvaluationError
+from morphevo.genome.genome import develop, random_genome
+from morphevo.sim.simulate import Simulator
+from morphevo.study.trajectories import read_steering_folder, run_file_name, write_run
+from morphevo.study.verdicts import lateral_deviation
+
+STANDARD = ("spider", "snake", "gecko")
+GAINS = (-0.5, -0.2, -0.05, 0.0, 0.05, 0.2, 0.5)
+
+
+def agents(n_random: int, hinges: tuple[int, int] = (4, 12)) -> dict[str, tuple]:
+    """Robot id -> (body, brain): the standard bodies with random CPG brains (seed 3, as in issue 11),
+    then the first ``n_random`` random genomes (seeds 0, 1, ...) whose body has 4 to 12 hinges (a
+    larger body costs minutes per run on a shared laptop)."""
+    found = {name: standard_body(name) for name in STANDARD}
+    out = {name: (body, random_cpg_brain(body, np.random.default_rng(3))) for name, body in found.items()}
+    seed = 0
+    while len(out) < len(STANDARD) + n_random:
+        body, brain = develop(random_genome(np.random.default_rng(seed)))
+        if hinges[0] <= len(body.hinges) <= hinges[1]:
+            out[f"random-{seed}"] = (body, brain)
+        seed += 1
+    return out
+
+
+def perturbed(brain: CpgBrain, seed: int, agent: int, replicate: int) -> CpgBrain:
+    """Replicate 0 unchanged; r >= 1 with the start state moved by N(0, (1e-3 A)^2) per component."""
+    if replicate == 0:
+        return brain
+    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(agent, replicate)))
+    x, y = brain.start_state()
+    noise = rng.normal(0.0, 1e-3, size=(2, brain.num_hinges)) * brain.amplitude
+    return dataclasses.replace(brain, initial_state=np.stack([x, y]) + noise)
+
+
+def run(args: argparse.Namespace) -> None:
+    out = Path(args.out)
+    for index, (robot, (body, brain)) in enumerate(agents(args.random).items()):
+        brain = dataclasses.replace(brain, lam=args.strength * 2 * math.pi)  # omega = 2 pi, A = 1
+        simulator = Simulator(body, "paper")
+        measures = {name: compute_measures(body)[name] for name in PAPER_MEASURES}
+        for replicate in range(args.replicates):
+            start = perturbed(brain, args.seed, index, replicate)
+            for gain in args.gains:
+                if (out / run_file_name(robot, gain, replicate)).exists():
+                    continue
+                try:
+                    trajectory = simulator.run(dataclasses.replace(start, sensory_gain=gain), args.duration)
+                except EvaluationError as exc:
+                    print(f"{robot} gain {gain:g} replicate {replicate}: failed ({exc})", flush=True)
+                    continue
+                write_run(
+                    out,
+                    robot,
+                    gain,
+                    replicate=replicate,
+                    t=trajectory.t,
+                    x=trajectory.x,
+                    y=trajectory.y,
+                    heading=trajectory.heading,
+                    measures=measures,
+                    s=trajectory.sample_s(),
+                )
+                print(f"{robot} gain {gain:g} replicate {replicate}: {trajectory.fitness:.2f} m", flush=True)
+
+
+def analyse(args: argparse.Namespace) -> None:
+    from morphevo.study.significance import MIN_EFFECT, course_turning_rate, steering_significance
+
+    data = read_steering_folder(args.folder)
+    print(f"{args.folder}: {len(data.robots)} agents, gains {data.gains}, K = {data.replicates}")
+    print("agent | fitness at 0 (m) | null SD: rate (deg/s), lateral (m) | effect / null SD per gain")
+    for robot_id, robot in data.robots.items():
+        zero = robot.replicates[0.0]
+        rates = {g: np.array([course_turning_rate(r) for r in runs]) for g, runs in robot.replicates.items()}
+        # lateral offset of replicate r at gain g from the unperturbed zero-gain run's line of travel
+        lateral = {
+            g: np.array([lateral_deviation(zero[0], r) for r in runs]) for g, runs in robot.replicates.items()
+        }
+        fitness = np.mean([math.hypot(r.x[-1] - r.x[0], r.y[-1] - r.y[0]) for r in zero])
+        sd_rate, sd_lateral = np.std(rates[0.0][1:], ddof=1), np.std(lateral[0.0][1:], ddof=1)
+        cells = []
+        for gain in data.gains:
+            if gain == 0:
+                continue
+            d_rate = (rates[gain].mean() - rates[0.0].mean()) / sd_rate
+            d_lateral = (np.nanmean(lateral[gain]) - np.nanmean(lateral[0.0][1:])) / sd_lateral
+            cells.append(f"{gain:+g}: {d_rate:+.1f} / {d_lateral:+.1f}")
+        print(f"{robot_id} | {fitness:.2f} | {sd_rate:.3f}, {sd_lateral:.3f} | " + ", ".join(cells))
+    print(f"\nverdicts (Welch, Holm over agents, alpha 0.05, minimum effect {MIN_EFFECT} deg/s):")
+    for result in steering_significance(data):
+        effects = ", ".join(
+            f"{e.gain:+g}: {e.effect:+.2f} [{e.low:+.2f}, {e.high:+.2f}] p {e.p:.2g}" for e in result.effects
+        )
+        print(f"{result.robot_id}: {result.verdict} (p {result.p_adjusted:.2g}) {effects}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    commands = parser.add_subparsers(required=True)
+    runner = commands.add_parser("run")
+    runner.add_argument("--out", required=True)
+    runner.add_argument("--replicates", type=int, default=8)
+    runner.add_argument("--gains", type=float, nargs="+", default=GAINS)
+    runner.add_argument("--strength", type=float, default=0.4)
+    runner.add_argument("--duration", type=float, default=30.0)
+    runner.add_argument("--random", type=int, default=3, help="how many random genomes")
+    runner.add_argument("--seed", type=int, default=0)
+    runner.set_defaults(func=run)
+    analyser = commands.add_parser("analyse")
+    analyser.add_argument("folder")
+    analyser.set_defaults(func=analyse)
+    args = parser.parse_args()
+    args.func(args)
+
+
+if __name__ == "__main__":
+    main()
