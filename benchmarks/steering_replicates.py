@@ -15,8 +15,9 @@ Run (each run ~2 s of one core; 6 agents x 7 gains x 8 replicates ~ 15 min)::
     nice -n 15 python benchmarks/steering_replicates.py run --out /tmp/steer-K8 --strength 0.4
     python benchmarks/steering_replicates.py analyse /tmp/steer-K8
 
-``--strength`` is the constant-input shift s*lambda/(omega*A) per unit s (docs/cpg.md): 0.4 is the
-authors' effective strength, 0.016 the continuous Eq. 2 with lambda = 0.1 in seconds.
+``--strength`` is the steering strength kappa, the constant-input shift s*lambda/(omega*A) per unit s
+(docs/cpg.md): 0.4 is the authors' (the default), 0.016 the continuous Eq. 2 with lambda = 0.1 in
+seconds (the older stores). ``--dynamics paper-code`` runs the authors' per-tick map.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ import numpy as np
 
 from morphevo.body.io import standard_body
 from morphevo.body.measures import PAPER_MEASURES, compute_measures
-from morphevo.brain.cpg import CpgBrain, random_cpg_brain
+from morphevo.brain.cpg import DYNAMICS, CpgBrain, random_cpg_brain
 from morphevo.errors import EvaluationError
 from morphevo.genome.genome import develop, random_genome
 from morphevo.sim.simulate import Simulator
@@ -62,14 +63,14 @@ def perturbed(brain: CpgBrain, seed: int, agent: int, replicate: int) -> CpgBrai
         return brain
     rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(agent, replicate)))
     x, y = brain.start_state()
-    noise = rng.normal(0.0, 1e-3, size=(2, brain.num_hinges)) * brain.amplitude
+    noise = rng.normal(0.0, 1e-3, size=(2, brain.num_hinges)) * brain.oscillator_amplitude
     return dataclasses.replace(brain, initial_state=np.stack([x, y]) + noise)
 
 
 def run(args: argparse.Namespace) -> None:
     out = Path(args.out)
     for index, (robot, (body, brain)) in enumerate(agents(args.random).items()):
-        brain = dataclasses.replace(brain, lam=args.strength * 2 * math.pi)  # omega = 2 pi, A = 1
+        brain = dataclasses.replace(brain, steering_strength=args.strength, dynamics=args.dynamics)
         simulator = Simulator(body, "paper")
         measures = {name: compute_measures(body)[name] for name in PAPER_MEASURES}
         for replicate in range(args.replicates):
@@ -137,7 +138,8 @@ def main() -> None:
     runner.add_argument("--out", required=True)
     runner.add_argument("--replicates", type=int, default=8)
     runner.add_argument("--gains", type=float, nargs="+", default=GAINS)
-    runner.add_argument("--strength", type=float, default=0.4)
+    runner.add_argument("--strength", type=float, default=0.4, help="steering strength kappa (docs/cpg.md)")
+    runner.add_argument("--dynamics", choices=DYNAMICS, default="continuous")
     runner.add_argument("--duration", type=float, default=30.0)
     runner.add_argument("--random", type=int, default=3, help="how many random genomes")
     runner.add_argument("--seed", type=int, default=0)

@@ -28,7 +28,7 @@ from morphevo.study.significance import (
     welch,
 )
 from morphevo.study.trajectories import Trajectory, read_steering_folder, write_run
-from tests.test_study_trajectories import arc, measures_of
+from tests.conftest import arc, measures_of
 
 DT = 0.2  # 5-Hz samples
 
@@ -221,7 +221,8 @@ def perturbed_runs(name: str, replicates: int, duration: float) -> list[Trajecto
     runs = []
     for replicate in range(replicates):
         rng = np.random.default_rng(np.random.SeedSequence(0, spawn_key=(0, replicate)))
-        start = np.stack(brain.start_state()) + rng.normal(0, 1e-3, (2, brain.num_hinges)) * brain.amplitude
+        noise = rng.normal(0, 1e-3, (2, brain.num_hinges)) * brain.oscillator_amplitude
+        start = np.stack(brain.start_state()) + noise
         run = simulator.run(dataclasses.replace(brain, initial_state=start), duration)
         runs.append(Trajectory(gain=0.0, t=run.t, x=run.x, y=run.y, theta=run.theta, heading=run.heading))
     return runs
