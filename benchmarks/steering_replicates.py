@@ -35,6 +35,14 @@ from morphevo.brain.cpg import DYNAMICS, CpgBrain, random_cpg_brain
 from morphevo.errors import EvaluationError
 from morphevo.genome.genome import develop, random_genome
 from morphevo.sim.simulate import Simulator
+from morphevo.study.dose import dose_response, fitness
+from morphevo.study.significance import (
+    ALPHA,
+    MIN_EFFECT,
+    SteeringVerdict,
+    course_turning_rate,
+    steering_significance,
+)
 from morphevo.study.trajectories import read_steering_folder, run_file_name, write_run
 from morphevo.study.verdicts import lateral_deviation
 
@@ -98,35 +106,67 @@ def run(args: argparse.Namespace) -> None:
                 print(f"{robot} gain {gain:g} replicate {replicate}: {trajectory.fitness:.2f} m", flush=True)
 
 
-def analyse(args: argparse.Namespace) -> None:
-    from morphevo.study.significance import MIN_EFFECT, course_turning_rate, steering_significance
+def _spread_and_effects(
+    values: dict[float, np.ndarray], null: np.ndarray
+) -> tuple[float, dict[float, float]]:
+    """The null SD and every steered gain's mean difference from the null in units of it."""
+    spread = float(np.std(null, ddof=1))
+    mean = float(np.mean(null))
+    return spread, {
+        g: (float(np.mean(v)) - mean) / spread if spread else math.nan for g, v in values.items() if g
+    }
 
+
+def analyse(args: argparse.Namespace) -> None:
     data = read_steering_folder(args.folder)
-    print(f"{args.folder}: {len(data.robots)} agents, gains {data.gains}, K = {data.replicates}")
-    print("agent | fitness at 0 (m) | null SD: rate (deg/s), lateral (m) | effect / null SD per gain")
+    print(
+        f"{args.folder}: {len(data.robots)} agents, gains {[f'{g:g}' for g in data.gains]}, "
+        f"K = {data.replicates}\n"
+    )
+    measures = {
+        "course rate (deg/s)": course_turning_rate,
+        "1-s course rate (deg/s)": lambda run: course_turning_rate(run, window_s=1.0),
+        "heading rate (deg/s)": lambda run: (
+            math.degrees(np.unwrap(run.heading)[-1] - run.heading[0]) / run.t[-1]
+        ),
+    }
+    steered = [g for g in data.gains if g]
+    print(
+        "| agent | fitness at 0 (m) | measure | null SD | "
+        + " | ".join(f"d at {g:g}" for g in steered)
+        + " |"
+    )
+    print("|---|---:|---|---:|" + "---:|" * len(steered))
     for robot_id, robot in data.robots.items():
         zero = robot.replicates[0.0]
-        rates = {g: np.array([course_turning_rate(r) for r in runs]) for g, runs in robot.replicates.items()}
-        # lateral offset of replicate r at gain g from the unperturbed zero-gain run's line of travel
+        moved = np.mean([fitness(run) for run in zero])
+        # the final lateral offset from the unperturbed zero-gain run's line; its null: replicates 1..K-1
         lateral = {
             g: np.array([lateral_deviation(zero[0], r) for r in runs]) for g, runs in robot.replicates.items()
         }
-        fitness = np.mean([math.hypot(r.x[-1] - r.x[0], r.y[-1] - r.y[0]) for r in zero])
-        sd_rate, sd_lateral = np.std(rates[0.0][1:], ddof=1), np.std(lateral[0.0][1:], ddof=1)
-        cells = []
-        for gain in data.gains:
-            if gain == 0:
-                continue
-            d_rate = (rates[gain].mean() - rates[0.0].mean()) / sd_rate
-            d_lateral = (np.nanmean(lateral[gain]) - np.nanmean(lateral[0.0][1:])) / sd_lateral
-            cells.append(f"{gain:+g}: {d_rate:+.1f} / {d_lateral:+.1f}")
-        print(f"{robot_id} | {fitness:.2f} | {sd_rate:.3f}, {sd_lateral:.3f} | " + ", ".join(cells))
-    print(f"\nverdicts (Welch, Holm over agents, alpha 0.05, minimum effect {MIN_EFFECT} deg/s):")
-    for result in steering_significance(data):
-        effects = ", ".join(
-            f"{e.gain:+g}: {e.effect:+.2f} [{e.low:+.2f}, {e.high:+.2f}] p {e.p:.2g}" for e in result.effects
-        )
-        print(f"{result.robot_id}: {result.verdict} (p {result.p_adjusted:.2g}) {effects}")
+        rows = {"final lateral offset (m)": _spread_and_effects(lateral, lateral[0.0][1:])}
+        for name, measure in measures.items():
+            values = {g: np.array([measure(r) for r in runs]) for g, runs in robot.replicates.items()}
+            rows[name] = _spread_and_effects(values, values[0.0])
+        for name, (spread, effects) in rows.items():
+            cells = " | ".join(f"{effects[g]:+.1f}" for g in steered)
+            print(f"| {robot_id} | {moved:.2f} | {name} | {spread:.3g} | {cells} |")
+    print(f"\nverdicts (Welch, Holm over agents, alpha {ALPHA}, minimum effect {MIN_EFFECT} deg/s):")
+    for gains in [None, *([(-g, g)] for g in steered if g > 0 and -g in steered)]:
+        chosen = None if gains is None else gains[0]
+        label = "every steered gain" if chosen is None else f"gains {chosen[0]:g}, {chosen[1]:g}"
+        results = steering_significance(data, chosen)
+        counts = {str(v): sum(r.verdict is v for r in results) for v in SteeringVerdict}
+        print(f"- {label}: {counts}")
+    print("\neffects (deg/s) [95% CI], Welch p, displacement kept [95% CI]:")
+    for response in dose_response(data):
+        cells = [
+            f"{p.gain:+g}: {p.effect:+.1f} [{p.effect_low:+.1f}, {p.effect_high:+.1f}] p {p.p:.2g}, "
+            f"kept {p.kept:.2f}"
+            for p in response.points
+            if p.gain
+        ]
+        print(f"- {response.robot_id}: " + "; ".join(cells))
 
 
 def main() -> None:

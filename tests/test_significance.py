@@ -119,10 +119,10 @@ def test_holm_by_hand():
 
 
 # The generative null model: per agent a mean turning rate, per replicate a rate around it, along the
-# run a course that wanders (a random walk of the turning rate), on an undulating gait. Its spreads are
-# those of the real replicates (docs/steering-analysis.md: the null spread of the course turning rate
-# over zero-gain replicates of moving robots was 0.3-2.2 deg/s).
-NULL_SPREADS = (0.3, 2.5)
+# run a course that wanders (a random walk), on an undulating gait. Its spreads cover those of the real
+# replicates (docs/steering-analysis.md: the null spread of the course turning rate over zero-gain
+# replicates of the moving agents was 0.07-4.9 deg/s, 1.6 for the chaotic spider and snake).
+NULL_SPREADS = (0.05, 5.0)
 
 
 def null_agent(
@@ -172,11 +172,11 @@ def test_false_positive_rate_of_gain_zero_against_gain_zero(replicates):
 
 
 def test_planted_effects_are_detected_with_their_direction():
-    verdicts = [v for folder in simulated_folders(3, 3, 10, 8, effects=(0.0, -6.0, 6.0)) for v in folder]
+    verdicts = [v for folder in simulated_folders(3, 3, 10, 8, effects=(0.0, -8.0, 8.0)) for v in folder]
     assert sum(v.verdict is SteeringVerdict.AS_INTENDED for v in verdicts) >= 0.9 * len(verdicts)
-    swapped = [v for folder in simulated_folders(4, 1, 10, 8, effects=(0.0, 6.0, -6.0)) for v in folder]
+    swapped = [v for folder in simulated_folders(4, 1, 10, 8, effects=(0.0, 8.0, -8.0)) for v in folder]
     assert sum(v.verdict is SteeringVerdict.SWAPPED for v in swapped) >= 9
-    one_sided = [v for folder in simulated_folders(5, 1, 10, 8, effects=(0.0, 6.0, 6.0)) for v in folder]
+    one_sided = [v for folder in simulated_folders(5, 1, 10, 8, effects=(0.0, 8.0, 8.0)) for v in folder]
     assert all(v.verdict is SteeringVerdict.NO_EFFECT for v in one_sided)  # both gains turn left
 
 

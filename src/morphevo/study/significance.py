@@ -5,14 +5,14 @@ measure does not look at where it goes but at how its course turns, and the stee
 with zero-gain replicates by a stated test:
 
 - **Measure**: the signed turning rate of the course, deg/s, counter-clockwise (left) positive
-  (``course_turning_rate``). The course at sample k is the direction of the displacement over the next
-  ``COURSE_WINDOW_S`` seconds (one gait period averages the undulation out); the rate is the sum of the
-  course changes between consecutive windows, each wrapped to (-180, 180], over the time the windows
-  span. A window whose displacement is below ``MIN_DISPLACEMENT`` has no course, and a change to or
-  from it counts 0: a body that barely moves has rate 0. Only x, y at 5 Hz are needed, so the published
-  data are measured alike.
+  (``course_turning_rate``). The course at sample k is the direction of the chord of the path from k to
+  ``COURSE_WINDOW_S`` seconds later (five gait periods: the undulation averages out); the rate is the
+  mean over k of the course change from that chord to the next one, wrapped to (-180, 180], per
+  window. A chord shorter than ``MIN_SPEED`` * window has no course and a change from or to it counts
+  0: a body that barely moves has rate 0. Only x, y at 5 Hz are needed, so the published data are
+  measured alike; rotating or moving a path leaves its rate unchanged, mirroring it negates it.
 - **Effect** of a gain g: mean rate of the replicates at g minus that of the zero-gain replicates, with
-  Welch's (1 - alpha) confidence interval (``gain_effect``).
+  Welch's (1 - alpha) confidence interval (``gain_effects``).
 - **Test**: Welch's two-sided t-test per gain (unequal variances; valid, if conservative, for the
   paired design of the steering runs too). An exact permutation test cannot reach p < 0.05 / 10 with
   K = 4 replicates per group (its smallest p is 2 / C(8, 4) = 0.029); Welch's t can, and the rates are
@@ -44,8 +44,8 @@ from morphevo.study.trajectories import SteeringData
 
 ALPHA = 0.05
 """Family-wise error rate of the verdicts of one folder (Holm across robots)."""
-MIN_EFFECT = 0.5
-"""Smallest |effect| (deg/s) that counts as steering: a course turned 15 degrees further in 30 s."""
+MIN_EFFECT = 1.0
+"""Smallest |effect| (deg/s) that counts as steering: a course turned 30 degrees further in 30 s."""
 COURSE_WINDOW_S = 5.0
 """Time over which a chord of the path gives the course, and the lag between the two courses compared:
 five periods of a 1-Hz gait, so the undulation averages out (docs/steering-analysis.md)."""
