@@ -25,6 +25,8 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
+import tempfile
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -43,7 +45,13 @@ from morphevo.study.significance import (
     course_turning_rate,
     steering_significance,
 )
-from morphevo.study.trajectories import read_steering_folder, run_file_name, write_run
+from morphevo.study.trajectories import (
+    FILE_SUFFIX,
+    SteeringData,
+    read_steering_folder,
+    run_file_name,
+    write_run,
+)
 from morphevo.study.verdicts import lateral_deviation
 
 STANDARD = ("spider", "snake", "gecko")
@@ -117,12 +125,29 @@ def _spread_and_effects(
     }
 
 
+def _subset(folder: Path, gains: list[float], into: Path) -> Path:
+    """Links to the files of ``gains`` only (a gain whose runs blew up leaves the folder incomplete)."""
+    wanted = {run_file_name("x", g).split("_")[1] for g in gains}
+    for path in folder.glob(f"*{FILE_SUFFIX}"):
+        if path.name.split("_")[1] in wanted:
+            (into / path.name).symlink_to(path.resolve())
+    return into
+
+
 def analyse(args: argparse.Namespace) -> None:
-    data = read_steering_folder(args.folder)
-    print(
-        f"{args.folder}: {len(data.robots)} agents, gains {[f'{g:g}' for g in data.gains]}, "
-        f"K = {data.replicates}\n"
-    )
+    folder = Path(args.folder)
+    files = Counter(float(path.name.split("_")[1]) for path in folder.glob(f"*{FILE_SUFFIX}"))
+    written = ", ".join(f"{g:g}: {files[g]}" for g in sorted(files))
+    print(f"runs written per gain (the others failed): {written}")
+    with tempfile.TemporaryDirectory() as subset:
+        data = read_steering_folder(_subset(folder, args.gains, Path(subset)) if args.gains else folder)
+        report(args.folder, data)
+
+
+def report(name: str, data: SteeringData) -> None:
+    """Null spreads and effects of each measure, the verdicts, the dose-response (markdown)."""
+    gains = [f"{g:g}" for g in data.gains]
+    print(f"{name}: {len(data.robots)} agents, gains {gains}, K = {data.replicates}\n")
     measures = {
         "course rate (deg/s)": course_turning_rate,
         "1-s course rate (deg/s)": lambda run: course_turning_rate(run, window_s=1.0),
@@ -186,6 +211,7 @@ def main() -> None:
     runner.set_defaults(func=run)
     analyser = commands.add_parser("analyse")
     analyser.add_argument("folder")
+    analyser.add_argument("--gains", type=float, nargs="+", help="analyse these gains only")
     analyser.set_defaults(func=analyse)
     args = parser.parse_args()
     args.func(args)
