@@ -116,13 +116,12 @@ def run(args: argparse.Namespace) -> None:
 
 def _spread_and_effects(
     values: dict[float, np.ndarray], null: np.ndarray
-) -> tuple[float, dict[float, float]]:
-    """The null SD and every steered gain's mean difference from the null in units of it."""
+) -> tuple[float, float, dict[float, float]]:
+    """The null mean and SD and every steered gain's mean difference from the null in units of the SD."""
     spread = float(np.std(null, ddof=1))
     mean = float(np.mean(null))
-    return spread, {
-        g: (float(np.mean(v)) - mean) / spread if spread else math.nan for g, v in values.items() if g
-    }
+    d = {g: (float(np.mean(v)) - mean) / spread if spread else math.nan for g, v in values.items() if g}
+    return mean, spread, d
 
 
 def _subset(folder: Path, gains: list[float], into: Path) -> Path:
@@ -157,11 +156,11 @@ def report(name: str, data: SteeringData) -> None:
     }
     steered = [g for g in data.gains if g]
     print(
-        "| agent | fitness at 0 (m) | measure | null SD | "
+        "| agent | fitness at 0 (m) | measure | null mean | null SD | "
         + " | ".join(f"d at {g:g}" for g in steered)
         + " |"
     )
-    print("|---|---:|---|---:|" + "---:|" * len(steered))
+    print("|---|---:|---|---:|---:|" + "---:|" * len(steered))
     for robot_id, robot in data.robots.items():
         zero = robot.replicates[0.0]
         moved = np.mean([fitness(run) for run in zero])
@@ -173,9 +172,9 @@ def report(name: str, data: SteeringData) -> None:
         for name, measure in measures.items():
             values = {g: np.array([measure(r) for r in runs]) for g, runs in robot.replicates.items()}
             rows[name] = _spread_and_effects(values, values[0.0])
-        for name, (spread, effects) in rows.items():
+        for name, (mean, spread, effects) in rows.items():
             cells = " | ".join(f"{effects[g]:+.1f}" for g in steered)
-            print(f"| {robot_id} | {moved:.2f} | {name} | {spread:.3g} | {cells} |")
+            print(f"| {robot_id} | {moved:.2f} | {name} | {mean:+.3g} | {spread:.3g} | {cells} |")
     print(f"\nverdicts (Welch, Holm over agents, alpha {ALPHA}, minimum effect {MIN_EFFECT} deg/s):")
     for gains in [None, *([(-g, g)] for g in steered if g > 0 and -g in steered)]:
         chosen = None if gains is None else gains[0]
