@@ -1,17 +1,44 @@
-"""The study's HTML report, from real stores, checked in headless Chromium; and its partial states."""
+"""The study's HTML report, from real stores: it reads on its own (a summary, every verdict word defined,
+uninformative intervals flagged, n/a explained), it is valid and self-contained, and it renders in
+headless Chromium with every image decoded and no console error; and its partial states."""
 
 from __future__ import annotations
 
+import html
+import re
+from collections import Counter
+
+import numpy as np
+
+from morphevo.body.measures import PAPER_MEASURES
 from morphevo.cli import main
+from morphevo.job.settings import job_preset
 from morphevo.store.db import open_store
 from morphevo.study.choose import chosen_agents
 from morphevo.study.report import write_report
+from morphevo.study.report_steering import SetupDigest, analyse_setup
+from morphevo.study.report_terms import VERDICT_MEANINGS
 from morphevo.study.steer import run_steering
+from morphevo.study.trajectories import read_steering_folder, write_run
+from morphevo.study.verdicts import Verdict, steering_verdicts
 from tests.browser import check_page
+from tests.html_check import check_html
 from tests.test_choose import EXPERIMENT, copy_store, digest, tiny_store
 from tests.test_steer import GAINS, chosen_store, steered_store
 
-PARTS = ("settings", "Fig. 5", "Figs. 8-9", "Fig. 6", "Figs. 10, 12", "Figs. 11, 13", "Table I", "verdicts")
+PARTS = (
+    "Summary",
+    "Steering and verdicts",
+    "Headline correlations",
+    "Experiment study",
+    "Fig. 5",
+    "Figs. 8-9",
+    "Fig. 6",
+    "Figs. 10, 12",
+    "Figs. 11, 13",
+    "Table I",
+    "verdicts (one run per gain)",
+)
 FIGURES = ("fitness", "chosen-bodies", "sensory-input", "paths", "correlations", "cascade")
 
 
@@ -23,7 +50,17 @@ def _report(db, out, **options):
         store.close()
 
 
-def test_the_report_shows_every_part_and_renders(tmp_path_factory, tmp_path, capsys):
+def _cells(row: str) -> list[str]:
+    return re.findall(r"<t[dh][^>]*>(.*?)</t[dh]>", row)
+
+
+def _row(text: str, *first: str) -> str:
+    """The table row whose first cells are ``first``."""
+    start = "".join(f"<td>{cell}</td>" for cell in first)
+    return next(r for r in text.split("<tr>") if r.startswith(start))
+
+
+def test_the_report_reads_on_its_own_and_renders(tmp_path_factory, tmp_path, capsys):
     db = copy_store(steered_store(tmp_path_factory), tmp_path)
     before = digest(db)
     out = tmp_path / "report"
@@ -32,18 +69,37 @@ def test_the_report_shows_every_part_and_renders(tmp_path_factory, tmp_path, cap
     assert capsys.readouterr().out.strip() == f"wrote {page}"
     assert digest(db) == before  # the report only reads the store
     text = page.read_text(encoding="utf-8")
-    assert all(part in text for part in PARTS)
-    assert "robots used (dropped)" in text and "bootstrap interval" in text
-    assert "input hinge 0, physics &#x27;paper&#x27;, 1 s" in text
-    assert 'src="file' not in text and "http" not in text.split("<body>")[1]
+    parts = check_html(text)  # valid HTML5, self-contained, every image decodes, every figure captioned
+    assert len(parts.images) == len(FIGURES)
+    assert all(len(caption.split()) >= 15 for caption in parts.captions)  # each figure explained
+    headings = re.findall(r"<h[23] id=[^>]*>(.*?)</h[23]>", text)
+    assert headings[0] == "Summary" and all(any(p in h for h in headings) for p in PARTS)
+    assert "physics paper (RK4, timestep 1 ms, control 20 Hz)" in text
+    assert "evaluation duration (simulated)</td><td>0.6 s" in text
+    # The summary's verdict counts are the verdicts of the exported folder, by the primary criterion.
     folder = out / EXPERIMENT
+    (trajectories,) = folder.glob("steering-*/trajectories")
+    data = read_steering_folder(trajectories)
+    counts = Counter(v.verdict for v in steering_verdicts(data, "lateral"))
+    row = _row(text, "study", "input hinge 0, physics paper, 1 s per run")
+    n = len(data.robots)
+    assert _cells(row)[2:] == ["-0.05, 0, 0.05", f"{n} of {n}", *(str(counts[v]) for v in Verdict)]
+    # Every verdict word is defined where it appears: in the summary and beside the verdicts table.
+    summary, rest = text.split('id="experiment-study"')
+    verdicts = rest.split("verdicts (one run per gain)</h3>")[1]
+    for word in Verdict:
+        definition = f"<dt>“{word}”</dt><dd>{html.escape(VERDICT_MEANINGS[word])}</dd>"
+        assert definition in summary and definition in verdicts
+    assert "<dt>lateral (primary)</dt>" in summary and "verdict (lateral, primary)" in verdicts
+    # Fewer than 6 robots: Table I's intervals are flagged as uninformative, with the reason.
+    assert n < 6 and "uninformative" in summary and "two distinct robots has r = ±1" in summary
+    assert "]†</td>" in rest
     assert sorted(p.stem for p in folder.rglob("*.png")) == sorted(FIGURES)
     store = open_store(db, create=False)
     with store.session() as session:
         robots = [str(agent.individual_id) for agent in chosen_agents(session, 1)]
     store.close()
     assert all(f"individual {robot}" in text for robot in robots)
-    (trajectories,) = folder.glob("steering-*/trajectories")
     assert len(list(trajectories.iterdir())) == len(robots) * len(GAINS)
     check = check_page(page, height=3000)
     assert check.console_errors == []
@@ -52,13 +108,70 @@ def test_the_report_shows_every_part_and_renders(tmp_path_factory, tmp_path, cap
     assert dark.mean() > 0.02  # not blank: text and figures cover the page
 
 
+def _robot(folder, robot, turns, measures):
+    """A robot walking 1 m along x in 1 s, bending left by ``turns[gain]`` m at the end."""
+    t = np.linspace(0, 1, 6)
+    for gain, turn in turns.items():
+        y = turn * t**2
+        write_run(
+            folder, robot, gain, t=t, x=t, y=y, heading=np.arctan2(2 * turn * t, 1.0), measures=measures
+        )
+
+
+def test_table_i_explains_na_and_flags_small_intervals(tmp_path):
+    folder = tmp_path / "runs"
+    base = {name: 0.5 for name in PAPER_MEASURES}
+    _robot(folder, "1", {-0.05: -0.1, 0.0: 0.0, 0.05: 0.2}, {**base, "coverage": 0.1})
+    _robot(folder, "2", {-0.05: 0.1, 0.0: 0.0, 0.05: -0.1}, {**base, "coverage": 0.3})
+    _robot(folder, "3", {-0.05: 0.1, 0.0: 0.05, 0.05: 0.2}, {**base, "coverage": 0.2})
+    digest_ = SetupDigest("setup", GAINS, 3)
+    sections = analyse_setup(read_steering_folder(folder), tmp_path / "figures", 0, digest_)
+    titles = [s.title for s in sections]
+    assert titles == [
+        "Figs. 10, 12: paths and θ",
+        "Figs. 11, 13: per-robot correlations",
+        "Table I: correlation cascade",
+        "verdicts (one run per gain)",
+    ]
+    cascade = sections[2]
+    # x = t at every gain: no robot has a defined r(gain, Final X); every measure but coverage is constant.
+    assert (
+        "Final X: n/a in every row, because only 0 robot(s) have a defined r(gain, Final X)"
+        in cascade.notes[1]
+    )
+    constant = [n for n in cascade.notes if "is constant (0.500 for all 3 robots used)" in n]
+    assert len(constant) == len(PAPER_MEASURES) - 1
+    assert all("n/a in Final Y, Final θ, Final heading" in n for n in constant)
+    assert "uninformative" in cascade.notes[0] and "67%" in cascade.notes[0]
+    (table,) = cascade.tables
+    coverage = next(row for row in table.rows if row[0] == "coverage")
+    assert coverage[1] == "n/a" and all(cell.endswith("]†") for cell in coverage[2:])
+    assert all(h.measure == "coverage" for h in digest_.headlines) and len(digest_.headlines) == 3
+    assert digest_.verdicts["lateral"] == {"as intended": 1, "swapped": 1, "not bounded": 1}
+    assert digest_.n_robots == 3
+
+
+def test_a_job_report_says_what_ran_and_how_long(tmp_path_factory, tmp_path):
+    db = copy_store(steered_store(tmp_path_factory), tmp_path)
+    job = job_preset("tiny").to_dict()
+    text = _report(db, tmp_path / "job", job=job, elapsed_s=12.4)
+    summary = text.split('id="experiment-study"')[0]
+    assert "morphevo steering study: job &#x27;tiny&#x27;" in text
+    assert "How long: 12 s of wall-clock time" in summary and "Job settings" in summary
+    assert "<td>steering duration</td><td>1 s per run</td>" in summary
+    assert "<td>steering physics</td><td>each experiment&#x27;s own</td>" in summary
+    check_html(text)
+
+
 def test_parts_not_run_yet_are_named_not_failed(tmp_path_factory, tmp_path):
     evolved = copy_store(tiny_store(tmp_path_factory), tmp_path, "evolved.db")
     text = _report(evolved, tmp_path / "evolved")
     assert "No agents chosen yet: run `morphevo select --experiment study`" in text and "Fig. 5" in text
+    check_html(text)
     chosen = copy_store(chosen_store(tmp_path_factory), tmp_path, "chosen.db")
     text = _report(chosen, tmp_path / "chosen", experiments=[EXPERIMENT])
     assert "Steering has not run yet: run `morphevo steer --experiment study`" in text and "Figs. 8-9" in text
+    assert "not steered yet" in text
     # Gains without a zero gain: the runs are listed, the analysis says why it is missing.
     store = open_store(chosen, create=False)
     try:
@@ -67,7 +180,10 @@ def test_parts_not_run_yet_are_named_not_failed(tmp_path_factory, tmp_path):
         store.close()
     text = _report(chosen, tmp_path / "one-gain", experiments=["1"])
     assert "No analysis of these runs:" in text and "need a zero gain" in text and "Table I" not in text
+    row = _row(text, "study", "input hinge 0, physics paper, 0.2 s per run")
+    assert _cells(row)[-3:] == ["n/a"] * 3
     assert sorted(p.stem for p in (tmp_path / "one-gain").rglob("*.png")) == ["chosen-bodies", "fitness"]
+    check_html(text)
 
 
 def test_bad_input_writes_nothing(tmp_path_factory, tmp_path, capsys):

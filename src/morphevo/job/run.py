@@ -201,7 +201,15 @@ def run_job(
         _choose(job, store, say)
         summaries = _steer(job, store, folder, say, progress)
         say(f"report: {folder.report}")
-        write_report(store, folder.path, job.names, seed=job.seed, progress=progress)
+        write_report(
+            store,
+            folder.path,
+            job.names,
+            seed=job.seed,
+            progress=progress,
+            job=job.to_dict(),
+            elapsed_s=time.perf_counter() - started,
+        )
         outcomes = [_outcome(store, folder, summary) for summary in summaries]
     finally:
         store.close()

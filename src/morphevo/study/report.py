@@ -1,68 +1,83 @@
 """The study's report: one self-contained HTML page of the whole study, from the store alone.
 
-Per experiment: its settings, Fig. 5 (fitness), the chosen agents (Figs. 8-9, bodies drawn), then per
-steering setup (input hinge, physics, duration) Fig. 6 (s over time), Figs. 10/12 (paths, theta),
-Figs. 11/13 (per-robot correlations), Table I (numeric gain encoding, bootstrap intervals, robots
-used) and the computed verdicts. The steering runs go through the analysis of the published data:
-they are exported as a trajectory folder (kept in the output folder) and read back with
-``read_steering_folder``. A part whose data are not there yet (no choice, no steering runs, gains
-without 0 or without both signs) says so. The PNGs stay next to the page, in one folder per experiment.
+First a summary (``study.report_summary``): what ran, how long, the verdict counts per experiment and
+the headline correlations, every verdict word defined. Then per experiment: its settings with units,
+Fig. 5 (fitness), the chosen agents (Figs. 8-9, bodies drawn to one scale), then per steering setup
+(input hinge, physics, duration) the runs and their analysis (``study.report_steering``: Figs. 6, 10-13,
+Table I, verdicts). The steering runs go through the analysis of the published data: they are exported
+as a trajectory folder (kept in the output folder) and read back with ``read_steering_folder``. A part
+whose data are not there yet (no choice, no steering runs, gains without 0 or without both signs) says
+so. The PNGs stay next to the page, in one folder per experiment.
 """
 
 from __future__ import annotations
 
-import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
-import numpy as np
-from matplotlib.figure import Figure as MplFigure
-from sqlalchemy import select
+from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 from tqdm import tqdm
 
 from morphevo import __version__
-from morphevo.body.draw import draw_body
+from morphevo.body.draw import DPI as BODY_DPI
+from morphevo.body.draw import draw_bodies
 from morphevo.errors import MorphevoError
 from morphevo.evolve.fitness_plot import fitness_curves, plot_fitness
 from morphevo.genome.genome import develop
 from morphevo.genome.serialize import genome_from_dict
-from morphevo.store.db import Store, find_experiment
+from morphevo.store.db import Store, find_experiment, population_fitness
 from morphevo.store.db import experiments as all_experiments
-from morphevo.store.schema import ChosenAgent, Experiment, SteeringRun
+from morphevo.store.schema import ChosenAgent, Experiment, Generation, Repetition, RunLog, SteeringRun
 from morphevo.study.choose import chosen_agents
-from morphevo.study.figures import plot_cascade, plot_paths, plot_robot_correlations, plot_sensory_input
 from morphevo.study.html import Figure, Section, Table, write_page
-from morphevo.study.statistics import (
-    METRIC_LABELS,
-    CascadeTable,
-    cascade_caption,
-    cascade_rows,
-    correlation_cascade,
-)
+from morphevo.study.report_steering import SetupDigest, analyse_setup
+from morphevo.study.report_summary import ExperimentDigest, summary_sections
+from morphevo.study.report_terms import describe_physics, describe_setup, setting_rows
 from morphevo.study.steer import SteeringSetup, export_runs, stored_runs
-from morphevo.study.trajectories import FILE_SUFFIX, SteeringData, read_steering_folder
-from morphevo.study.verdicts import CRITERION_UNITS, steering_verdicts
-
-#: Bodies per row of the chosen-bodies figure.
-BODIES_PER_ROW = 5
-#: Bootstrap resamples of Table I's intervals.
-N_BOOTSTRAP = 1000
+from morphevo.study.trajectories import FILE_SUFFIX, read_steering_folder
 
 
 def _settings_section(experiment: Experiment) -> Section:
-    rows = [[key, str(value)] for key, value in experiment.settings.items()]
+    rows = setting_rows(experiment.settings)
     rows += [["seed", str(experiment.seed)], ["code version", experiment.code_version]]
-    physics = experiment.settings.get("physics", "paper")
+    physics = describe_physics(experiment.settings.get("physics", "paper"))
     return Section(
-        f"{experiment.name}: settings",
-        [f"Experiment id {experiment.id}. Evolution ran in physics preset {physics!r}."],
-        [Table(["setting", "value"], rows)],
+        f"Experiment {experiment.name}",
+        [f"Experiment id {experiment.id}, evolved in physics {physics}."],
+        [
+            Table(
+                ["setting", "value"], rows, "The experiment's settings as the store records them, with units."
+            )
+        ],
     )
 
 
+def _evaluation_seconds(session: Session, experiment: Experiment) -> float:
+    """Wall-clock seconds spent evaluating: per generation index, the batch's time (the longest
+    repetition's record: one batch evaluates a generation of every repetition), summed."""
+    per_generation = (
+        select(func.max(RunLog.seconds).label("seconds"))
+        .join(Generation, Generation.id == RunLog.generation_id)
+        .join(Repetition, Repetition.id == Generation.repetition_id)
+        .where(Repetition.experiment_id == experiment.id)
+        .group_by(Generation.index)
+        .subquery()
+    )
+    return float(session.scalar(select(func.coalesce(func.sum(per_generation.c.seconds), 0.0))))
+
+
+def _best_final_fitness(session: Session, experiment: Experiment) -> float:
+    last: dict[int, tuple[int, float]] = {}
+    for repetition, generation, best, _ in population_fitness(session, experiment.id):
+        if repetition not in last or generation > last[repetition][0]:
+            last[repetition] = (generation, best)
+    return max((best for _, best in last.values()), default=float("nan"))
+
+
 def _fitness_section(session: Session, experiment: Experiment, folder: Path) -> Section:
-    section = Section(f"{experiment.name}: fitness (Fig. 5)")
+    section = Section("Fig. 5: fitness", level=3)
     try:
         curves = fitness_curves(session, experiment)
     except MorphevoError as exc:
@@ -71,8 +86,9 @@ def _fitness_section(session: Session, experiment: Experiment, folder: Path) -> 
     path = folder / "fitness.png"
     plot_fitness([curves], path).clear()
     caption = (
-        f"Fig. 5: per generation, the population's max and mean fitness (xy displacement, paper Eq. 4), "
-        f"mean and std over {curves.maximum.shape[0]} repetitions."
+        "Fig. 5: per generation, the population's max and mean fitness, the xy displacement "
+        f"(m) from start to end of an evaluation (paper Eq. 4); lines: mean over the "
+        f"{curves.maximum.shape[0]} repetitions, bands: ± one standard deviation."
     )
     section.figures.append(Figure(path, caption))
     return section
@@ -89,27 +105,21 @@ def _draw_bodies(chosen: Sequence[ChosenAgent], path: Path) -> tuple[Path | None
                 f"Individual {agent.individual_id} cannot be drawn: its genome does not develop ({exc})."
             )
             continue
-        bodies.append((agent, body))
+        bodies.append(
+            (body, f"rank {agent.rank}: individual {agent.individual_id}, {len(body.hinges)} hinges")
+        )
         hinges[agent.individual_id] = len(body.hinges)
     if not bodies:
         return None, hinges, notes
-    columns = min(len(bodies), BODIES_PER_ROW)
-    rows = math.ceil(len(bodies) / columns)
-    fig = MplFigure(figsize=(3.4 * columns + 1.8, 3.2 * rows), layout="constrained")
-    axes = fig.subplots(rows, columns, squeeze=False).ravel()
-    for k, (ax, (agent, body)) in enumerate(zip(axes, bodies, strict=False)):
-        title = f"rank {agent.rank}: individual {agent.individual_id}"
-        draw_body(body, ax, title, legend=k == len(bodies) - 1)
-    for ax in axes[len(bodies) :]:
-        ax.set_axis_off()
+    figure = draw_bodies(bodies)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=90)
-    fig.clear()
+    figure.savefig(path, dpi=BODY_DPI)
+    figure.clear()
     return path, hinges, notes
 
 
 def _chosen_section(experiment: Experiment, chosen: Sequence[ChosenAgent], folder: Path) -> Section:
-    section = Section(f"{experiment.name}: chosen agents (Figs. 8-9)")
+    section = Section("Figs. 8-9: chosen agents", level=3)
     if not chosen:
         section.paragraphs.append(
             f"No agents chosen yet: run `morphevo select --experiment {experiment.name}` (then steer)."
@@ -118,8 +128,9 @@ def _chosen_section(experiment: Experiment, chosen: Sequence[ChosenAgent], folde
     path, hinges, notes = _draw_bodies(chosen, folder / "chosen-bodies.png")
     names = list(chosen[0].measures)
     section.paragraphs.append(
-        f"{len(chosen)} agents chosen from the final generation of every repetition, most diverse first, "
-        f"by the measures {', '.join(names)} (paper-notes section 8)."
+        f"{len(chosen)} agents chosen from the final generation of every repetition, most diverse first "
+        f"(diversity: mean Euclidean distance of an agent's measure vector to the other candidates'), by "
+        f"the measures {', '.join(names)} (docs/steering-study.md, select)."
     )
     section.paragraphs += notes
     rows = [
@@ -134,12 +145,19 @@ def _chosen_section(experiment: Experiment, chosen: Sequence[ChosenAgent], folde
         for agent in chosen
     ]
     header = ["rank", "individual", "repetition", "fitness (m)", "hinges", "diversity"]
-    section.tables.append(Table(header, rows, "The chosen agents, most diverse first."))
+    section.tables.append(Table(header, rows, "The chosen agents, most diverse first; fitness as evolved."))
     measures = [[name, *(agent.measures[name] for agent in chosen)] for name in names]
     header = ["measure", *(f"individual {agent.individual_id}" for agent in chosen)]
-    section.tables.append(Table(header, measures, "The measure vectors the choice used."))
+    section.tables.append(Table(header, measures, "The measure vectors the choice used (docs/measures.md)."))
     if path is not None:
-        caption = "The chosen bodies from above (paper Figs. 8-9), hinges numbered in depth-first order."
+        caption = (
+            "Figs. 8-9: the chosen bodies seen from above (x, y in m; the core's front is +x), modules by "
+            "kind (legend above), each hinge numbered in depth-first order (the oscillator its number names; "
+            "hinge 0 receives the sensory input). A black bar is a horizontal hinge axis (the limb lifts), a "
+            "circled dot a vertical one (it swings in the plane). All are drawn to one scale, so sizes "
+            "compare directly (a body too large for it is drawn smaller and says so in its title); ticks "
+            "in m, grid lines every 0.1 m."
+        )
         section.figures.append(Figure(path, caption))
     return section
 
@@ -170,84 +188,21 @@ def _runs_table(
         return "not run" if run is None else "failed" if run.failure else run.fitness
 
     rows = [[robot, *(cell(robot, gain) for gain in gains)] for robot in ids]
-    header = ["individual", *(f"gain {gain:g}" for gain in gains)]
-    return Table(header, rows, "Fitness (xy displacement, m) of each steering run.")
-
-
-def _cascade_table(table: CascadeTable) -> Table:
-    header, rows = cascade_rows(table)
-    first = table.cells[next(iter(table.cells))]
-    counts = [f"{first[m].n_robots} ({first[m].n_dropped})" for m in table.metrics]
-    return Table(header, [*rows, ["robots used (dropped)", *counts]], cascade_caption(table))
-
-
-def _verdicts_table(data: SteeringData) -> Table:
-    criteria = ["lateral", "heading"] if data.has_heading else ["lateral"]
-    steered = [gain for gain in data.gains if gain != 0]
-    results = {criterion: steering_verdicts(data, criterion) for criterion in criteria}
-    header = ["robot"]
-    for criterion in criteria:
-        unit = CRITERION_UNITS[criterion]
-        header += [f"verdict ({criterion})", *(f"gain {g:g}: {criterion} ({unit})" for g in steered)]
-    rows = []
-    for k, robot in enumerate(data.robots):
-        row: list[object] = [robot]
-        for criterion in criteria:
-            verdict = results[criterion][k]
-            row += [str(verdict.verdict), *(verdict.deviations[g] for g in steered)]
-        rows.append(row)
+    header = ["individual", *(f"gain {gain:g}: fitness (m)" for gain in gains)]
     caption = (
-        "Deviation of each steered run from the zero-gain run, left positive: 'as intended' when every "
-        "positive gain goes left and every negative gain right, 'swapped' the reverse."
+        f"Each steering run's fitness: xy displacement (m) from start to end in {setup.duration:g} s "
+        "(paper Eq. 4); failed: the simulation failed (reason in the notes); not run: nothing stored."
     )
-    return Table(header, rows, caption, digits=4)
-
-
-def _analysis_sections(title: str, data: SteeringData, folder: Path, seed: int) -> list[Section]:
-    """Figs. 6, 10-13, Table I and the verdicts of one trajectory folder."""
-    table = correlation_cascade(data, "numeric", rng=np.random.default_rng(seed), n_bootstrap=N_BOOTSTRAP)
-    paths = {name: folder / f"{name}.png" for name in ("sensory-input", "paths", "correlations", "cascade")}
-    plot_sensory_input(data, paths["sensory-input"]).clear()
-    plot_paths(data, paths["paths"]).clear()
-    plot_robot_correlations(data, paths["correlations"], "numeric").clear()
-    plot_cascade(table, paths["cascade"]).clear()
-    metrics = ", ".join(METRIC_LABELS[m] for m in table.metrics)
-    parts = [
-        (
-            "sensory input (Fig. 6)",
-            "sensory-input",
-            "Fig. 6: s (paper Eq. 3) over time per robot and gain; dashed: its mean, band: +- one std.",
-        ),
-        (
-            "paths and theta (Figs. 10, 12)",
-            "paths",
-            "Figs. 10, 12: the core's path per gain (green negative, "
-            "light blue none, dark blue positive) and theta = atan2(y, x) of its position (not the heading).",
-        ),
-        (
-            "per-robot correlations (Figs. 11, 13)",
-            "correlations",
-            f"Figs. 11, 13: per robot, Pearson r of the "
-            f"gain with {metrics} (numeric gains; angles as the change from the zero-gain run).",
-        ),
-    ]
-    sections = [
-        Section(f"{title}: {name}", figures=[Figure(paths[stem], caption)]) for name, stem, caption in parts
-    ]
-    cascade = Section(
-        f"{title}: correlation cascade (Table I)",
-        [
-            f"Pearson r across robots of each measure with each per-robot correlation; {N_BOOTSTRAP} "
-            f"bootstrap resamples of the robots (seed {seed})."
-        ],
-        [_cascade_table(table)],
-        [Figure(paths["cascade"], "Table I as a heat map.")],
-    )
-    return [*sections, cascade, Section(f"{title}: verdicts", tables=[_verdicts_table(data)])]
+    return Table(header, rows, caption)
 
 
 def _steering_sections(
-    session: Session, experiment: Experiment, chosen: Sequence[ChosenAgent], folder: Path, seed: int
+    session: Session,
+    experiment: Experiment,
+    chosen: Sequence[ChosenAgent],
+    out: Path,
+    seed: int,
+    digest: ExperimentDigest,
 ) -> list[Section]:
     setups = _setups(session, [agent.individual_id for agent in chosen])
     if not setups:
@@ -259,17 +214,24 @@ def _steering_sections(
         ]
     sections = []
     for setup, gains in setups.items():
-        title = f"{experiment.name}: steering ({setup.describe()})"
-        where = folder / f"steering-hinge{setup.input_hinge}-{setup.physics}-{setup.duration:g}s"
+        listed = ", ".join(f"{g:g}" for g in gains)
+        setup_digest = SetupDigest(describe_setup(setup), gains, len(chosen))
+        digest.setups.append(setup_digest)
+        where = (
+            out / experiment.name / f"steering-hinge{setup.input_hinge}-{setup.physics}-{setup.duration:g}s"
+        )
         trajectories = where / "trajectories"
         for stale in trajectories.glob(f"*{FILE_SUFFIX}"):
             stale.unlink()
         export = export_runs(session, experiment.id, setup, gains, trajectories)
         intro = Section(
-            title,
+            f"{experiment.name}: steering, {describe_setup(setup)}",
             [
-                f"Gains {', '.join(f'{g:g}' for g in gains)}; {len(export.robots)} of {len(chosen)} chosen "
-                f"agents have a successful run for every gain (trajectory folder: {trajectories.name}/).",
+                f"Every chosen agent re-simulated for {setup.duration:g} s in physics "
+                f"{describe_physics(setup.physics)} with each sensory gain ({listed}), s of Eq. 3 entering "
+                f"the oscillator of hinge {setup.input_hinge}. {len(export.robots)} of "
+                f"{len(chosen)} chosen agents have a successful run for every gain; their trajectories are "
+                f"in {trajectories.relative_to(out).as_posix()}/ (the published data's layout).",
                 *export.notes,
             ],
             [_runs_table(session, chosen, setup, gains)],
@@ -279,9 +241,32 @@ def _steering_sections(
             data = read_steering_folder(trajectories)
         except MorphevoError as exc:
             intro.paragraphs.append(f"No analysis of these runs: {exc}")
+            setup_digest.missing = f"no analysis: {exc}"
             continue
-        sections += _analysis_sections(title, data, where, seed)
+        sections += analyse_setup(data, where, seed, setup_digest)
     return sections
+
+
+def _experiment_sections(
+    session: Session, experiment: Experiment, out: Path, seed: int
+) -> tuple[list[Section], ExperimentDigest]:
+    chosen = chosen_agents(session, experiment.id)
+    digest = ExperimentDigest(
+        experiment.name,
+        experiment.settings,
+        _evaluation_seconds(session, experiment),
+        _best_final_fitness(session, experiment),
+        len(chosen),
+    )
+    folder = out / experiment.name
+    sections = [
+        _settings_section(experiment),
+        _fitness_section(session, experiment, folder),
+        _chosen_section(experiment, chosen, folder),
+    ]
+    if chosen:
+        sections += _steering_sections(session, experiment, chosen, out, seed, digest)
+    return sections, digest
 
 
 def _check_out(out_dir: Path) -> None:
@@ -296,11 +281,14 @@ def write_report(
     *,
     seed: int = 0,
     progress: bool = False,
+    job: Mapping[str, Any] | None = None,
+    elapsed_s: float | None = None,
 ) -> Path:
     """Write ``out_dir/report.html`` for the experiments named (ids or names; None: all) and return it.
 
-    ``seed`` seeds Table I's bootstrap (one fresh generator per table). Unknown experiments raise
-    ``MorphevoError`` before anything is written.
+    ``seed`` seeds Table I's bootstrap (one fresh generator per table). ``job`` (a job record, as in
+    job.json) and ``elapsed_s`` (its wall time so far) add what the job ran and how long it took to the
+    summary. Unknown experiments raise ``MorphevoError`` before anything is written.
     """
     out = Path(out_dir)
     _check_out(out)
@@ -308,21 +296,18 @@ def write_report(
         wanted = [find_experiment(session, e) for e in experiments or []] or all_experiments(session)
         if not wanted:
             raise MorphevoError(f"{store.url} holds no experiment")
-        sections: list[Section] = []
+        body: list[Section] = []
+        digests = []
         for experiment in tqdm(wanted, unit="experiment", desc="report", disable=not progress):
-            folder = out / experiment.name
-            chosen = chosen_agents(session, experiment.id)
-            sections += [
-                _settings_section(experiment),
-                _fitness_section(session, experiment, folder),
-                _chosen_section(experiment, chosen, folder),
-            ]
-            if chosen:
-                sections += _steering_sections(session, experiment, chosen, folder, seed)
+            sections, digest = _experiment_sections(session, experiment, out, seed)
+            body += sections
+            digests.append(digest)
     meta = {
         "store": store.url,
         "experiments": ", ".join(e.name for e in wanted),
         "morphevo": __version__,
         "bootstrap seed": str(seed),
     }
-    return write_page(out / "report.html", "morphevo steering study", sections, meta)
+    title = "morphevo steering study" + (f": job {job.get('name')!r}" if job else "")
+    sections = [*summary_sections(digests, store.url, job, elapsed_s), *body]
+    return write_page(out / "report.html", title, sections, meta)
