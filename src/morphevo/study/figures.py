@@ -54,8 +54,8 @@ GAIN_STYLES = {
 METRIC_STYLES = {
     "final_x": (OKABE_ITO["blue"], ""),
     "final_y": (OKABE_ITO["orange"], "//"),
-    "final_theta": (OKABE_ITO["bluish green"], ".."),
-    "final_heading": (OKABE_ITO["reddish purple"], "xx"),
+    "final_theta": (OKABE_ITO["sky blue"], ".."),
+    "final_heading": (OKABE_ITO["black"], "xx"),
 }
 #: Width of the report's figures, inches, and their resolution (1100 pixels wide at most).
 PAGE_WIDTH = 11.0
