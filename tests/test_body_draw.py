@@ -3,6 +3,8 @@ ticks leave room, several bodies share one scale, every drawing says what its ma
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -44,7 +46,7 @@ def test_a_long_chain_is_numbered_legibly_with_ticks():
     assert _overlapping(boxes) == []
     step = numbers[1] - numbers[0]
     assert step > 1 and f"every {step}th hinge numbered" in ax.get_title()
-    assert numbers[0] == 0 and all(b - a == step for a, b in zip(numbers[:-2], numbers[1:-1], strict=True))
+    assert numbers[0] == 0 and all(b - a == step for a, b in itertools.pairwise(numbers[:-1]))
     assert numbers[-1] == len(body.hinges) - 1  # the last hinge is numbered too
     assert "(drawn smaller)" in ax.get_title()  # 10 m does not fit the common scale's page
     ticks = ax.get_xticks()
@@ -63,7 +65,7 @@ def test_bodies_share_one_scale_and_one_legend():
     assert labels[:3] == ["core", "brick", "active hinge (n: its oscillator)"] and len(labels) == 5
     assert figure.get_size_inches()[0] <= 11.0 + 1e-9
     for boxes, ax in _drawn(figure):
-        assert _overlapping(boxes) == [] and [t.get_text() for t in ax.texts][0] == "0"
+        assert _overlapping(boxes) == [] and ax.texts[0].get_text() == "0"
 
 
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
