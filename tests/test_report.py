@@ -157,7 +157,7 @@ def test_a_job_report_says_what_ran_and_how_long(tmp_path_factory, tmp_path):
     text = _report(db, tmp_path / "job", job=job, elapsed_s=12.4)
     summary = text.split('id="experiment-study"')[0]
     assert "morphevo steering study: job &#x27;tiny&#x27;" in text
-    assert "How long: 12 s of wall-clock time" in summary and "Job settings" in summary
+    assert "this run of the job took 12 s before this report" in summary and "Job settings" in summary
     assert "<td>steering duration</td><td>1 s per run</td>" in summary
     assert "<td>steering physics</td><td>each experiment&#x27;s own</td>" in summary
     check_html(text)

@@ -38,19 +38,23 @@ class ExperimentDigest:
     setups: list[SetupDigest] = field(default_factory=list)
 
 
-def _job_lines(job: Mapping[str, Any] | None, elapsed_s: float | None) -> list[str]:
+def _job_lines(
+    job: Mapping[str, Any] | None, elapsed_s: float | None, digests: Sequence[ExperimentDigest]
+) -> list[str]:
     lines = []
     if job is not None:
         lines.append(
             f"Job {job.get('name')!r} (morphevo paper, seed {job.get('seed')}); its record job.json is "
             "summarised at the end of this section."
         )
+    evaluating = sum(d.seconds for d in digests)
+    how_long = f"How long: evaluating took {evaluating:.0f} s of wall-clock time in all (the run log)"
     if elapsed_s is not None:
-        lines.append(
-            f"How long: {elapsed_s:.0f} s of wall-clock time for the job before this report (evolution, "
-            "choice of agents, steering); the report itself takes seconds more."
+        how_long += (
+            f"; this run of the job took {elapsed_s:.0f} s before this report (evolution, choice of agents, "
+            "steering; a continued job counts from where it continued)"
         )
-    return lines
+    return [*lines, how_long + "."]
 
 
 def _presets(job: Mapping[str, Any] | None) -> dict[str, str]:
@@ -191,7 +195,7 @@ def summary_sections(
         "Summary",
         [
             f"This page reports {len(digests)} experiment(s), {names}, read from {store_url}.",
-            *_job_lines(job, elapsed_s),
+            *_job_lines(job, elapsed_s, digests),
             "Units: positions and fitness in m, times in s (simulated unless said otherwise), angles in deg; "
             "correlations (Pearson r) are dimensionless.",
         ],
