@@ -22,9 +22,8 @@ from morphevo.study.steer import run_steering
 from morphevo.study.trajectories import read_steering_folder, write_run
 from morphevo.study.verdicts import Verdict, steering_verdicts
 from tests.browser import check_page
+from tests.conftest import EXPERIMENT, GAINS, chosen_store, copy_store, digest, steered_store, tiny_store
 from tests.html_check import check_html
-from tests.test_choose import EXPERIMENT, copy_store, digest, tiny_store
-from tests.test_steer import GAINS, chosen_store, steered_store
 
 PARTS = (
     "Summary",
