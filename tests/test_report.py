@@ -151,7 +151,7 @@ def test_table_i_explains_na_and_flags_small_intervals(tmp_path):
 
 
 def test_a_job_report_says_what_ran_and_how_long(tmp_path_factory, tmp_path):
-    db = copy_store(steered_store(tmp_path_factory), tmp_path)
+    db = copy_store(chosen_store(tmp_path_factory), tmp_path)
     job = job_preset("tiny").to_dict()
     text = _report(db, tmp_path / "job", job=job, elapsed_s=12.4)
     summary = text.split('id="experiment-study"')[0]

@@ -191,10 +191,10 @@ def _verdicts_section(data: SteeringData) -> tuple[Section, dict[str, dict[str, 
         ],
         definitions=[*verdict_definitions(str(v) for v in Verdict), *criterion_definitions(criteria)],
         notes=[
-            "One run per gain: a verdict is the sign of a single draw. The gaits are chaotic (a 1e-9 change "
-            "of the start moves a 30-s run by centimetres to metres, docs/steering-analysis.md), so these "
-            "words alone do not show that the input steers; with no effect at all, two independent fair "
-            "signs give “as intended” and “swapped” a quarter of the time each."
+            "One run per gain: a verdict is the sign of a single draw. The gaits are chaotic (moving the "
+            "core 1e-9 m at the start changes a 30-s fitness by 5.5 % in the median, docs/physics.md), so "
+            "these words alone do not show that the input steers: with no effect at all, two independent "
+            "fair signs give “as intended” and “swapped” a quarter of the time each."
         ],
         level=3,
     )
@@ -235,8 +235,9 @@ def analyse_setup(data: SteeringData, folder: Path, seed: int, digest: SetupDige
         f"({metrics}; angles as the change from the zero-gain run, wrapped to ±180°); n/a: the final value "
         "did not change with the gain."
         + (
-            " With 3 gains each r rests on 3 points: with no effect at all |r| > 0.9 occurs for 29% of "
-            "robots (the exact null distribution of r for 3 points), so a single bar says little."
+            " With 3 gains each r rests on 3 points: with no effect at all (normal scatter) |r| > 0.9 "
+            "occurs for 29% of robots (the exact distribution of r for 3 points), so a single bar says "
+            "little."
             if three
             else ""
         )
