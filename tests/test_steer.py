@@ -8,6 +8,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +26,7 @@ from morphevo.cli import main
 from morphevo.genome.genome import develop
 from morphevo.genome.serialize import genome_from_dict
 from morphevo.sim.simulate import Simulator
-from morphevo.store.db import open_store
+from morphevo.store.db import find_experiment, open_store
 from morphevo.store.schema import Individual, SteeringRun
 from morphevo.study import steer
 from morphevo.study.choose import choose_agents, chosen_agents
@@ -232,7 +237,7 @@ def test_a_body_without_hinges_is_skipped_with_a_note(chosen, store_of, tmp_path
     assert any(f"individual {lone} left out: no run stored" in note for note in summary.export.notes)
 
 
-def test_a_failing_run_is_stored_with_its_reason_and_not_retried(chosen, store_of, tmp_path):
+def test_a_failing_run_is_stored_with_its_reason_and_retried_only_when_asked(chosen, store_of, tmp_path):
     store = store_of(chosen)
     n = len(_agents(store))
     summary = run_steering(store, EXPERIMENT, (0.0, 1e6), duration=0.2, export=tmp_path / "out")
@@ -243,7 +248,11 @@ def test_a_failing_run_is_stored_with_its_reason_and_not_retried(chosen, store_o
     assert all(r.failure is None for r in _runs(store) if r.gain == 0)
     assert summary.export.robots == [] and all("failed at gain(s) 1e+06" in m for m in summary.export.notes)
     again = run_steering(store, EXPERIMENT, (0.0, 1e6), duration=0.2)
-    assert (again.ran, again.already_stored) == (0, 2 * n)
+    assert (again.ran, again.already_stored, again.failed_before) == (0, 2 * n, n)
+    assert again.failures == summary.failures  # still reported as failed
+    retried = run_steering(store, EXPERIMENT, (0.0, 1e6), duration=0.2, retry_failed=True)
+    assert (retried.ran, retried.retried, retried.already_stored) == (n, n, n)
+    assert retried.failures == summary.failures and len(_runs(store)) == 2 * n
 
 
 def test_replace_keeps_the_runs_and_steer_reuses_them(steered, store_of):
@@ -272,16 +281,30 @@ def test_replace_keeps_the_runs_and_steer_reuses_them(steered, store_of):
         (["--input-joint", "-1"], "input hinge must be a hinge index >= 0"),
         (["--duration", "0.3"], "duration 0.3 s is not a positive multiple of 0.2 s"),
         (["--physics", "moon"], "unknown physics preset 'moon'"),
+        (["--replicates", "0"], "replicates must be a whole number from 1 to 100, not 0"),
+        (["--replicates", "101"], "replicates must be a whole number from 1 to 100, not 101"),
+        (["--gains", "-0.05", "0.05"], "the gains -0.05 0.05 lack 0: the analysis compares"),
+        (["--gains", *(str(g / 100) for g in range(26))], "26 gains given, at most 25 are allowed"),
+        (["--dynamics", "nope"], "unknown CPG dynamics 'nope' (known: continuous, paper-code)"),
+        (["--dynamics", "continuous-lambda0.1"], "labels the runs of an older morphevo"),
+        (["--duration", "1e9"], "duration 1e+09 s is above the maximum of 600 s"),
+        (["--duration", "600.2"], "duration 600.2 s is above the maximum of 600 s"),
+        (["--threads", "0"], "threads must be a whole number >= 1, not 0"),
+        (["--export", "{file}"], "cannot export to {file}: it is a file, not a folder"),
+        (["--export", "{file}/x"], "cannot export to {file}/x: it lies under {file}, which is a file"),
     ],
 )
 def test_bad_input_is_refused_and_the_store_untouched(chosen, tmp_path, capsys, args, message):
     db = copy_store(chosen, tmp_path)
     before = digest(db)
+    file = tmp_path / "spider.json"
+    file.write_text("{}")
+    args = [a.format(file=file) for a in args]
     base = ["steer", "--db", str(db), "--experiment", EXPERIMENT, "--duration", "0.2", "--quiet"]
     assert main([*base, *args]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("error: ") and message in err and "Traceback" not in err
-    assert digest(db) == before
+    assert err.startswith("error: ") and message.format(file=file) in err and "Traceback" not in err
+    assert digest(db) == before and file.read_text() == "{}"
 
 
 def test_steer_before_select_and_into_a_foreign_folder_are_refused(
@@ -305,3 +328,122 @@ def test_steer_before_select_and_into_a_foreign_folder_are_refused(
         main(["steer", "--db", str(db), "--experiment", EXPERIMENT, "--gains", "abc"])
     assert exit_info.value.code == 2
     assert _runs(store_of(db, "after.db")) == []
+
+
+def _rows(path: Path) -> list[tuple]:
+    """Every column of every steering run, by id (arrays as bytes): equal lists are equal tables."""
+    with sqlite3.connect(path) as connection:
+        rows = connection.execute("SELECT * FROM steering_run ORDER BY id").fetchall()
+    connection.close()
+    return rows
+
+
+def test_replicates_are_paired_perturbed_runs_batched_bit_for_bit(chosen, store_of):
+    store = store_of(chosen)
+    summary = run_steering(store, EXPERIMENT, GAINS, replicates=3, duration=0.4, threads=2)
+    agents, runs = _agents(store), _runs(store)
+    assert summary.ran == len(runs) == len(agents) * len(GAINS) * 3 and summary.failures == []
+    assert {(r.dynamics, r.replicate) for r in runs} == {("continuous", k) for k in range(3)}
+    # Committed in the stated order: agent by rank, then replicate, then gain as given.
+    order = [(a.individual_id, k, g) for a in agents for k in range(3) for g in GAINS]
+    assert [(r.individual_id, r.replicate, r.gain) for r in runs] == order
+    with store.session() as session:
+        seed = find_experiment(session, EXPERIMENT).seed
+    for agent in agents:
+        body, brain = develop(genome_from_dict(agent.individual.genome))
+        simulator = Simulator(body, "paper")
+        own = {(r.gain, r.replicate): r for r in runs if r.individual_id == agent.individual_id}
+        for (gain, replicate), run in own.items():
+            # One run alone, from the stated noise model, gives the stored (batched) run bit for bit.
+            alone = simulator.run(steer.run_brain(brain, seed, agent.individual_id, gain, replicate, 0), 0.4)
+            assert np.array_equal(alone.x, run.x) and np.array_equal(alone.s, run.s)
+            assert alone.fitness == run.fitness
+        # Replicate 0 is the unperturbed run; the others start elsewhere and go elsewhere.
+        plain = simulator.run(dataclasses.replace(brain, sensory_gain=0.05), 0.4)
+        assert np.array_equal(plain.x, own[(0.05, 0)].x)
+        assert len({own[(0.0, k)].x.tobytes() for k in range(3)}) == 3
+
+
+def test_more_replicates_later_add_only_the_new_ones(steered, store_of):
+    store = store_of(steered)
+    before = {r.id: r for r in _runs(store)}
+    summary = run_steering(store, EXPERIMENT, GAINS, replicates=2, duration=DURATION)
+    assert (summary.ran, summary.already_stored) == (len(before), len(before))
+    after = _runs(store)
+    assert all(np.array_equal(before[r.id].x, r.x) for r in after if r.id in before)
+    assert sorted(r.replicate for r in after if r.id not in before) == [1] * len(before)
+
+
+def _count(path: Path) -> int:
+    with sqlite3.connect(path, timeout=60) as connection:
+        count = connection.execute("SELECT count(*) FROM steering_run").fetchone()[0]
+    connection.close()
+    return count
+
+
+def test_a_killed_steer_resumes_to_the_very_rows_of_an_uninterrupted_one(chosen, tmp_path):
+    """SIGKILL a real ``morphevo steer`` process once some runs are committed, then run it again."""
+    whole, killed = copy_store(chosen, tmp_path / "whole"), copy_store(chosen, tmp_path / "killed")
+    args = ["--experiment", EXPERIMENT, "--replicates", "3", "--duration", "1", "--threads", "2", "--quiet"]
+    assert main(["steer", "--db", str(whole), *args]) == 0
+    total = _count(whole)
+    cli = "import sys; from morphevo.cli import main; sys.exit(main())"
+    command = [sys.executable, "-c", cli, "steer", "--db", str(killed), *args]
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        while _count(killed) < 4 and process.poll() is None:
+            time.sleep(0.01)
+        process.send_signal(signal.SIGKILL)
+    finally:
+        process.wait()
+    assert process.returncode == -signal.SIGKILL
+    assert 4 <= _count(killed) < total
+    assert main(["steer", "--db", str(killed), *args]) == 0
+    assert _rows(killed) == _rows(whole)
+
+
+def test_a_failed_run_is_listed_as_failed_every_time_and_retry_failed_runs_it_again(
+    steered, tmp_path, capsys
+):
+    db = copy_store(steered, tmp_path)
+    store = open_store(db, create=False)
+    victim = _runs(store)[1]
+    store.close()
+    # A run that failed for a reason of its day (memory, a bug since fixed): no trajectory, fitness 0.
+    with sqlite3.connect(db) as connection:
+        connection.execute(
+            "UPDATE steering_run SET failure = 'MemoryError: out of memory', fitness = 0, t = NULL, "
+            "x = NULL, y = NULL, z = NULL, heading = NULL, tick_t = NULL, s = NULL WHERE id = ?",
+            (victim.id,),
+        )
+    connection.close()
+    args = ["steer", "--db", str(db), "--experiment", EXPERIMENT, "--duration", "1", "--quiet"]
+    for _ in range(2):
+        assert main(args) == 0
+        out = capsys.readouterr().out
+        assert "0 runs simulated" in out and ", 1 failed" in out
+        assert f"failed: individual {victim.individual_id}, gain {victim.gain:g}: MemoryError" in out
+        assert "1 failed runs were stored before: --retry-failed runs them again" in out
+    assert main([*args, "--retry-failed"]) == 0
+    out = capsys.readouterr().out
+    assert "1 runs simulated (1 of them failed before)" in out and ", 0 failed" in out
+    store = open_store(db, create=False)
+    (again,) = [r for r in _runs(store) if r.id == victim.id]  # the same row, now a success
+    store.close()
+    assert again.failure is None and np.array_equal(again.x, victim.x) and again.fitness == victim.fitness
+    assert len(_rows(db)) == len(_rows(steered))
+
+
+def test_replicates_export_as_the_folder_layout_and_read_back(chosen, store_of, tmp_path):
+    store = store_of(chosen)
+    summary = run_steering(store, EXPERIMENT, GAINS, replicates=2, duration=0.2, export=tmp_path / "out")
+    agents, runs = _agents(store), {(r.individual_id, r.gain, r.replicate): r for r in _runs(store)}
+    assert summary.export is not None and len(summary.export.files) == len(runs)
+    data = read_steering_folder(tmp_path / "out")
+    assert data.replicates == 2 and set(data.robots) == {str(a.individual_id) for a in agents}
+    for agent in agents:
+        robot = data.robots[str(agent.individual_id)]
+        for gain in GAINS:
+            assert robot.runs[gain] is robot.replicates[gain][0]
+            for k, read in enumerate(robot.replicates[gain]):
+                assert np.array_equal(read.x, runs[(agent.individual_id, gain, k)].x)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import copy
 import os
 import queue
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 
 import mujoco
@@ -39,24 +39,29 @@ def _own_data(simulator: Simulator) -> Simulator:
     return twin
 
 
-def run_batch(
-    simulator: Simulator, brains: Sequence[Brain], duration: float = 30.0, threads: int | None = None
-) -> list[Outcome]:
-    """Run every brain for ``duration`` seconds on ``simulator``'s body, ``threads`` at a time.
+def check_threads(threads: int | None) -> None:
+    """``MorphevoError`` unless ``threads`` is None (one per core) or a whole number >= 1."""
+    if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int) or threads < 1):
+        raise MorphevoError(f"threads must be a whole number >= 1, not {threads!r}")
 
-    Returns, in the brains' order, each run's ``Trajectory`` or its ``EvaluationError``. ``threads``
-    defaults to one per core (at most one per brain). A brain for another number of hinges, a bad
-    duration or ``threads`` < 1 raise ``MorphevoError``.
+
+def iter_batch(
+    simulator: Simulator, brains: Sequence[Brain], duration: float = 30.0, threads: int | None = None
+) -> Iterator[Outcome]:
+    """Run every brain for ``duration`` seconds on ``simulator``'s body, ``threads`` at a time, and yield
+    each run's ``Trajectory`` or ``EvaluationError`` in the brains' order as soon as it and those before
+    it are done (a caller can store each at once).
+
+    ``threads`` defaults to one per core (at most one per brain). A brain for another number of hinges
+    or ``threads`` < 1 raise ``MorphevoError`` at the call, a bad duration at the first outcome. Closing
+    the iterator early cancels the runs not started and waits for those running.
     """
     hinges = len(simulator.body.hinges)
     for i, brain in enumerate(brains):
         if brain.num_hinges != hinges:
             raise MorphevoError(f"brain {i} drives {brain.num_hinges} hinges, the body has {hinges}")
-    if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int) or threads < 1):
-        raise MorphevoError(f"threads must be a whole number >= 1, not {threads!r}")
-    if not brains:
-        return []
-    threads = min(threads or _cores(), len(brains))
+    check_threads(threads)
+    threads = min(threads or _cores(), max(len(brains), 1))
     idle: queue.SimpleQueue[Simulator] = queue.SimpleQueue()
     idle.put(simulator)
     for _ in range(threads - 1):
@@ -72,6 +77,21 @@ def run_batch(
             idle.put(own)
 
     if threads == 1:
-        return [run(brain) for brain in brains]
-    with ThreadPoolExecutor(threads, thread_name_prefix="morphevo-run") as pool:
-        return list(pool.map(run, brains))
+        return map(run, brains)
+    return _in_order(run, brains, threads)
+
+
+def _in_order(run: Callable[[Brain], Outcome], brains: Sequence[Brain], threads: int) -> Iterator[Outcome]:
+    pool = ThreadPoolExecutor(threads, thread_name_prefix="morphevo-run")
+    try:
+        for future in [pool.submit(run, brain) for brain in brains]:
+            yield future.result()
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def run_batch(
+    simulator: Simulator, brains: Sequence[Brain], duration: float = 30.0, threads: int | None = None
+) -> list[Outcome]:
+    """Every outcome of ``iter_batch`` (same arguments), in the brains' order."""
+    return list(iter_batch(simulator, brains, duration, threads))

@@ -17,6 +17,7 @@ from sqlalchemy.exc import ArgumentError, NoSuchModuleError, SQLAlchemyError
 from sqlalchemy.orm import Session, sessionmaker
 
 from morphevo.errors import MorphevoError
+from morphevo.store.migrate import migrate
 from morphevo.store.schema import Base, Experiment, Generation, Individual, PopulationMember, Repetition
 
 _SQLITE_HEADER = b"SQLite format 3\x00"
@@ -104,6 +105,7 @@ def open_store(url_or_path: str | Path, create: bool = True) -> Store:
             raise MorphevoError(f"{shown} holds other tables, it is not a morphevo store: {names}")
         if not tables and not create:
             raise MorphevoError(f"{shown} is not a morphevo store (it has no tables)")
+        migrate(engine)
         if create:
             Base.metadata.create_all(engine)
     except SQLAlchemyError as exc:

@@ -17,17 +17,20 @@ from typing import Any
 
 import numpy as np
 from sqlalchemy import (
+    DDL,
     JSON,
     BigInteger,
     DateTime,
     Double,
     ForeignKey,
+    Index,
     Integer,
     LargeBinary,
     String,
     Text,
     TypeDecorator,
     UniqueConstraint,
+    event,
 )
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
 
@@ -176,12 +179,28 @@ class ChosenAgent(Base):
 class SteeringRun(Base):
     """One re-simulation of an individual with a sensory gain (paper-notes section 9) and its trajectory.
 
-    ``input_hinge`` is the index (depth-first order) of the hinge whose oscillator gets s. ``t, x, y, z,
-    heading`` are the 5 Hz samples, ``tick_t, s`` the sensory value per control tick (paper Eq. 3).
-    ``fitness`` is paper Eq. 4 of the trajectory; 0 with ``failure`` set when the run failed.
+    ``input_hinge`` is the index (depth-first order) of the hinge whose oscillator gets s; ``dynamics``
+    the CPG dynamics (``morphevo.brain.cpg.DYNAMICS``, or ``store.migrate.LEGACY_DYNAMICS`` for runs of a
+    migrated store); ``replicate`` the index of the start-state perturbation (``morphevo.brain.perturb``;
+    0 = none). ``t, x, y, z, heading`` are the 5 Hz samples, ``tick_t, s`` the sensory value per control
+    tick (paper Eq. 3). ``fitness`` is paper Eq. 4 of the trajectory; 0 with ``failure`` set when the run
+    failed. One row per (individual, gain, input hinge, dynamics, physics, duration, replicate).
     """
 
     __tablename__ = "steering_run"
+    __table_args__ = (
+        Index(
+            "steering_run_key",
+            "individual_id",
+            "gain",
+            "input_hinge",
+            "dynamics",
+            "physics",
+            "duration",
+            "replicate",
+            unique=True,
+        ),
+    )
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     chosen_agent_id: Mapped[int | None] = mapped_column(ForeignKey("chosen_agent.id"), index=True)
@@ -190,6 +209,8 @@ class SteeringRun(Base):
     input_hinge: Mapped[int] = mapped_column(Integer)
     physics: Mapped[str] = mapped_column(String(100))
     duration: Mapped[float] = mapped_column(Double)
+    replicate: Mapped[int] = mapped_column(Integer)
+    dynamics: Mapped[str] = mapped_column(String(100))
     t: Mapped[np.ndarray | None] = mapped_column(Float64Array)
     x: Mapped[np.ndarray | None] = mapped_column(Float64Array)
     y: Mapped[np.ndarray | None] = mapped_column(Float64Array)
@@ -202,6 +223,23 @@ class SteeringRun(Base):
 
     chosen_agent: Mapped[ChosenAgent | None] = relationship()
     individual: Mapped[Individual] = relationship()
+
+
+class SchemaVersion(Base):
+    """The version of this schema the store holds (one row; ``store.migrate`` upgrades older ones)."""
+
+    __tablename__ = "schema_version"
+
+    version: Mapped[int] = mapped_column(Integer, primary_key=True)
+
+
+#: The version of the schema above: 1 added ``steering_run.replicate`` and ``.dynamics`` (and this table).
+SCHEMA_VERSION = 1
+event.listen(
+    SchemaVersion.__table__,
+    "after_create",
+    DDL(f"INSERT INTO {SchemaVersion.__tablename__} (version) VALUES ({SCHEMA_VERSION})"),
+)
 
 
 #: The tables whose rows are results (everything but ``run_log``).

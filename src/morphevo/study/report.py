@@ -147,14 +147,20 @@ def _chosen_section(experiment: Experiment, chosen: Sequence[ChosenAgent], folde
 def _setups(session: Session, individual_ids: Sequence[int]) -> dict[SteeringSetup, tuple[float, ...]]:
     """Every steering setup run on these individuals, with its gains (ascending)."""
     query = (
-        select(SteeringRun.input_hinge, SteeringRun.physics, SteeringRun.duration, SteeringRun.gain)
+        select(
+            SteeringRun.input_hinge,
+            SteeringRun.physics,
+            SteeringRun.duration,
+            SteeringRun.dynamics,
+            SteeringRun.gain,
+        )
         .where(SteeringRun.individual_id.in_(individual_ids))
         .distinct()
     )
     setups: dict[SteeringSetup, set[float]] = {}
-    for hinge, physics, duration, gain in session.execute(query):
-        setups.setdefault(SteeringSetup(hinge, physics, duration), set()).add(gain + 0.0)
-    order = sorted(setups, key=lambda s: (s.input_hinge, s.physics, s.duration))
+    for hinge, physics, duration, dynamics, gain in session.execute(query):
+        setups.setdefault(SteeringSetup(hinge, physics, duration, dynamics), set()).add(gain + 0.0)
+    order = sorted(setups, key=lambda s: (s.input_hinge, s.dynamics, s.physics, s.duration))
     return {setup: tuple(sorted(setups[setup])) for setup in order}
 
 
@@ -260,7 +266,8 @@ def _steering_sections(
     sections = []
     for setup, gains in setups.items():
         title = f"{experiment.name}: steering ({setup.describe()})"
-        where = folder / f"steering-hinge{setup.input_hinge}-{setup.physics}-{setup.duration:g}s"
+        name = f"hinge{setup.input_hinge}-{setup.dynamics}-{setup.physics}-{setup.duration:g}s"
+        where = folder / f"steering-{name}"
         trajectories = where / "trajectories"
         for stale in trajectories.glob(f"*{FILE_SUFFIX}"):
             stale.unlink()

@@ -1,11 +1,18 @@
-"""Steering runs (paper-notes section 9): every chosen agent re-simulated with each sensory gain.
+"""Steering runs (paper-notes section 9): every chosen agent re-simulated with each sensory gain, K times.
 
 The sensory signal s (paper Eq. 3, scaled by the gain) enters the oscillator of hinge ``input_hinge``
-(depth-first order; 0 is "the first joint attached to the core") through Eq. 2. A run is identified by
-its individual, gain and ``SteeringSetup`` (input hinge, physics, duration); one already stored is never
-run again, so an interrupted ``run_steering`` resumes where it stopped. Each run is committed on its
-own. A run that fails (diverging physics, a brain that blows up, a genome that cannot develop) is stored
-with fitness 0 and its reason; a body without hinges cannot receive the input and is skipped with a note.
+(depth-first order; 0 is "the first joint attached to the core") through Eq. 2 (or the authors' map,
+``dynamics``). Replicate 0 is the paper's unperturbed run; replicate r >= 1 starts the CPG a seeded 1e-3
+step off (``morphevo.brain.perturb``), the same step at every gain. A run is identified by its
+individual, gain, replicate and ``SteeringSetup`` (input hinge, dynamics, physics, duration); one already
+stored is not run again, so an interrupted ``run_steering`` resumes where it stopped and stores the very
+rows (ids included) an uninterrupted one does: runs are committed one by one, in a fixed order (agent by
+rank, replicate, gain as given). The runs of one body go through ``sim.batch.iter_batch`` (threads).
+
+A run that fails (diverging physics, a brain that blows up, a genome that cannot develop) is stored with
+fitness 0 and its reason, reported as failed whenever it is asked for again, and run again only with
+``retry_failed`` (its row updated in place). A body without hinges cannot receive the input and is
+skipped with a note.
 
 ``export_runs`` writes stored runs as a trajectory folder in the published layout
 (``morphevo.study.trajectories``), so our runs and the paper's go through one analysis.
@@ -15,7 +22,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Sequence
+import os
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -26,14 +34,17 @@ from tqdm import tqdm
 
 from morphevo.body.body import Body
 from morphevo.body.measures import PAPER_MEASURES
-from morphevo.brain.cpg import CpgBrain
-from morphevo.errors import MorphevoError
+from morphevo.brain.cpg import DYNAMICS, CpgBrain
+from morphevo.brain.perturb import replicate_brain
+from morphevo.errors import EvaluationError, MorphevoError
 from morphevo.genome.genome import develop
 from morphevo.genome.serialize import genome_from_dict
 from morphevo.physics import SAMPLE_RATE, physics_settings
+from morphevo.sim.batch import check_threads, iter_batch
 from morphevo.sim.simulate import Simulator
 from morphevo.sim.trajectory import Trajectory
 from morphevo.store.db import Store, find_experiment
+from morphevo.store.migrate import LEGACY_DYNAMICS
 from morphevo.store.schema import ChosenAgent, Experiment, SteeringRun
 from morphevo.study.choose import chosen_agents
 from morphevo.study.trajectories import FILE_SUFFIX, run_file_name, write_run
@@ -44,16 +55,33 @@ DEFAULT_GAINS: tuple[float, ...] = (-0.05, 0.0, 0.05)
 DEFAULT_DURATION = 30.0
 #: Longest failure reason kept.
 MAX_REASON = 1000
+#: Most replicates per gain of one request (each replicate is one run per agent and gain).
+MAX_REPLICATES = 100
+#: Most gains of one request (a dose-response sweep needs a handful).
+MAX_GAINS = 25
+#: Longest steering run, simulated seconds (20x the paper's 30 s; about 1 min of CPU per run here).
+MAX_DURATION = 600.0
+
+#: A run within a setup: (individual id, gain, replicate).
+RunKey = tuple[int, float, int]
+
+
+def experiment_dynamics(experiment: Experiment) -> str:
+    """The CPG dynamics an experiment evolved with: its settings' ``dynamics``, "continuous" when absent
+    (stores made before the option existed)."""
+    return experiment.settings.get("dynamics", "continuous")
 
 
 @dataclass(frozen=True)
 class SteeringSetup:
-    """What decides a steering run besides the individual and the gain: where s enters, the physics
-    preset and the simulated seconds."""
+    """What decides a steering run besides the individual, the gain and the replicate: where s enters,
+    the physics preset, the simulated seconds and the CPG dynamics (``DYNAMICS``, or
+    ``LEGACY_DYNAMICS`` for the runs of a migrated store)."""
 
     input_hinge: int = 0
     physics: str = "paper"
     duration: float = DEFAULT_DURATION
+    dynamics: str = "continuous"
 
     def __post_init__(self) -> None:
         hinge = self.input_hinge
@@ -66,18 +94,24 @@ class SteeringSetup:
                 f"duration {self.duration!r} s is not a positive multiple of {1 / SAMPLE_RATE:g} s"
             )
         object.__setattr__(self, "duration", float(self.duration))
+        if self.dynamics not in (*DYNAMICS, LEGACY_DYNAMICS):
+            raise MorphevoError(f"unknown CPG dynamics {self.dynamics!r} (known: {', '.join(DYNAMICS)})")
 
     def matches(self) -> ColumnElement[bool]:
         """The SQL condition selecting the steering runs of this setup."""
         return (
             (SteeringRun.input_hinge == self.input_hinge)
+            & (SteeringRun.dynamics == self.dynamics)
             & (SteeringRun.physics == self.physics)
             & (SteeringRun.duration == self.duration)
         )
 
     def describe(self) -> str:
-        """A one-line description, e.g. ``input hinge 0, physics 'paper', 30 s``."""
-        return f"input hinge {self.input_hinge}, physics {self.physics!r}, {self.duration:g} s"
+        """A one-line description, e.g. ``input hinge 0, dynamics 'continuous', physics 'paper', 30 s``."""
+        return (
+            f"input hinge {self.input_hinge}, dynamics {self.dynamics!r}, physics {self.physics!r}, "
+            f"{self.duration:g} s"
+        )
 
 
 @dataclass(frozen=True)
@@ -92,21 +126,26 @@ class Export:
 
 @dataclass
 class SteeringSummary:
-    """What ``run_steering`` did: runs simulated now, runs found stored, failures and notes."""
+    """What ``run_steering`` did: runs simulated now (``retried`` of them failed before), runs found
+    stored, every failed run of the request (new or stored: ``failed_before`` of them were stored failed
+    and not run again), and notes."""
 
     experiment: str
     setup: SteeringSetup
     gains: tuple[float, ...]
+    replicates: int = 1
     ran: int = 0
     already_stored: int = 0
+    retried: int = 0
+    failed_before: int = 0
     failures: list[str] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
     export: Export | None = None
 
 
 @dataclass(frozen=True)
-class _Agent:
-    """A chosen agent's phenotype, or why it has none."""
+class Agent:
+    """A chosen agent's phenotype (developed with the setup's dynamics), or why it has none."""
 
     chosen: ChosenAgent
     body: Body | None
@@ -133,19 +172,55 @@ def check_gains(gains: Sequence[float]) -> tuple[float, ...]:
     return tuple(values)
 
 
+def check_request(gains: Sequence[float], replicates: int) -> tuple[float, ...]:
+    """The gains of a steering request (``check_gains``, at most ``MAX_GAINS``, 0 among them: the
+    analysis compares every steered run with the run without input); ``MorphevoError`` also for a
+    replicate count that is not a whole number in 1..``MAX_REPLICATES``."""
+    values = check_gains(gains)
+    if len(values) > MAX_GAINS:
+        raise MorphevoError(f"{len(values)} gains given, at most {MAX_GAINS} are allowed")
+    if 0.0 not in values:
+        raise MorphevoError(
+            f"the gains {' '.join(f'{g:g}' for g in values)} lack 0: the analysis compares every steered "
+            "run with the run without input"
+        )
+    if (
+        isinstance(replicates, bool)
+        or not isinstance(replicates, int)
+        or not 1 <= replicates <= MAX_REPLICATES
+    ):
+        raise MorphevoError(
+            f"replicates must be a whole number from 1 to {MAX_REPLICATES}, not {replicates!r}"
+        )
+    return values
+
+
+def _check_new_runs(setup: SteeringSetup) -> None:
+    """Refuse a setup new runs cannot have: a legacy dynamics label or a duration above the maximum."""
+    if setup.dynamics not in DYNAMICS:
+        raise MorphevoError(
+            f"dynamics {setup.dynamics!r} labels the runs of an older morphevo (kept as they were); new "
+            f"runs use one of: {', '.join(DYNAMICS)}"
+        )
+    if setup.duration > MAX_DURATION:
+        raise MorphevoError(f"duration {setup.duration:g} s is above the maximum of {MAX_DURATION:g} s")
+
+
 def _reason(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {exc}"[:MAX_REASON]
 
 
-def _phenotype(chosen: ChosenAgent) -> _Agent:
+def _phenotype(chosen: ChosenAgent, dynamics: str) -> Agent:
     try:
-        body, brain = develop(genome_from_dict(chosen.individual.genome))
+        body, brain = develop(genome_from_dict(chosen.individual.genome), dynamics=dynamics)
     except Exception as exc:
-        return _Agent(chosen, None, None, f"cannot develop the genome: {_reason(exc)}")
-    return _Agent(chosen, body, brain, None)
+        return Agent(chosen, None, None, f"cannot develop the genome: {_reason(exc)}")
+    return Agent(chosen, body, brain, None)
 
 
-def _agents(session: Session, experiment: Experiment, setup: SteeringSetup) -> tuple[list[_Agent], list[str]]:
+def steerable_agents(
+    session: Session, experiment: Experiment, setup: SteeringSetup
+) -> tuple[list[Agent], list[str]]:
     """The chosen agents that can be steered, and a note for each body without hinges.
 
     ``MorphevoError`` when there is no choice yet or a body with hinges lacks ``setup.input_hinge``.
@@ -157,7 +232,7 @@ def _agents(session: Session, experiment: Experiment, setup: SteeringSetup) -> t
             f"`morphevo select --experiment {experiment.name}` first"
         )
     agents, notes, lacking = [], [], []
-    for agent in map(_phenotype, chosen):
+    for agent in (_phenotype(c, setup.dynamics) for c in chosen):
         hinges = None if agent.body is None else len(agent.body.hinges)
         if hinges == 0:
             notes.append(
@@ -176,44 +251,44 @@ def _agents(session: Session, experiment: Experiment, setup: SteeringSetup) -> t
     return agents, notes
 
 
+def stored_replicates(
+    session: Session, individual_ids: Sequence[int], setup: SteeringSetup
+) -> dict[RunKey, SteeringRun]:
+    """The stored runs of these individuals under ``setup``, keyed by (individual id, gain, replicate)."""
+    query = select(SteeringRun).where(SteeringRun.individual_id.in_(individual_ids), setup.matches())
+    return {(run.individual_id, run.gain + 0.0, run.replicate): run for run in session.scalars(query)}
+
+
 def stored_runs(
     session: Session, individual_ids: Sequence[int], setup: SteeringSetup
 ) -> dict[tuple[int, float], SteeringRun]:
-    """The stored runs of these individuals under ``setup``, keyed by (individual id, gain)."""
-    query = select(SteeringRun).where(SteeringRun.individual_id.in_(individual_ids), setup.matches())
-    return {(run.individual_id, run.gain + 0.0): run for run in session.scalars(query)}
+    """The stored unperturbed runs (replicate 0, the paper's) of these individuals under ``setup``, keyed
+    by (individual id, gain)."""
+    runs = stored_replicates(session, individual_ids, setup)
+    return {(individual, gain): run for (individual, gain, replicate), run in runs.items() if replicate == 0}
 
 
-def _simulate(model: Simulator | str, agent: _Agent, gain: float, setup: SteeringSetup) -> SteeringRun:
-    """One steering run as a row: the trajectory and s per tick, or fitness 0 and the reason (``model``
-    is the agent's simulator, or why it has none)."""
-    run = SteeringRun(
-        chosen_agent_id=agent.chosen.id,
-        individual_id=agent.chosen.individual_id,
-        gain=gain,
-        input_hinge=setup.input_hinge,
-        physics=setup.physics,
-        duration=setup.duration,
-        fitness=0.0,
-    )
-    if isinstance(model, str):
-        run.failure = model
-        return run
-    assert agent.brain is not None
-    brain = dataclasses.replace(agent.brain, sensory_gain=gain, input_hinge=setup.input_hinge)
-    try:
-        trajectory = model.run(brain, setup.duration)
-    except Exception as exc:
-        run.failure = _reason(exc)
-        return run
-    for name in ("t", "x", "y", "z", "heading", "tick_t", "s"):
-        setattr(run, name, getattr(trajectory, name))
-    run.fitness = trajectory.fitness
-    return run
+def run_brain(
+    brain: CpgBrain, seed: int, individual_id: int, gain: float, replicate: int, input_hinge: int
+) -> CpgBrain:
+    """The brain of one run: ``brain`` perturbed for the replicate (``replicate_brain``), with s of
+    ``gain`` entering ``input_hinge``."""
+    perturbed = replicate_brain(brain, seed, individual_id, replicate)
+    return dataclasses.replace(perturbed, sensory_gain=gain, input_hinge=input_hinge)
 
 
-def _simulator(agent: _Agent, setup: SteeringSetup) -> Simulator | str:
-    """The agent's MuJoCo model, built once for all its gains, or why it cannot be."""
+@dataclass(frozen=True)
+class PlannedRun:
+    """A run to simulate: its setup, gain and replicate, and the id of the failed row it replaces."""
+
+    setup: SteeringSetup
+    gain: float
+    replicate: int
+    replaces: int | None = None
+
+
+def _simulator(agent: Agent, setup: SteeringSetup) -> Simulator | str:
+    """The agent's MuJoCo model, built once for all its runs, or why it cannot be."""
     if agent.body is None:
         assert agent.problem is not None
         return agent.problem
@@ -223,11 +298,107 @@ def _simulator(agent: _Agent, setup: SteeringSetup) -> Simulator | str:
         return f"cannot build the MuJoCo model: {_reason(exc)}"
 
 
-def _check_export_folder(folder: Path, expected: set[str]) -> None:
-    """Refuse a folder holding trajectory files this export would not overwrite (they would mix in)."""
-    if folder.exists() and not folder.is_dir():
-        raise MorphevoError(f"{folder} is not a folder")
-    if folder.is_dir():
+def _outcomes(
+    agent: Agent, planned: Sequence[PlannedRun], seed: int, threads: int | None
+) -> Iterator[Trajectory | str]:
+    """Each run's trajectory or failure reason, in order, as soon as it is known."""
+    model = _simulator(agent, planned[0].setup)
+    if isinstance(model, str):
+        yield from (model for _ in planned)
+        return
+    assert agent.brain is not None
+    individual = agent.chosen.individual_id
+    brains = [
+        run_brain(agent.brain, seed, individual, p.gain, p.replicate, p.setup.input_hinge) for p in planned
+    ]
+    for outcome in iter_batch(model, brains, planned[0].setup.duration, threads):
+        yield _reason(outcome) if isinstance(outcome, EvaluationError) else outcome
+
+
+def steer_agent(
+    store: Store, agent: Agent, planned: Sequence[PlannedRun], seed: int, threads: int | None = None
+) -> Iterator[SteeringRun]:
+    """Simulate the runs of one agent (setups that differ at most in the input hinge) on one model in
+    ``iter_batch`` and commit each, in order, as soon as it is done; yield each stored row.
+
+    ``seed`` is the experiment's (it seeds the replicates' perturbations). A run that replaces a failed
+    row updates that row (its id stays).
+    """
+    if not planned:
+        return
+    first = planned[0].setup
+    if any(dataclasses.replace(p.setup, input_hinge=first.input_hinge) != first for p in planned):
+        raise MorphevoError("the runs of one batch must share their dynamics, physics and duration")
+    for plan, outcome in zip(planned, _outcomes(agent, planned, seed, threads), strict=True):
+        with store.session() as session, session.begin():
+            if plan.replaces is not None:
+                run = session.get_one(SteeringRun, plan.replaces)
+            else:
+                run = SteeringRun(
+                    chosen_agent_id=agent.chosen.id,
+                    individual_id=agent.chosen.individual_id,
+                    gain=plan.gain,
+                    input_hinge=plan.setup.input_hinge,
+                    dynamics=plan.setup.dynamics,
+                    physics=plan.setup.physics,
+                    duration=plan.setup.duration,
+                    replicate=plan.replicate,
+                )
+            _fill(run, outcome)
+            session.add(run)
+        yield run
+
+
+def _fill(run: SteeringRun, outcome: Trajectory | str) -> None:
+    """Put a run's trajectory and fitness (paper Eq. 4), or its failure and fitness 0, into its row."""
+    failed = isinstance(outcome, str)
+    for name in ("t", "x", "y", "z", "heading", "tick_t", "s"):
+        setattr(run, name, None if failed else getattr(outcome, name))
+    run.fitness = 0.0 if failed else outcome.fitness
+    run.failure = outcome if failed else None
+
+
+def _describe(run: SteeringRun) -> str:
+    """``individual 3, gain 0.05`` (and ``, replicate 2`` where that is not 0)."""
+    return f"individual {run.individual_id}, gain {_label(run.gain, run.replicate)}"
+
+
+def _plan(
+    agent: Agent,
+    done: dict[RunKey, SteeringRun],
+    setup: SteeringSetup,
+    gains: Sequence[float],
+    replicates: int,
+    retry_failed: bool,
+    summary: SteeringSummary,
+) -> list[PlannedRun]:
+    """The agent's runs not stored yet (and the failed ones with ``retry_failed``), replicate by replicate
+    and gain by gain; counts the others in ``summary``."""
+    planned = []
+    for replicate in range(replicates):
+        for gain in gains:
+            run = done.get((agent.chosen.individual_id, gain, replicate))
+            if run is None or (retry_failed and run.failure):
+                planned.append(PlannedRun(setup, gain, replicate, None if run is None else run.id))
+                summary.retried += run is not None
+                continue
+            summary.already_stored += 1
+            if run.failure:
+                summary.failed_before += 1
+                summary.failures.append(f"{_describe(run)}: {run.failure}")
+    return planned
+
+
+def check_export_folder(folder: Path, expected: set[str]) -> None:
+    """Refuse an export folder that is a file, lies under a file or in a folder that cannot be written,
+    or holds trajectory files this export would not overwrite (they would mix in)."""
+    existing = next(p for p in (folder, *folder.parents) if p.exists())
+    if not existing.is_dir():
+        where = "is" if existing == folder else f"lies under {existing}, which is"
+        raise MorphevoError(f"cannot export to {folder}: it {where} a file, not a folder")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise MorphevoError(f"cannot export to {folder}: {existing} is not writable")
+    if existing == folder:
         foreign = sorted(p.name for p in folder.glob(f"*{FILE_SUFFIX}") if p.name not in expected)
         if foreign:
             shown = ", ".join(foreign[:3]) + (", ..." if len(foreign) > 3 else "")
@@ -241,52 +412,60 @@ def run_steering(
     experiment: int | str,
     gains: Sequence[float] = DEFAULT_GAINS,
     *,
+    replicates: int = 1,
     input_hinge: int = 0,
+    dynamics: str | None = None,
     physics: str | None = None,
     duration: float = DEFAULT_DURATION,
     export: str | Path | None = None,
+    retry_failed: bool = False,
+    threads: int | None = None,
     progress: bool = False,
 ) -> SteeringSummary:
-    """Run every chosen agent of ``experiment`` with every gain, skipping runs already stored.
+    """Run every chosen agent of ``experiment`` with every gain in replicates 0..``replicates``-1,
+    skipping runs already stored (and failed ones unless ``retry_failed``).
 
-    ``physics`` None takes the experiment's own. With ``export``, the runs of these gains are then
-    written as a trajectory folder there (see ``export_runs``). All input is checked before the first
-    run: bad input raises ``MorphevoError`` and writes nothing.
+    ``dynamics`` and ``physics`` None take the experiment's own. Each body's runs go through
+    ``iter_batch`` with ``threads`` (default one per core). With ``export``, the runs of these gains and
+    replicates are then written as a trajectory folder there (see ``export_runs``). All input is checked
+    before the first run: bad input raises ``MorphevoError`` and writes nothing.
     """
-    values = check_gains(gains)
+    values = check_request(gains, replicates)
+    check_threads(threads)
     with store.session() as session:
         found = find_experiment(session, experiment)
-        setup = SteeringSetup(input_hinge, physics or found.settings.get("physics", "paper"), duration)
-        agents, notes = _agents(session, found, setup)
-        done = stored_runs(session, [a.chosen.individual_id for a in agents], setup)
+        setup = SteeringSetup(
+            input_hinge,
+            physics or found.settings.get("physics", "paper"),
+            duration,
+            dynamics or experiment_dynamics(found),
+        )
+        _check_new_runs(setup)
+        agents, notes = steerable_agents(session, found, setup)
+        done = stored_replicates(session, [a.chosen.individual_id for a in agents], setup)
     if export is not None:
-        expected = {run_file_name(str(a.chosen.individual_id), g) for a in agents for g in values}
-        _check_export_folder(Path(export), expected)
-    summary = SteeringSummary(found.name, setup, values, notes=notes)
-    todo = [(a, g) for a in agents for g in values if (a.chosen.individual_id, g) not in done]
-    summary.already_stored = len(agents) * len(values) - len(todo)
+        ids = [str(a.chosen.individual_id) for a in agents]
+        check_export_folder(
+            Path(export), {run_file_name(i, g, r) for i in ids for g in values for r in range(replicates)}
+        )
+    summary = SteeringSummary(found.name, setup, values, replicates, notes=notes)
+    plan = [(agent, _plan(agent, done, setup, values, replicates, retry_failed, summary)) for agent in agents]
     _relink(store, agents, done)
-    with tqdm(total=len(todo), unit="run", desc=f"steer {found.name}", disable=not progress) as bar:
-        for agent in agents:
-            gains_left = [g for a, g in todo if a is agent]
-            if not gains_left:
-                continue
-            model = _simulator(agent, setup)
-            for gain in gains_left:
-                run = _simulate(model, agent, gain, setup)
-                with store.session() as session, session.begin():
-                    session.add(run)
+    total = sum(len(planned) for _, planned in plan)
+    with tqdm(total=total, unit="run", desc=f"steer {found.name}", disable=not progress) as bar:
+        for agent, planned in plan:
+            for run in steer_agent(store, agent, planned, found.seed, threads):
                 if run.failure:
-                    summary.failures.append(f"individual {run.individual_id}, gain {gain:g}: {run.failure}")
+                    summary.failures.append(f"{_describe(run)}: {run.failure}")
                 summary.ran += 1
                 bar.update()
     if export is not None:
         with store.session() as session:
-            summary.export = export_runs(session, found.id, setup, values, export)
+            summary.export = export_runs(session, found.id, setup, values, export, replicates)
     return summary
 
 
-def _relink(store: Store, agents: list[_Agent], done: dict[tuple[int, float], SteeringRun]) -> None:
+def _relink(store: Store, agents: list[Agent], done: dict[RunKey, SteeringRun]) -> None:
     """Link stored runs left without a chosen agent (by ``--replace``) to the agent now chosen."""
     agent_of = {a.chosen.individual_id: a.chosen.id for a in agents}
     orphans = [run.id for run in done.values() if run.chosen_agent_id is None]
@@ -303,22 +482,24 @@ def export_runs(
     setup: SteeringSetup,
     gains: Sequence[float],
     folder: str | Path,
+    replicates: int = 1,
 ) -> Export:
     """Write the stored runs of the chosen agents under ``setup`` as a trajectory folder.
 
-    One file per robot (its individual id) and gain, with ``t``, ``x``, ``y``, ``heading``, ``s`` (the
-    per-tick s at each 5 Hz sample: that of the latest tick at or before it) and the robot's nine
-    measures. A robot lacking a successful run for one of ``gains`` is left out whole, with a note, so
-    that every robot of the folder has every gain.
+    One file per robot (its individual id), gain and replicate 0..``replicates``-1, with ``t``, ``x``,
+    ``y``, ``heading``, ``s`` (the per-tick s at each 5 Hz sample: that of the latest tick at or before
+    it) and the robot's nine measures. A robot lacking a successful run for one of ``gains`` in one of
+    the replicates is left out whole, with a note, so that every robot of the folder has every run.
     """
     folder = Path(folder)
     chosen = chosen_agents(session, experiment_id)
-    runs = stored_runs(session, [c.individual_id for c in chosen], setup)
+    runs = stored_replicates(session, [c.individual_id for c in chosen], setup)
     robots, files, notes = [], [], []
     for agent in chosen:
-        own = {gain: runs.get((agent.individual_id, gain)) for gain in gains}
-        missing = [f"{gain:g}" for gain, run in own.items() if run is None]
-        failed = [f"{gain:g} ({run.failure})" for gain, run in own.items() if run and run.failure]
+        keys = [(gain, r) for r in range(replicates) for gain in gains]
+        own = {key: runs.get((agent.individual_id, *key)) for key in keys}
+        missing = [_label(*key) for key, run in own.items() if run is None]
+        failed = [f"{_label(*key)} ({run.failure})" for key, run in own.items() if run and run.failure]
         problems = [f"no run stored for gain(s) {', '.join(missing)}"] if missing else []
         problems += [f"failed at gain(s) {', '.join(failed)}"] if failed else []
         if problems:
@@ -328,6 +509,11 @@ def export_runs(
         files += [_write(folder, agent.individual_id, run, measures) for run in own.values()]
         robots.append(agent.individual_id)
     return Export(folder, robots, files, notes)
+
+
+def _label(gain: float, replicate: int) -> str:
+    """A gain, with its replicate where that is not 0: ``0.05`` or ``0.05 (replicate 3)``."""
+    return f"{gain:g}" + (f" (replicate {replicate})" if replicate else "")
 
 
 def trajectory(run: SteeringRun) -> Trajectory:
@@ -342,5 +528,14 @@ def _write(folder: Path, robot_id: int, run: SteeringRun, measures: dict[str, fl
     """One run as a file of the published layout."""
     s = trajectory(run).sample_s()
     return write_run(
-        folder, robot_id, run.gain, t=run.t, x=run.x, y=run.y, heading=run.heading, measures=measures, s=s
+        folder,
+        robot_id,
+        run.gain,
+        replicate=run.replicate,
+        t=run.t,
+        x=run.x,
+        y=run.y,
+        heading=run.heading,
+        measures=measures,
+        s=s,
     )
