@@ -21,7 +21,7 @@ from morphevo.study.choose import chosen_agents
 from morphevo.study.report import write_report
 from morphevo.study.steer import SteeringSetup, export_runs, run_steering, stored_runs
 from morphevo.study.trajectories import read_steering_folder
-from tests.test_choose import digest
+from tests.conftest import digest
 
 V0 = Path(__file__).parent / "data" / "store-v0.sqlite"
 GAINS = (-0.05, 0.0, 0.05)

@@ -1,7 +1,7 @@
 """Steering runs (paper-notes section 9) on a real store: stored, resumable, exported into the analysis.
 
 Every run is a real MuJoCo simulation of a chosen agent of the session's ``tiny`` experiment
-(``tests.test_choose.tiny_store``), 1 s long (0.2 s where only the bookkeeping is tested).
+(``tests.conftest.tiny_store``), 1 s long (0.2 s where only the bookkeeping is tested).
 """
 
 from __future__ import annotations
@@ -34,37 +34,17 @@ from morphevo.study.statistics import correlation_cascade
 from morphevo.study.steer import run_steering
 from morphevo.study.trajectories import read_steering_folder
 from morphevo.study.verdicts import steering_verdicts
-from tests.test_choose import EXPERIMENT, copy_store, digest, tiny_store
-
-GAINS = (-0.05, 0.0, 0.05)
-DURATION = 1.0
-_BUILT: dict[str, Path] = {}
-
-
-def chosen_store(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The ``tiny`` store with its agents chosen (paper defaults); built once per session, do not write."""
-    if "chosen" not in _BUILT:
-        path = copy_store(tiny_store(tmp_path_factory), tmp_path_factory.mktemp("chosen"))
-        store = open_store(path, create=False)
-        try:
-            choose_agents(store, EXPERIMENT)
-        finally:
-            store.close()
-        _BUILT["chosen"] = path
-    return _BUILT["chosen"]
-
-
-def steered_store(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The chosen store with every agent steered with ``GAINS`` for ``DURATION`` s; do not write."""
-    if "steered" not in _BUILT:
-        path = copy_store(chosen_store(tmp_path_factory), tmp_path_factory.mktemp("steered"))
-        store = open_store(path, create=False)
-        try:
-            run_steering(store, EXPERIMENT, GAINS, duration=DURATION)
-        finally:
-            store.close()
-        _BUILT["steered"] = path
-    return _BUILT["steered"]
+from tests.conftest import (
+    DURATION,
+    EXPERIMENT,
+    GAINS,
+    chosen_store,
+    copy_store,
+    digest,
+    result_rows,
+    steered_store,
+    tiny_store,
+)
 
 
 @pytest.fixture(scope="module")
@@ -281,14 +261,14 @@ def test_replace_keeps_the_runs_and_steer_reuses_them(steered, store_of):
         (["--input-joint", "-1"], "input hinge must be a hinge index >= 0"),
         (["--duration", "0.3"], "duration 0.3 s is not a positive multiple of 0.2 s"),
         (["--physics", "moon"], "unknown physics preset 'moon'"),
-        (["--replicates", "0"], "replicates must be a whole number from 1 to 100, not 0"),
-        (["--replicates", "101"], "replicates must be a whole number from 1 to 100, not 101"),
+        (["--replicates", "0"], "replicates must be >= 1, not 0"),
+        (["--replicates", "1001"], "replicates 1,001 is above the limit of 1,000 (docs/limits.md)"),
         (["--gains", "-0.05", "0.05"], "the gains -0.05 0.05 lack 0: the analysis compares"),
-        (["--gains", *(str(g / 100) for g in range(26))], "26 gains given, at most 25 are allowed"),
+        (["--gains", *(str(g / 1000) for g in range(101))], "number of gains 101 is above the limit of 100"),
         (["--dynamics", "nope"], "unknown CPG dynamics 'nope' (known: continuous, paper-code)"),
         (["--dynamics", "continuous-lambda0.1"], "labels the runs of an older morphevo"),
-        (["--duration", "1e9"], "duration 1e+09 s is above the maximum of 600 s"),
-        (["--duration", "600.2"], "duration 600.2 s is above the maximum of 600 s"),
+        (["--duration", "1e9"], "duration 1e+09 s is above the limit of 3600 s (docs/limits.md)"),
+        (["--duration", "3600.2"], "duration 3600.2 s is above the limit of 3600 s"),
         (["--threads", "0"], "threads must be a whole number >= 1, not 0"),
         (["--export", "{file}"], "cannot export to {file}: it is a file, not a folder"),
         (["--export", "{file}/x"], "cannot export to {file}/x: it lies under {file}, which is a file"),
@@ -328,14 +308,6 @@ def test_steer_before_select_and_into_a_foreign_folder_are_refused(
         main(["steer", "--db", str(db), "--experiment", EXPERIMENT, "--gains", "abc"])
     assert exit_info.value.code == 2
     assert _runs(store_of(db, "after.db")) == []
-
-
-def _rows(path: Path) -> list[tuple]:
-    """Every column of every steering run, by id (arrays as bytes): equal lists are equal tables."""
-    with sqlite3.connect(path) as connection:
-        rows = connection.execute("SELECT * FROM steering_run ORDER BY id").fetchall()
-    connection.close()
-    return rows
 
 
 def test_replicates_are_paired_perturbed_runs_batched_bit_for_bit(chosen, store_of):
@@ -399,7 +371,7 @@ def test_a_killed_steer_resumes_to_the_very_rows_of_an_uninterrupted_one(chosen,
     assert process.returncode == -signal.SIGKILL
     assert 4 <= _count(killed) < total
     assert main(["steer", "--db", str(killed), *args]) == 0
-    assert _rows(killed) == _rows(whole)
+    assert result_rows(killed) == result_rows(whole)
 
 
 def test_a_failed_run_is_listed_as_failed_every_time_and_retry_failed_runs_it_again(
@@ -431,7 +403,7 @@ def test_a_failed_run_is_listed_as_failed_every_time_and_retry_failed_runs_it_ag
     (again,) = [r for r in _runs(store) if r.id == victim.id]  # the same row, now a success
     store.close()
     assert again.failure is None and np.array_equal(again.x, victim.x) and again.fitness == victim.fitness
-    assert len(_rows(db)) == len(_rows(steered))
+    assert len(result_rows(db)["steering_run"]) == len(result_rows(steered)["steering_run"])
 
 
 def test_replicates_export_as_the_folder_layout_and_read_back(chosen, store_of, tmp_path):

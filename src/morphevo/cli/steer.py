@@ -6,16 +6,9 @@ import argparse
 import sys
 
 from morphevo.cli._common import add_db_argument, add_experiment_argument
+from morphevo.limits import MAX_DURATION, MAX_GAINS, MAX_REPLICATES
 from morphevo.store.db import open_store
-from morphevo.study.steer import (
-    DEFAULT_DURATION,
-    DEFAULT_GAINS,
-    MAX_DURATION,
-    MAX_GAINS,
-    MAX_REPLICATES,
-    SteeringSummary,
-    run_steering,
-)
+from morphevo.study.steer import DEFAULT_DURATION, DEFAULT_GAINS, SteeringSummary, run_steering
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

@@ -39,6 +39,7 @@ from morphevo.brain.perturb import replicate_brain
 from morphevo.errors import EvaluationError, MorphevoError
 from morphevo.genome.genome import develop
 from morphevo.genome.serialize import genome_from_dict
+from morphevo.limits import MAX_GAINS, MAX_REPLICATES, check_at_most, check_count, check_duration
 from morphevo.physics import SAMPLE_RATE, physics_settings
 from morphevo.sim.batch import check_threads, iter_batch
 from morphevo.sim.simulate import Simulator
@@ -55,13 +56,6 @@ DEFAULT_GAINS: tuple[float, ...] = (-0.05, 0.0, 0.05)
 DEFAULT_DURATION = 30.0
 #: Longest failure reason kept.
 MAX_REASON = 1000
-#: Most replicates per gain of one request (each replicate is one run per agent and gain).
-MAX_REPLICATES = 100
-#: Most gains of one request (a dose-response sweep needs a handful).
-MAX_GAINS = 25
-#: Longest steering run, simulated seconds (20x the paper's 30 s; about 1 min of CPU per run here).
-MAX_DURATION = 600.0
-
 #: A run within a setup: (individual id, gain, replicate).
 RunKey = tuple[int, float, int]
 
@@ -173,37 +167,28 @@ def check_gains(gains: Sequence[float]) -> tuple[float, ...]:
 
 
 def check_request(gains: Sequence[float], replicates: int) -> tuple[float, ...]:
-    """The gains of a steering request (``check_gains``, at most ``MAX_GAINS``, 0 among them: the
+    """The gains of a steering request (``check_gains``, at most ``limits.MAX_GAINS``, 0 among them: the
     analysis compares every steered run with the run without input); ``MorphevoError`` also for a
-    replicate count that is not a whole number in 1..``MAX_REPLICATES``."""
+    replicate count that is not a whole number in 1..``limits.MAX_REPLICATES``."""
     values = check_gains(gains)
-    if len(values) > MAX_GAINS:
-        raise MorphevoError(f"{len(values)} gains given, at most {MAX_GAINS} are allowed")
+    check_at_most("the number of gains", len(values), MAX_GAINS)
     if 0.0 not in values:
         raise MorphevoError(
             f"the gains {' '.join(f'{g:g}' for g in values)} lack 0: the analysis compares every steered "
             "run with the run without input"
         )
-    if (
-        isinstance(replicates, bool)
-        or not isinstance(replicates, int)
-        or not 1 <= replicates <= MAX_REPLICATES
-    ):
-        raise MorphevoError(
-            f"replicates must be a whole number from 1 to {MAX_REPLICATES}, not {replicates!r}"
-        )
+    check_count("replicates", replicates, MAX_REPLICATES)
     return values
 
 
 def _check_new_runs(setup: SteeringSetup) -> None:
-    """Refuse a setup new runs cannot have: a legacy dynamics label or a duration above the maximum."""
+    """Refuse a setup new runs cannot have: a legacy dynamics label or a duration above the limit."""
     if setup.dynamics not in DYNAMICS:
         raise MorphevoError(
             f"dynamics {setup.dynamics!r} labels the runs of an older morphevo (kept as they were); new "
             f"runs use one of: {', '.join(DYNAMICS)}"
         )
-    if setup.duration > MAX_DURATION:
-        raise MorphevoError(f"duration {setup.duration:g} s is above the maximum of {MAX_DURATION:g} s")
+    check_duration(setup.duration)
 
 
 def _reason(exc: BaseException) -> str:
