@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import threading
 
 import numpy as np
 import pytest
@@ -13,11 +14,11 @@ from hypothesis import strategies as st
 from morphevo.body.io import standard_body
 from morphevo.errors import EvaluationError, MorphevoError
 from morphevo.genome.genome import develop, random_genome
-from morphevo.sim.batch import run_batch
+from morphevo.sim.batch import iter_batch, run_batch
 from morphevo.sim.simulate import Simulator
 from morphevo.sim.sine import random_sine_brain
 from morphevo.sim.trajectory import Trajectory
-from tests.conftest import ConstantBrain
+from tests.conftest import ConstantBrain, ConstantController
 
 
 class _FailingController:
@@ -96,3 +97,45 @@ def test_bad_requests_are_morphevo_errors():
     with pytest.raises(MorphevoError, match=r"duration 0\.3 s is not a positive multiple of 0\.2 s"):
         run_batch(simulator, [brain, brain], duration=0.3, threads=2)
     assert run_batch(simulator, []) == []
+
+
+class _GatedController(ConstantController):
+    """Holds constant targets, but its first tick waits up to ``wait`` s for ``gate``."""
+
+    def __init__(self, targets, gate: threading.Event, wait: float) -> None:
+        super().__init__(targets, report_s=False)
+        self.gate, self.wait = gate, wait
+
+    def control(self, sensors, dt):
+        if not self.sensed:
+            self.gate.wait(self.wait)
+        return super().control(sensors, dt)
+
+
+class _GatedBrain(ConstantBrain):
+    def __init__(self, targets, gate: threading.Event, wait: float) -> None:
+        super().__init__(targets)
+        self.gate, self.wait = gate, wait
+
+    def controller(self):
+        self.last = _GatedController(self.targets, self.gate, self.wait)
+        return self.last
+
+
+def test_outcomes_come_in_order_and_closing_early_cancels_the_runs_not_started():
+    body = standard_body("spider")
+    simulator, alone = Simulator(body), Simulator(body)
+    hinges = len(body.hinges)
+    brains = [random_sine_brain(body, np.random.default_rng(seed)) for seed in range(4)]
+    assert list(iter_batch(simulator, brains, duration=1.0, threads=2)) == [alone.run(b, 1.0) for b in brains]
+    # The first run ends at once; the next two hold both threads for a second, so the rest wait.
+    gate = threading.Event()
+    first = ConstantBrain(np.zeros(hinges))
+    held = [_GatedBrain(np.full(hinges, 0.1 * k), gate, wait=1.0) for k in range(2)]
+    waiting = [ConstantBrain(np.full(hinges, 0.3)) for _ in range(5)]
+    outcomes = iter_batch(simulator, [first, *held, *waiting], duration=0.2, threads=2)
+    assert next(outcomes) == alone.run(first, 0.2)
+    outcomes.close()  # cancels the runs not started, waits for the two held ones
+    assert all(brain.last is not None for brain in held)
+    assert all(brain.last is None for brain in waiting)
+    assert not [t for t in threading.enumerate() if t.name.startswith("morphevo-run")]
