@@ -12,11 +12,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from sqlalchemy import create_engine, select
 
 from morphevo.errors import MorphevoError
 from morphevo.store.db import find_experiment, open_store
 from morphevo.store.migrate import LEGACY_DYNAMICS
-from morphevo.store.schema import SCHEMA_VERSION
+from morphevo.store.schema import SCHEMA_VERSION, Base, SteeringRun
 from morphevo.study.choose import chosen_agents
 from morphevo.study.report import write_report
 from morphevo.study.steer import SteeringSetup, export_runs, run_steering, stored_runs
@@ -135,3 +136,51 @@ def test_two_processes_opening_one_old_store_migrate_it_once(old, tmp_path):
     alone = Path(shutil.copyfile(V0, tmp_path / "alone.sqlite"))
     open_store(alone, create=False).close()
     assert dump(old) == dump(alone)
+
+
+def test_an_old_postgresql_store_is_migrated_keeping_every_row(postgres_url, tmp_path):
+    """The rows of ``tests/data/store-v0.sqlite`` (written by morphevo 0.1.0+g0a5890c) in a PostgreSQL
+    store of that version's schema: the current schema less what version 1 added."""
+    old = Path(shutil.copyfile(V0, tmp_path / "v0.sqlite"))
+    open_store(postgres_url).close()
+    source, target = create_engine(f"sqlite:///{old}"), create_engine(postgres_url)
+    added = {"replicate", "dynamics"}
+    with target.begin() as connection, source.connect() as reading:
+        connection.exec_driver_sql("DROP TABLE schema_version")
+        connection.exec_driver_sql("DROP INDEX steering_run_key")
+        connection.exec_driver_sql("ALTER TABLE steering_run DROP COLUMN replicate, DROP COLUMN dynamics")
+        for table in Base.metadata.sorted_tables:
+            if table.name == "schema_version":
+                continue
+            columns = [c for c in table.columns if c.name not in added]
+            rows = [dict(row._mapping) for row in reading.execute(select(*columns))]
+            if rows:
+                connection.execute(table.insert(), rows)
+            if "id" in table.c:
+                connection.exec_driver_sql(
+                    f"SELECT setval(pg_get_serial_sequence('{table.name}', 'id'), "
+                    f"(SELECT coalesce(max(id), 1) FROM {table.name}))"
+                )
+    source.dispose()
+    target.dispose()
+    migrated, alone = open_store(postgres_url, create=False), open_store(old, create=False)
+    try:
+        for store in (migrated, alone):
+            run_steering(store, "tiny", (0.0,), duration=0.2)
+        contents = []
+        for store in (migrated, alone):
+            with store.session() as session:
+                runs = session.scalars(select(SteeringRun).order_by(SteeringRun.id)).all()
+            contents.append(
+                [
+                    (r.id, r.gain, r.replicate, r.dynamics, r.failure, None if r.x is None else r.x.tobytes())
+                    for r in runs
+                ]
+            )
+        # Every old row, labelled, then the new run of each agent with the very ids SQLite gives.
+        assert contents[0] == contents[1] and len(contents[0]) == 18
+        assert {row[2:4] for row in contents[0][:15]} == {(0, LEGACY_DYNAMICS)}
+        assert {row[3] for row in contents[0][15:]} == {"continuous"}
+    finally:
+        migrated.close()
+        alone.close()

@@ -1,16 +1,14 @@
 """Store: round trips on SQLite and PostgreSQL, its queries, and refusals that leave data as it was."""
 
 import itertools
-import shutil
 import sqlite3
-from pathlib import Path
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
-from sqlalchemy import create_engine, select
+from sqlalchemy import select
 
 from morphevo.errors import MorphevoError
 from morphevo.store.db import (
@@ -21,7 +19,6 @@ from morphevo.store.db import (
     open_store,
     population_fitness,
 )
-from morphevo.store.migrate import LEGACY_DYNAMICS
 from morphevo.store.schema import (
     RESULT_TABLES,
     Base,
@@ -33,7 +30,6 @@ from morphevo.store.schema import (
     Repetition,
     SteeringRun,
 )
-from morphevo.study.steer import run_steering
 
 
 def fill(store) -> dict[str, int]:
@@ -213,51 +209,3 @@ def test_folders_missing_files_and_bad_urls_are_refused(tmp_path):
         MorphevoError, match=r"cannot open database postgresql\+psycopg://u:\*\*\*@127.0.0.1:1/x"
     ):
         open_store("postgresql+psycopg://u:secret@127.0.0.1:1/x")
-
-
-def test_an_old_postgresql_store_is_migrated_keeping_every_row(postgres_url, tmp_path):
-    """The rows of ``tests/data/store-v0.sqlite`` (written by morphevo 0.1.0+g0a5890c) in a PostgreSQL
-    store of that version's schema: the current schema less what version 1 added."""
-    old = Path(shutil.copyfile(Path(__file__).parent / "data" / "store-v0.sqlite", tmp_path / "v0.sqlite"))
-    open_store(postgres_url).close()
-    source, target = create_engine(f"sqlite:///{old}"), create_engine(postgres_url)
-    added = {"replicate", "dynamics"}
-    with target.begin() as connection, source.connect() as reading:
-        connection.exec_driver_sql("DROP TABLE schema_version")
-        connection.exec_driver_sql("DROP INDEX steering_run_key")
-        connection.exec_driver_sql("ALTER TABLE steering_run DROP COLUMN replicate, DROP COLUMN dynamics")
-        for table in Base.metadata.sorted_tables:
-            if table.name == "schema_version":
-                continue
-            columns = [c for c in table.columns if c.name not in added]
-            rows = [dict(row._mapping) for row in reading.execute(select(*columns))]
-            if rows:
-                connection.execute(table.insert(), rows)
-            if "id" in table.c:
-                connection.exec_driver_sql(
-                    f"SELECT setval(pg_get_serial_sequence('{table.name}', 'id'), "
-                    f"(SELECT coalesce(max(id), 1) FROM {table.name}))"
-                )
-    source.dispose()
-    target.dispose()
-    migrated, alone = open_store(postgres_url, create=False), open_store(old, create=False)
-    try:
-        for store in (migrated, alone):
-            run_steering(store, "tiny", (0.0,), duration=0.2)
-        contents = []
-        for store in (migrated, alone):
-            with store.session() as session:
-                runs = session.scalars(select(SteeringRun).order_by(SteeringRun.id)).all()
-            contents.append(
-                [
-                    (r.id, r.gain, r.replicate, r.dynamics, r.failure, None if r.x is None else r.x.tobytes())
-                    for r in runs
-                ]
-            )
-        # Every old row, labelled, then the new run of each agent with the very ids SQLite gives.
-        assert contents[0] == contents[1] and len(contents[0]) == 18
-        assert {row[2:4] for row in contents[0][:15]} == {(0, LEGACY_DYNAMICS)}
-        assert {row[3] for row in contents[0][15:]} == {"continuous"}
-    finally:
-        migrated.close()
-        alone.close()
