@@ -1,12 +1,12 @@
 """Upgrade a store made by an older morphevo to ``schema.SCHEMA_VERSION``, keeping every row.
 
 A store without a ``schema_version`` table is version 0 (morphevo up to 0.1.0+g0a5890c). Version 1 adds
-``steering_run.replicate`` and ``steering_run.dynamics`` and the unique key over (individual, gain,
-input hinge, dynamics, physics, duration, replicate). The old runs are the unperturbed ones (replicate
-0) of the continuous Eq. 2 with lambda = 0.1 per second, a steering strength 25x weaker than the
-authors' and than today's default: they are labelled ``LEGACY_DYNAMICS``, a name no new run gets, so
-they stay stored, listed and exportable but never mix with new runs (``morphevo steer`` refuses to add
-runs under that label).
+``steering_run.replicate`` and ``steering_run.dynamics``, the unique key over (individual, gain, input
+hinge, dynamics, physics, duration, replicate) and the tables ``calibration`` and ``schema_version``.
+The old runs are the unperturbed ones (replicate 0) of the continuous Eq. 2 with lambda = 0.1 per
+second, a steering strength 25x weaker than the authors' and than today's default: they are labelled
+``LEGACY_DYNAMICS``, a name no new run gets, so they stay stored, listed and exportable but never mix
+with new runs (``morphevo steer`` refuses to add runs under that label).
 
 The upgrade is one transaction that holds the database's write lock (SQLite ``BEGIN IMMEDIATE``, a
 PostgreSQL advisory lock), so it is all or nothing and two processes opening one old store migrate it

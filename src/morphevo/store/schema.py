@@ -3,7 +3,8 @@
 Evolution fills ``experiment``, ``repetition``, ``generation``, ``individual`` and
 ``population_member`` (the results, identical for a run and the same run interrupted and resumed) and
 ``run_log`` (wall-clock timings, which differ from run to run and are left out of any comparison). The
-steering study fills ``chosen_agent`` and ``steering_run``.
+steering study fills ``chosen_agent``, ``steering_run`` and ``calibration``; ``schema_version`` holds the
+version of this schema (``store.migrate`` upgrades older stores).
 
 Trajectories of evolution's evaluations are not stored: the genome and the deterministic simulator
 reproduce any of them, and the behaviour summary (final x, y, heading, displacement) is kept.
@@ -20,6 +21,7 @@ from sqlalchemy import (
     DDL,
     JSON,
     BigInteger,
+    Boolean,
     DateTime,
     Double,
     ForeignKey,
@@ -225,6 +227,33 @@ class SteeringRun(Base):
     individual: Mapped[Individual] = relationship()
 
 
+class Calibration(Base):
+    """The steering setting chosen for one agent by ``study.calibrate`` on its calibration replicates.
+
+    ``design`` names what the choice depends on besides the agent and the setup (``dynamics``,
+    ``physics``, ``duration``): the gain magnitudes tried and the calibration replicates (JSON text).
+    ``input_hinge`` and ``gain`` are the choice (``gain`` signed so that it turns the robot left),
+    ``qualified`` whether any candidate passed (else the paper's protocol, hinge 0 and gain 0.05), and
+    ``candidates`` every candidate's effects (deg/s), p-values and displacement kept.
+    """
+
+    __tablename__ = "calibration"
+    __table_args__ = (UniqueConstraint("individual_id", "dynamics", "physics", "duration", "design"),)
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    individual_id: Mapped[int] = mapped_column(ForeignKey("individual.id"), index=True)
+    dynamics: Mapped[str] = mapped_column(String(100))
+    physics: Mapped[str] = mapped_column(String(100))
+    duration: Mapped[float] = mapped_column(Double)
+    design: Mapped[str] = mapped_column(String(1000))
+    input_hinge: Mapped[int] = mapped_column(Integer)
+    gain: Mapped[float] = mapped_column(Double)
+    qualified: Mapped[bool] = mapped_column(Boolean)
+    candidates: Mapped[list[dict[str, Any]]] = mapped_column(JSON)
+
+    individual: Mapped[Individual] = relationship()
+
+
 class SchemaVersion(Base):
     """The version of this schema the store holds (one row; ``store.migrate`` upgrades older ones)."""
 
@@ -233,7 +262,8 @@ class SchemaVersion(Base):
     version: Mapped[int] = mapped_column(Integer, primary_key=True)
 
 
-#: The version of the schema above: 1 added ``steering_run.replicate`` and ``.dynamics`` (and this table).
+#: The version of the schema above: 1 added ``steering_run.replicate`` and ``.dynamics``, ``calibration``
+#: and ``schema_version``.
 SCHEMA_VERSION = 1
 event.listen(
     SchemaVersion.__table__,

@@ -181,7 +181,7 @@ def check_request(gains: Sequence[float], replicates: int) -> tuple[float, ...]:
     return values
 
 
-def _check_new_runs(setup: SteeringSetup) -> None:
+def check_new_runs(setup: SteeringSetup) -> None:
     """Refuse a setup new runs cannot have: a legacy dynamics label or a duration above the limit."""
     if setup.dynamics not in DYNAMICS:
         raise MorphevoError(
@@ -425,7 +425,7 @@ def run_steering(
             duration,
             dynamics or experiment_dynamics(found),
         )
-        _check_new_runs(setup)
+        check_new_runs(setup)
         agents, notes = steerable_agents(session, found, setup)
         done = stored_replicates(session, [a.chosen.individual_id for a in agents], setup)
     if export is not None:
