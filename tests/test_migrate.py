@@ -146,11 +146,13 @@ def test_an_old_postgresql_store_is_migrated_keeping_every_row(postgres_url, tmp
     source, target = create_engine(f"sqlite:///{old}"), create_engine(postgres_url)
     added = {"replicate", "dynamics"}
     with target.begin() as connection, source.connect() as reading:
-        connection.exec_driver_sql("DROP TABLE schema_version")
+        new_tables = ("schema_version", "calibration")
+        for name in new_tables:
+            connection.exec_driver_sql(f"DROP TABLE {name}")
         connection.exec_driver_sql("DROP INDEX steering_run_key")
         connection.exec_driver_sql("ALTER TABLE steering_run DROP COLUMN replicate, DROP COLUMN dynamics")
         for table in Base.metadata.sorted_tables:
-            if table.name == "schema_version":
+            if table.name in new_tables:
                 continue
             columns = [c for c in table.columns if c.name not in added]
             rows = [dict(row._mapping) for row in reading.execute(select(*columns))]
