@@ -29,7 +29,7 @@ def test_a_replicate_starts_a_seeded_tiny_step_off_and_nothing_else_changes(
     x, y = brain.start_state()
     expected = np.stack([x, y]) + replicate_rng(seed, individual, replicate).standard_normal(
         (2, brain.num_hinges)
-    ) * (PERTURBATION * brain.amplitude)
+    ) * (PERTURBATION * brain.oscillator_amplitude)
     assert np.array_equal(moved.initial_state, expected)
     assert dataclasses.replace(moved, initial_state=None) == brain
     # Pure: the brain given is untouched, and the same call gives the same brain.
@@ -50,16 +50,19 @@ def test_the_stream_is_the_stated_one_and_replicates_are_independent():
     assert len(set(draws.values())) == 4
 
 
-def test_the_step_has_the_stated_size():
+@pytest.mark.parametrize(("dynamics", "amplitude"), [("continuous", 2.0), ("paper-code", None)])
+def test_the_step_has_the_stated_size_under_either_dynamics(dynamics, amplitude):
     body = standard_body("spider")
-    brain = dataclasses.replace(random_cpg_brain(body, np.random.default_rng(0)), amplitude=2.0)
+    brain = random_cpg_brain(body, np.random.default_rng(0), dynamics=dynamics)
+    brain = dataclasses.replace(brain, amplitude=amplitude)
     steps = np.concatenate(
         [
             (perturbed(brain, np.random.default_rng(k)).initial_state - np.stack(brain.start_state())).ravel()
             for k in range(400)
         ]
     )
-    sigma = PERTURBATION * 2.0
+    sigma = PERTURBATION * (amplitude or 0.5)  # paper-code's own amplitude is 0.5 (docs/cpg.md)
+    assert np.all(brain.oscillator_amplitude == (amplitude or 0.5))
     # 6400 normal draws: the sample sd is within 3 % of sigma with probability > 0.999.
     assert abs(steps.std() / sigma - 1) < 0.03 and abs(steps.mean()) < 4 * sigma / np.sqrt(steps.size)
 

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+from sqlalchemy import delete
+
 from morphevo.cli import main
 from morphevo.store.db import open_store
+from morphevo.store.schema import SteeringRun
 from morphevo.study.choose import chosen_agents
 from morphevo.study.report import write_report
 from morphevo.study.steer import run_steering
@@ -33,7 +36,7 @@ def test_the_report_shows_every_part_and_renders(tmp_path_factory, tmp_path, cap
     text = page.read_text(encoding="utf-8")
     assert all(part in text for part in PARTS)
     assert "robots used (dropped)" in text and "bootstrap interval" in text
-    assert "input hinge 0, physics &#x27;paper&#x27;, 1 s" in text
+    assert "input hinge 0, dynamics &#x27;continuous&#x27;, physics &#x27;paper&#x27;, 1 s" in text
     assert 'src="file' not in text and "http" not in text.split("<body>")[1]
     folder = out / EXPERIMENT
     assert sorted(p.stem for p in folder.rglob("*.png")) == sorted(FIGURES)
@@ -58,10 +61,13 @@ def test_parts_not_run_yet_are_named_not_failed(tmp_path_factory, tmp_path):
     chosen = copy_store(chosen_store(tmp_path_factory), tmp_path, "chosen.db")
     text = _report(chosen, tmp_path / "chosen", experiments=[EXPERIMENT])
     assert "Steering has not run yet: run `morphevo steer --experiment study`" in text and "Figs. 8-9" in text
-    # Gains without a zero gain: the runs are listed, the analysis says why it is missing.
+    # Gains without a zero gain (steer always runs one: its runs deleted): the runs are listed, the
+    # analysis says why it is missing.
     store = open_store(chosen, create=False)
     try:
-        run_steering(store, EXPERIMENT, (0.05,), duration=0.2)
+        run_steering(store, EXPERIMENT, (0.0, 0.05), duration=0.2)
+        with store.session() as session, session.begin():
+            session.execute(delete(SteeringRun).where(SteeringRun.gain == 0))
     finally:
         store.close()
     text = _report(chosen, tmp_path / "one-gain", experiments=["1"])

@@ -35,7 +35,7 @@ def perturbed(brain: CpgBrain, rng: np.random.Generator, scale: float = PERTURBA
     """``brain`` started from its start state plus N(0, (scale * A_i)^2) on x_i and on y_i (one draw of
     shape (2, n) from ``rng``); everything else as it was."""
     x, y = brain.start_state()
-    noise = rng.standard_normal((2, brain.num_hinges)) * (scale * brain.amplitude)
+    noise = rng.standard_normal((2, brain.num_hinges)) * (scale * brain.oscillator_amplitude)
     return dataclasses.replace(brain, initial_state=np.stack([x, y]) + noise)
 
 
