@@ -9,11 +9,13 @@ import re
 from collections import Counter
 
 import numpy as np
+from sqlalchemy import delete
 
 from morphevo.body.measures import PAPER_MEASURES
 from morphevo.cli import main
 from morphevo.job.settings import job_preset
 from morphevo.store.db import open_store
+from morphevo.store.schema import SteeringRun
 from morphevo.study.choose import chosen_agents
 from morphevo.study.report import write_report
 from morphevo.study.report_steering import SetupDigest, analyse_setup
@@ -80,7 +82,7 @@ def test_the_report_reads_on_its_own_and_renders(tmp_path_factory, tmp_path, cap
     (trajectories,) = folder.glob("steering-*/trajectories")
     data = read_steering_folder(trajectories)
     counts = Counter(v.verdict for v in steering_verdicts(data, "lateral"))
-    row = _row(text, "study", "input hinge 0, physics paper, 1 s per run")
+    row = _row(text, "study", "input hinge 0, dynamics continuous, physics paper, 1 s per run")
     n = len(data.robots)
     assert _cells(row)[2:] == ["-0.05, 0, 0.05", f"{n} of {n}", *(str(counts[v]) for v in Verdict)]
     # Every verdict word is defined where it appears: in the summary and beside the verdicts table.
@@ -171,15 +173,18 @@ def test_parts_not_run_yet_are_named_not_failed(tmp_path_factory, tmp_path):
     text = _report(chosen, tmp_path / "chosen", experiments=[EXPERIMENT])
     assert "Steering has not run yet: run `morphevo steer --experiment study`" in text and "Figs. 8-9" in text
     assert "not steered yet" in text
-    # Gains without a zero gain: the runs are listed, the analysis says why it is missing.
+    # Gains without a zero gain (steer always runs one: its runs deleted): the runs are listed, the
+    # analysis says why it is missing.
     store = open_store(chosen, create=False)
     try:
-        run_steering(store, EXPERIMENT, (0.05,), duration=0.2)
+        run_steering(store, EXPERIMENT, (0.0, 0.05), duration=0.2)
+        with store.session() as session, session.begin():
+            session.execute(delete(SteeringRun).where(SteeringRun.gain == 0))
     finally:
         store.close()
     text = _report(chosen, tmp_path / "one-gain", experiments=["1"])
     assert "No analysis of these runs:" in text and "need a zero gain" in text and "Table I" not in text
-    row = _row(text, "study", "input hinge 0, physics paper, 0.2 s per run")
+    row = _row(text, "study", "input hinge 0, dynamics continuous, physics paper, 0.2 s per run")
     assert _cells(row)[-3:] == ["n/a"] * 3
     assert sorted(p.stem for p in (tmp_path / "one-gain").rglob("*.png")) == ["chosen-bodies", "fitness"]
     check_html(text)

@@ -80,7 +80,10 @@ def describe_physics(name: str) -> str:
 
 def describe_setup(setup: SteeringSetup) -> str:
     """A steering setup in words, with units (the physics by name: ``describe_physics`` says more)."""
-    return f"input hinge {setup.input_hinge}, physics {setup.physics}, {setup.duration:g} s per run"
+    return (
+        f"input hinge {setup.input_hinge}, dynamics {setup.dynamics}, physics {setup.physics}, "
+        f"{setup.duration:g} s per run"
+    )
 
 
 def setting_rows(settings: Mapping[str, Any]) -> list[list[str]]:
