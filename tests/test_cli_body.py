@@ -7,6 +7,7 @@ import json
 import subprocess
 import sys
 
+import imageio_ffmpeg
 import matplotlib.image
 import mujoco
 import numpy as np
@@ -131,7 +132,7 @@ def test_draw_body_draws_every_box_and_marks_each_hinge_axis_by_kind():
         assert ax.get_title() == name
 
 
-def test_draw_render_writes_an_offscreen_mujoco_picture(tmp_path):
+def test_draw_render_writes_an_offscreen_mujoco_picture(tmp_path, offscreen_gl):
     out = tmp_path / "render.png"
     assert main(["draw", "spider", "--render", "--width", "160", "--height", "120", "--out", str(out)]) == 0
     image = matplotlib.image.imread(out)
@@ -141,17 +142,17 @@ def test_draw_render_writes_an_offscreen_mujoco_picture(tmp_path):
 
 
 @pytest.mark.parametrize("suffix", [".gif", ".mp4"])
-def test_video_writes_one_frame_per_control_tick(tmp_path, suffix):
+def test_video_writes_one_frame_per_control_tick(tmp_path, offscreen_gl, suffix):
     out = tmp_path / f"walk{suffix}"
     args = ["video", "gecko", "--duration", "0.4", "--width", "96", "--height", "64", "--out", str(out)]
     assert main(args) == 0
-    probe = subprocess.run(
-        ["ffprobe", "-v", "error", "-count_frames", "-show_entries", "stream=nb_read_frames,width,height",
-         "-of", "json", str(out)],
-        capture_output=True, text=True, check=True,
-    )  # fmt: skip
-    stream = json.loads(probe.stdout)["streams"][0]
-    assert (stream["width"], stream["height"], int(stream["nb_read_frames"])) == (96, 64, 9)
+    frames = imageio_ffmpeg.read_frames(str(out))  # decoded by the wheel's FFmpeg: no ffprobe needed
+    meta = next(frames)
+    pictures = np.stack([np.frombuffer(f, np.uint8).reshape(64, 96, 3) for f in frames])
+    assert meta["size"] == (96, 64) and len(pictures) == 9  # 0.4 s at 20 fps and the final state
+    red = (pictures[..., 0] > 150) & (pictures[..., 1] < 90)  # the core, in every frame
+    assert red.sum(axis=(1, 2)).min() > 10
+    assert np.abs(np.diff(pictures.astype(int), axis=0)).max() > 0  # the gecko moves
 
 
 def test_view_without_a_display_says_so_with_exit_2(monkeypatch, capsys):

@@ -1,19 +1,19 @@
 """Offscreen MuJoCo pictures of bodies: a still of a body at rest, a video of a simulation.
 
 Rendering needs no display: it opens an EGL or OSMesa OpenGL context of its own, the one ``MUJOCO_GL``
-names (``egl``, the default here, ``osmesa`` or ``glfw``). Videos are encoded by ffmpeg (MP4 or GIF).
+names (``egl``, the default here, ``osmesa`` or ``glfw``). Videos (MP4 or GIF) are encoded by the FFmpeg
+that the ``imageio-ffmpeg`` wheel carries (``IMAGEIO_FFMPEG_EXE`` names another), in a process of its own
+that runs beside the rendering.
 """
 
 from __future__ import annotations
 
 import importlib
 import os
-import shutil
 import subprocess
 from pathlib import Path
 from types import TracebackType
 
-import matplotlib.image
 import mujoco
 import numpy as np
 
@@ -29,6 +29,11 @@ from morphevo.sim.trajectory import Trajectory
 GL_BACKENDS = ("egl", "osmesa", "glfw")
 #: Video containers ffmpeg writes, by suffix.
 VIDEO_SUFFIXES = (".mp4", ".gif")
+#: Multisampled anti-aliasing of stills; videos go without it (in software OpenGL it costs 40 % of a frame).
+STILL_SAMPLES = 4
+#: Sides of the square shadow map: the smallest power of two >= the picture's longer side, in this range.
+#: MuJoCo's default, 4096, costs four times the rest of a 320 x 240 frame in software OpenGL.
+SHADOW_SIZES = (512, 4096)
 
 
 def gl_context(width: int, height: int):
@@ -48,19 +53,42 @@ def gl_context(width: int, height: int):
     return context
 
 
+def fitting_shadow_size(width: int, height: int) -> int:
+    """The side of the shadow map for a picture of ``width`` x ``height`` pixels (see ``SHADOW_SIZES``)."""
+    low, high = SHADOW_SIZES
+    return min(high, max(low, 1 << (max(width, height) - 1).bit_length()))
+
+
 class OffscreenRenderer:
     """Renders one model's state to RGB arrays (height, width, 3) of uint8; use it as a context manager.
 
-    ``camera`` is a MuJoCo ``MjvCamera``: set its type, lookat, distance, azimuth, elevation freely.
+    ``samples`` is the multisampling (0: none); ``shadow_size`` the side of the shadow map (default:
+    ``fitting_shadow_size``; 4096 and 4 samples are MuJoCo's defaults). ``camera`` is a MuJoCo
+    ``MjvCamera``: set its type, lookat, distance, azimuth, elevation freely.
     """
 
-    def __init__(self, model: mujoco.MjModel, width: int, height: int) -> None:
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        width: int,
+        height: int,
+        *,
+        samples: int = STILL_SAMPLES,
+        shadow_size: int | None = None,
+    ) -> None:
         if not (0 < width <= OFFSCREEN_SIZE[0] and 0 < height <= OFFSCREEN_SIZE[1]):
             limit = f"{OFFSCREEN_SIZE[0]} x {OFFSCREEN_SIZE[1]}"
             raise MorphevoError(f"image size {width} x {height} is outside 1 x 1 .. {limit}")
         self._model = model
         self._gl = gl_context(width, height)
-        self._context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
+        quality = model.vis.quality
+        kept = quality.shadowsize, quality.offsamples
+        quality.offsamples = samples
+        quality.shadowsize = fitting_shadow_size(width, height) if shadow_size is None else shadow_size
+        try:  # the context reads both when it is made; the caller's model keeps its own
+            self._context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
+        finally:
+            quality.shadowsize, quality.offsamples = kept
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._context)
         self._scene = mujoco.MjvScene(model, maxgeom=max(1000, 2 * model.ngeom))
         self._option = mujoco.MjvOption()
@@ -103,6 +131,13 @@ def _aim(camera: mujoco.MjvCamera, model: mujoco.MjModel, data: mujoco.MjData, e
     camera.elevation = elevation
 
 
+def aim_tracking(camera: mujoco.MjvCamera, model: mujoco.MjModel) -> None:
+    """Make ``camera`` follow the core from 1.6 m, 135 degrees azimuth, 30 degrees above (videos)."""
+    camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+    camera.trackbodyid = model.body("core").id
+    camera.distance, camera.azimuth, camera.elevation = 1.6, 135.0, -30.0
+
+
 def render_body(
     body: Body,
     path: str | Path,
@@ -118,17 +153,27 @@ def render_body(
     with OffscreenRenderer(model, width, height) as renderer:
         _aim(renderer.camera, model, data, elevation)
         image = renderer.render(data)
+    import matplotlib.image  # here: a video needs no Matplotlib
+
     try:
         matplotlib.image.imsave(path, image)
     except (OSError, ValueError) as exc:
         raise MorphevoError(f"{path}: cannot write the picture ({exc})") from None
 
 
-def _ffmpeg(path: Path, width: int, height: int, fps: float) -> subprocess.Popen:
+def ffmpeg_executable() -> str:
+    """The FFmpeg of the ``imageio-ffmpeg`` wheel, or the one ``IMAGEIO_FFMPEG_EXE`` names."""
+    import imageio_ffmpeg
+
+    try:
+        return imageio_ffmpeg.get_ffmpeg_exe()
+    except RuntimeError as exc:  # no binary for this platform in the wheel, none on the system
+        raise MorphevoError(f"writing a video needs FFmpeg: {exc}") from None
+
+
+def ffmpeg_encoder(path: Path, width: int, height: int, fps: float) -> subprocess.Popen:
     """An ffmpeg process that encodes raw RGB frames from its stdin into ``path`` (MP4 or GIF)."""
-    executable = shutil.which("ffmpeg")
-    if executable is None:
-        raise MorphevoError("writing a video needs ffmpeg on the PATH (Debian: apt-get install ffmpeg)")
+    executable = ffmpeg_executable()
     if path.suffix.lower() == ".gif":
         codec = ["-vf", "split[a][b];[a]palettegen[p];[b][p]paletteuse"]
     else:
@@ -146,21 +191,24 @@ def record_video(
     width: int = 640,
     height: int = 480,
     physics: str | PhysicsSettings = "paper",
+    *,
+    samples: int = 0,
+    shadow_size: int | None = None,
 ) -> Trajectory:
     """Simulate ``brain`` on ``body`` and write a video of it, one frame per control tick (20 fps).
 
-    The camera follows the core. Returns the simulation's trajectory.
+    The camera follows the core; ``samples`` and ``shadow_size`` as for ``OffscreenRenderer``. Returns the
+    simulation's trajectory.
     """
     path = Path(path)
     if path.suffix.lower() not in VIDEO_SUFFIXES:
         raise MorphevoError(f"{path}: a video must end in {' or '.join(VIDEO_SUFFIXES)}")
     simulator = Simulator(body, physics)
-    with OffscreenRenderer(simulator.model, width, height) as renderer:
-        camera = renderer.camera
-        camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
-        camera.trackbodyid = simulator.model.body("core").id
-        camera.distance, camera.azimuth, camera.elevation = 1.6, 135.0, -30.0
-        encoder = _ffmpeg(path, width, height, CONTROL_RATE)
+    with OffscreenRenderer(
+        simulator.model, width, height, samples=samples, shadow_size=shadow_size
+    ) as renderer:
+        aim_tracking(renderer.camera, simulator.model)
+        encoder = ffmpeg_encoder(path, width, height, CONTROL_RATE)
         trajectory = None
         try:
             trajectory = simulator.run(brain, duration, lambda d: encoder.stdin.write(renderer.render(d)))

@@ -13,7 +13,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "video",
         help="simulate a body and write a video of it (MP4 or GIF, offscreen)",
-        description="Simulate a body and render every control tick (20 fps) into a video; needs ffmpeg.",
+        description=(
+            "Simulate a body and render every control tick (20 fps) into a video; "
+            "the imageio-ffmpeg wheel's FFmpeg encodes it."
+        ),
     )
     add_phenotype_arguments(parser, duration=10.0)
     parser.add_argument("--out", required=True, metavar="walk.mp4", help="the video to write (.mp4 or .gif)")
