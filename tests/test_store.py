@@ -1,5 +1,6 @@
 """Store: round trips on SQLite and PostgreSQL, its queries, and refusals that leave data as it was."""
 
+import itertools
 import sqlite3
 
 import numpy as np
@@ -76,8 +77,10 @@ def fill(store) -> dict[str, int]:
                 individual_id=born[2].id,
                 gain=-0.05,
                 input_hinge=0,
+                dynamics="continuous",
                 physics="paper",
                 duration=30.0,
+                replicate=0,
                 t=t,
                 x=np.sin(t),
                 y=np.cos(t) / 3,
@@ -141,6 +144,9 @@ def filled(tmp_path_factory):
     store.close()
 
 
+_REPLICATES = itertools.count()
+
+
 @settings(max_examples=25, deadline=None)
 @given(
     values=hnp.arrays(np.float64, st.integers(0, 40), elements=st.floats(allow_nan=True, allow_infinity=True))
@@ -148,7 +154,14 @@ def filled(tmp_path_factory):
 def test_trajectory_arrays_round_trip_bit_for_bit(filled, values):
     store, ids = filled
     run = SteeringRun(
-        individual_id=ids["last"], gain=0.0, input_hinge=0, physics="paper", duration=1.0, fitness=0
+        individual_id=ids["last"],
+        gain=0.0,
+        input_hinge=0,
+        dynamics="continuous",
+        physics="paper",
+        duration=1.0,
+        replicate=next(_REPLICATES),  # a new key for every example
+        fitness=0,
     )
     run.x = values
     with store.session() as session, session.begin():
