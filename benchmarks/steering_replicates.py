@@ -2,13 +2,12 @@
 the effect of the gain, on the standard bodies and a few random genomes.
 
 ``run`` writes a trajectory folder with replicates (``morphevo.study.trajectories``): per agent, gain
-and replicate r one 30-s run. Replicate 0 starts the CPG in its usual start state; r >= 1 adds
-independent N(0, (1e-3 A)^2) to every component, drawn from
-``default_rng(SeedSequence(seed, spawn_key=(agent, r)))`` (the noise model of the steering runs), the
-same perturbation at every gain (a paired design). Files already written are skipped, so an
-interrupted run resumes. ``analyse`` prints, per agent, the spread of each measure over the zero-gain
-replicates, the effect of every gain (mean difference from gain 0, in units of that spread) and the
-significance verdicts.
+and replicate r one 30-s run under the noise model of the steering runs (``brain.perturb``): replicate
+0 starts the CPG in its usual start state, r >= 1 adds N(0, (1e-3 A)^2) to every component, drawn for
+(seed, agent index, r), the same perturbation at every gain (a paired design). Files already written
+are skipped, so an interrupted run resumes. ``analyse`` prints, per agent, the spread of each measure
+over the zero-gain replicates, the effect of every gain (mean difference from gain 0, in units of that
+spread), the significance verdicts and the dose-response.
 
 Run (each run ~2 s of one core; 6 agents x 7 gains x 8 replicates ~ 15 min)::
 
@@ -33,7 +32,8 @@ import numpy as np
 
 from morphevo.body.io import standard_body
 from morphevo.body.measures import PAPER_MEASURES, compute_measures
-from morphevo.brain.cpg import DYNAMICS, CpgBrain, random_cpg_brain
+from morphevo.brain.cpg import DYNAMICS, random_cpg_brain
+from morphevo.brain.perturb import replicate_brain
 from morphevo.errors import EvaluationError
 from morphevo.genome.genome import develop, random_genome
 from morphevo.sim.simulate import Simulator
@@ -73,16 +73,6 @@ def agents(n_random: int, hinges: tuple[int, int] = (4, 12)) -> dict[str, tuple]
     return out
 
 
-def perturbed(brain: CpgBrain, seed: int, agent: int, replicate: int) -> CpgBrain:
-    """Replicate 0 unchanged; r >= 1 with the start state moved by N(0, (1e-3 A)^2) per component."""
-    if replicate == 0:
-        return brain
-    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(agent, replicate)))
-    x, y = brain.start_state()
-    noise = rng.normal(0.0, 1e-3, size=(2, brain.num_hinges)) * brain.oscillator_amplitude
-    return dataclasses.replace(brain, initial_state=np.stack([x, y]) + noise)
-
-
 def run(args: argparse.Namespace) -> None:
     out = Path(args.out)
     for index, (robot, (body, brain)) in enumerate(agents(args.random).items()):
@@ -90,7 +80,7 @@ def run(args: argparse.Namespace) -> None:
         simulator = Simulator(body, "paper")
         measures = {name: compute_measures(body)[name] for name in PAPER_MEASURES}
         for replicate in range(args.replicates):
-            start = perturbed(brain, args.seed, index, replicate)
+            start = replicate_brain(brain, args.seed, index, replicate)
             for gain in args.gains:
                 if (out / run_file_name(robot, gain, replicate)).exists():
                     continue

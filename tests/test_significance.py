@@ -4,7 +4,6 @@ a body that barely moves, and planted effects."""
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
@@ -15,6 +14,7 @@ from scipy import stats
 
 from morphevo.body.io import standard_body
 from morphevo.brain.cpg import random_cpg_brain
+from morphevo.brain.perturb import replicate_brain
 from morphevo.errors import MorphevoError
 from morphevo.sim.simulate import Simulator
 from morphevo.study.significance import (
@@ -214,16 +214,13 @@ def test_bad_levels_and_groups():
 
 
 def perturbed_runs(name: str, replicates: int, duration: float) -> list[Trajectory]:
-    """Real MuJoCo runs at gain 0 of a standard body, the CPG start state moved by N(0, (1e-3 A)^2)."""
+    """Real MuJoCo runs at gain 0 of a standard body under the replicates' noise model (brain.perturb)."""
     body = standard_body(name)
     brain = random_cpg_brain(body, np.random.default_rng(3))
     simulator = Simulator(body)
     runs = []
     for replicate in range(replicates):
-        rng = np.random.default_rng(np.random.SeedSequence(0, spawn_key=(0, replicate)))
-        noise = rng.normal(0, 1e-3, (2, brain.num_hinges)) * brain.oscillator_amplitude
-        start = np.stack(brain.start_state()) + noise
-        run = simulator.run(dataclasses.replace(brain, initial_state=start), duration)
+        run = simulator.run(replicate_brain(brain, 0, 0, replicate), duration)
         runs.append(Trajectory(gain=0.0, t=run.t, x=run.x, y=run.y, theta=run.theta, heading=run.heading))
     return runs
 
