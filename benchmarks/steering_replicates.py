@@ -9,7 +9,7 @@ are skipped, so an interrupted run resumes. ``analyse`` prints, per agent, the s
 over the zero-gain replicates, the effect of every gain (mean difference from gain 0, in units of that
 spread), the significance verdicts and the dose-response.
 
-Run (each run ~2 s of one core; 6 agents x 7 gains x 8 replicates ~ 15 min)::
+Run (2-5 s per run on a busy 2-core laptop; 6 agents x 7 gains x 8 replicates, 20-40 min)::
 
     nice -n 15 python benchmarks/steering_replicates.py run --out /tmp/steer-K8 --strength 0.4
     python benchmarks/steering_replicates.py analyse /tmp/steer-K8
