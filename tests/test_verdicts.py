@@ -186,11 +186,14 @@ def test_replicated_folder_gets_the_significance_verdict(tmp_path, capsys):
 @pytest.mark.parametrize(
     ("arguments", "message"),
     [
-        (["--chance"], "--chance tests single-run verdicts"),
+        (["--chance"], "--chance: options of the single-run verdict"),
+        (["--criterion", "heading"], "--criterion: options of the single-run verdict"),
         (["--gains", "0.2"], "are not steered gains of this folder"),
         (["--gains", "0"], "are not steered gains of this folder"),
         (["--alpha", "0"], "alpha must be in (0, 1)"),
-        (["--single-run", "--gains", "0.05"], "--gains chooses the steered gains"),
+        (["--min-effect", "nan"], "minimum effect must be a finite number"),
+        (["--single-run", "--gains", "0.05"], "--gains: options of the statistical verdict"),
+        (["--single-run", "--alpha", "0.1", "--min-effect", "2"], "--alpha, --min-effect: options of the"),
     ],
 )
 def test_bad_verdict_options(tmp_path, capsys, arguments, message):
@@ -203,3 +206,4 @@ def test_bad_verdict_options(tmp_path, capsys, arguments, message):
     err = capsys.readouterr().err
     assert err.startswith("error: ") and message in err
     assert main(["verdicts", str(PAPER_DATA / "pop10"), "--chance", "--format", "csv"]) == 2
+    assert "printed with --format markdown or json" in capsys.readouterr().err

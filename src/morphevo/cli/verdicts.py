@@ -43,7 +43,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--criterion",
         choices=CRITERIA,
-        default="lateral",
         help="single-run verdict: deviation from the zero-gain run: final lateral offset (default), final "
         "heading, final course",
     )
@@ -65,13 +64,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="replicated folders: the steered gains the verdict needs (default: every steered gain)",
     )
     parser.add_argument(
-        "--alpha", type=float, default=ALPHA, help=f"family-wise error rate (default {ALPHA})"
+        "--alpha", type=float, help=f"replicated folders: family-wise error rate (default {ALPHA})"
     )
     parser.add_argument(
         "--min-effect",
         type=float,
-        default=MIN_EFFECT,
-        help=f"smallest |effect| on the turning rate that counts, deg/s (default {MIN_EFFECT})",
+        help=f"replicated folders: smallest |effect|, deg/s, that counts (default {MIN_EFFECT})",
     )
     parser.add_argument("--format", choices=FORMATS, default="markdown")
     parser.set_defaults(func=run)
@@ -193,16 +191,35 @@ def _replicated(args: argparse.Namespace, data: SteeringData) -> str:
     return _markdown(rows, titles) + note
 
 
+def _check_options(args: argparse.Namespace, single: bool) -> None:
+    """Options of the other verdict than the one this folder gets are an error, not silently ignored."""
+    if single:
+        wrong = [name for name in ("gains", "alpha", "min_effect") if getattr(args, name) is not None]
+        if wrong:
+            options = ", ".join("--" + name.replace("_", "-") for name in wrong)
+            raise MorphevoError(
+                f"{options}: options of the statistical verdict of a folder with replicates, not of the "
+                "single-run verdict (one run per gain, or --single-run)"
+            )
+        if args.chance and args.format == "csv":
+            raise MorphevoError("--chance: the chance test is printed with --format markdown or json")
+        args.criterion = args.criterion or "lateral"
+    else:
+        wrong = [
+            option for option, given in (("--criterion", args.criterion), ("--chance", args.chance)) if given
+        ]
+        if wrong:
+            raise MorphevoError(
+                f"{', '.join(wrong)}: options of the single-run verdict; for a folder with replicates "
+                "give --single-run to judge its replicate 0 that way"
+            )
+        args.alpha = ALPHA if args.alpha is None else args.alpha
+        args.min_effect = MIN_EFFECT if args.min_effect is None else args.min_effect
+
+
 def run(args: argparse.Namespace) -> int:
     data = read_steering_folder(args.traj_dir)
     single = data.replicates == 1 or args.single_run
-    if args.chance and not single:
-        raise MorphevoError("--chance tests single-run verdicts: give --single-run for a replicated folder")
-    if args.chance and args.format == "csv":
-        raise MorphevoError("--chance: the chance test is printed with --format markdown or json")
-    if args.gains and single:
-        raise MorphevoError(
-            "--gains chooses the steered gains of the replicated verdict, not of --single-run"
-        )
+    _check_options(args, single)
     print(_single_run(args, data) if single else _replicated(args, data), end="")
     return 0
