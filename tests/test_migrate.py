@@ -95,7 +95,7 @@ def test_old_runs_stay_listed_and_exportable_but_never_mix_with_new_runs(old, tm
             run_steering(store, "tiny", GAINS, duration=1.0, dynamics=LEGACY_DYNAMICS)
         # The report shows the old runs as a setup of their own, beside the new ones.
         page = html.unescape(write_report(store, tmp_path / "report").read_text())
-        assert f"dynamics '{LEGACY_DYNAMICS}'" in page and "dynamics 'continuous'" in page
+        assert f"dynamics {LEGACY_DYNAMICS}, " in page and "dynamics continuous, " in page
     finally:
         store.close()
 
