@@ -1,5 +1,6 @@
 """The brain CPPN: querying (vectorised, in [-1, 1]), its mutations, and its validation."""
 
+import itertools
 import math
 
 import numpy as np
@@ -20,6 +21,7 @@ from morphevo.genome.cppn import (
     query_weights,
     random_brain_genotype,
 )
+from morphevo.limits import MAX_BRAIN_HIDDEN, MAX_BRAIN_LINKS
 
 seeds = st.integers(0, 2**32 - 1)
 cells = st.lists(st.tuples(st.integers(-40, 40), st.integers(-40, 40)), min_size=1, max_size=30)
@@ -128,3 +130,26 @@ def test_a_cppn_without_links_can_only_gain_one():
 def test_invalid_cppns_are_refused(hidden, links, message):
     with pytest.raises(MorphevoError, match=message):
         Cppn(hidden, links, 12)
+
+
+def test_a_cppn_beyond_the_bounds_is_refused():
+    hidden = tuple(Node(OUTPUT + 1 + i, "tanh") for i in range(MAX_BRAIN_HIDDEN + 1))
+    with pytest.raises(MorphevoError, match=f"{MAX_BRAIN_HIDDEN + 1} hidden nodes .* more than the limits"):
+        Cppn(hidden, (), OUTPUT + 2 + MAX_BRAIN_HIDDEN)
+
+
+def test_mutation_at_the_bounds_adds_neither_node_nor_link():
+    """A chain of MAX_BRAIN_HIDDEN hidden nodes (one link into each, one out of the last): no mutation
+    may add a node; with the links at their limit too, none may add a link."""
+    ids = [OUTPUT + 1 + i for i in range(MAX_BRAIN_HIDDEN)]
+    hidden = tuple(Node(i, "tanh") for i in ids)
+    chain = [(0, ids[0]), *itertools.pairwise(ids), (ids[-1], OUTPUT)]
+    extra = [(s, t) for s in (*INPUTS, *ids) for t in ids if s < t and (s, t) not in chain]
+    pairs = chain + extra[: MAX_BRAIN_LINKS - len(chain)]
+    first = OUTPUT + 1 + MAX_BRAIN_HIDDEN
+    links = tuple(Link(first + k, s, t, 0.5) for k, (s, t) in enumerate(pairs))
+    full = Cppn(hidden, links, first + len(links))
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        child = mutate_brain(full, rng)
+        assert len(child.hidden) <= MAX_BRAIN_HIDDEN and len(child.links) <= MAX_BRAIN_LINKS

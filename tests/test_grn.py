@@ -20,6 +20,7 @@ from morphevo.genome.grn import (
     parse_genes,
     random_body_genotype,
 )
+from morphevo.limits import MAX_BODY_GENES
 
 unit = st.floats(min_value=0.0, max_value=1.0, allow_nan=False)
 two_decimals = st.integers(0, 100).map(lambda i: i / 100)
@@ -27,8 +28,8 @@ genomes = st.one_of(
     st.lists(unit, max_size=400),
     st.lists(two_decimals, min_size=1, max_size=400),
     st.lists(st.sampled_from([0.0, 1.0]), max_size=400),
-    st.integers(1000, 4000).map(lambda n: [0.5] * n),
-    st.tuples(st.integers(0, 2**32 - 1), st.integers(1000, 4000)).map(
+    st.integers(500, MAX_BODY_GENES).map(lambda n: [0.5] * n),
+    st.tuples(st.integers(0, 2**32 - 1), st.integers(500, MAX_BODY_GENES)).map(
         lambda seed_n: np.random.default_rng(seed_n[0]).random(seed_n[1]).tolist()
     ),
 ).map(lambda genes: BodyGenotype(tuple(genes)))
@@ -172,3 +173,42 @@ def test_crossover_joins_a_gene_prefix_of_each_parent(parent1, parent2, seed):
     assert splits, "the child is parent 1's genes up to a gene's end, then parent 2's"
     assert child == crossover_body(parent1, parent2, np.random.default_rng(seed))
     _check_body(develop_body(child))
+
+
+def test_a_genome_longer_than_the_bound_is_refused():
+    BodyGenotype((0.5,) * MAX_BODY_GENES)
+    with pytest.raises(MorphevoError, match=f"1,?001 values, more than the limit of {MAX_BODY_GENES}"):
+        BodyGenotype((0.5,) * (MAX_BODY_GENES + 1))
+
+
+@given(seeds)
+def test_mutation_at_the_bound_never_grows_the_genome(seed):
+    rng = np.random.default_rng(seed)
+    full = BodyGenotype(tuple(round(v, 2) for v in rng.random(MAX_BODY_GENES).tolist()))
+    for _ in range(20):
+        assert len(mutate_body(full, rng).genes) <= MAX_BODY_GENES
+
+
+@settings(max_examples=20, deadline=None)
+@given(seeds)
+def test_crossover_of_long_parents_stays_within_the_bound_and_keeps_whole_genes(seed):
+    rng = np.random.default_rng(seed)
+    parents = [BodyGenotype(tuple(np.round(rng.random(n), 2).tolist())) for n in (MAX_BODY_GENES, 900)]
+    child = crossover_body(*parents, rng)
+    assert len(child.genes) <= MAX_BODY_GENES
+    rest = child.genes[1:]
+    assert any(rest[:k] == parents[0].genes[1 : 1 + k] for k in _gene_ends(parents[0].genes))
+
+
+def test_evolution_by_mutation_and_crossover_alone_stays_bounded():
+    """The issue's unbounded growth (8,881 values): 3,000 rounds of crossover then mutation between
+    members of a small population, always keeping the longest, never leave the bound."""
+    rng = np.random.default_rng(5)
+    population = [random_body_genotype(rng, tries=1) for _ in range(4)]
+    longest = 0
+    for _ in range(3000):
+        first, second = sorted(population, key=lambda g: -len(g.genes))[:2]
+        child = mutate_body(crossover_body(first, second, rng), rng)
+        population[int(rng.integers(len(population)))] = child
+        longest = max(longest, len(child.genes))
+    assert MAX_BODY_GENES - 50 < longest <= MAX_BODY_GENES

@@ -19,7 +19,7 @@ def test_count_that_is_not_a_positive_whole_number_is_refused(value):
 def test_count_above_the_limit_names_it_and_the_docs():
     with pytest.raises(MorphevoError, match=r"population_size 100,000,000 is above the limit of 10,000 "):
         limits.check_count("population_size", 100_000_000, limits.MAX_POPULATION_SIZE)
-    with pytest.raises(MorphevoError, match="docs/limits.md"):
+    with pytest.raises(MorphevoError, match=r"docs/limits\.md"):
         limits.check_count("population_size", 10_001, limits.MAX_POPULATION_SIZE)
 
 

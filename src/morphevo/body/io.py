@@ -8,25 +8,33 @@ Form: ``{"type": "core", "children": {"front": {"type": "hinge", "rotation": 90,
 from __future__ import annotations
 
 import json
+import math
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
 from morphevo.body.body import MAX_MODULES, Body, BodyError
 from morphevo.body.modules import FACE_ORDER, MODULE_KINDS, Core, Face, Module
+from morphevo.errors import MorphevoError
+from morphevo.files import parse_json, read_text, write_text
 
 _FACES = {face.key: face for face in Face}
 _ROTATIONS = (0, 90, 180, 270)
 
 
-def _module_from_dict(data: Any, path: str) -> Module:
+def _module_from_dict(data: Any, path: str, budget: list[float]) -> Module:
+    """The module of ``data`` and its subtree; ``budget`` is [modules still allowed, the limit], so a
+    body far over the module limit is refused before its depth costs anything."""
+    budget[0] -= 1
+    if budget[0] < 0:
+        raise BodyError(f"body has more modules than the limit of {budget[1]}")
     if not isinstance(data, dict):
         raise BodyError(f"{path}: a module must be a JSON object, not {type(data).__name__}")
     unknown = set(data) - {"type", "rotation", "children"}
     if unknown:
         raise BodyError(f"{path}: unknown key(s) {sorted(unknown)}")
     kind = data.get("type")
-    if kind not in MODULE_KINDS:
+    if not isinstance(kind, str) or kind not in MODULE_KINDS:
         raise BodyError(f"{path}: unknown module type {kind!r} (one of {sorted(MODULE_KINDS)})")
     rotation = data.get("rotation", 0)
     if isinstance(rotation, bool) or rotation not in _ROTATIONS:
@@ -41,13 +49,15 @@ def _module_from_dict(data: Any, path: str) -> Module:
         if face is None or face not in cls.FACES:
             allowed = [f.key for f in cls.FACES]
             raise BodyError(f"{path}: a {kind} has no face {key!r} (faces: {allowed})")
-        children[face] = _module_from_dict(child, f"{path}/{key}")
+        children[face] = _module_from_dict(child, f"{path}/{key}", budget)
     return cls(rotation=int(rotation), children=children)
 
 
 def body_from_dict(data: Any, max_modules: int | None = MAX_MODULES) -> Body:
     """Build and validate a body from its JSON form; raises ``BodyError`` naming the module."""
-    core = _module_from_dict(data, "core")
+    core = _module_from_dict(
+        data, "core", [math.inf, math.inf] if max_modules is None else [max_modules, max_modules]
+    )
     if not isinstance(core, Core):
         raise BodyError(f"core: the root module must be a core, not a {core.KIND}")
     return Body(core, max_modules=max_modules)
@@ -76,9 +86,9 @@ def body_to_json(body: Body) -> str:
 def body_from_json(text: str, source: str = "body", max_modules: int | None = MAX_MODULES) -> Body:
     """Parse JSON text into a body; ``source`` names the file in error messages."""
     try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise BodyError(f"{source}: not valid JSON ({exc})") from None
+        data = parse_json(text, source)
+    except MorphevoError as exc:
+        raise BodyError(str(exc)) from None
     try:
         return body_from_dict(data, max_modules=max_modules)
     except BodyError as exc:
@@ -101,17 +111,15 @@ def standard_body(name: str) -> Body:
 
 def load_body(spec: str | Path, max_modules: int | None = MAX_MODULES) -> Body:
     """A body from a file path, or a standard body's name."""
-    path = Path(spec)
-    if path.suffix == "" and not path.exists() and str(spec) in standard_body_names():
+    if str(spec) in standard_body_names() and not Path(spec).exists():
         return standard_body(str(spec))
     try:
-        text = path.read_text()
-    except OSError as exc:
-        names = ", ".join(standard_body_names())
-        raise BodyError(f"{spec}: cannot read body file ({exc.strerror}); standard bodies: {names}") from None
+        text = read_text(spec, "body")
+    except MorphevoError as exc:
+        raise BodyError(f"{exc}; standard bodies: {', '.join(standard_body_names())}") from None
     return body_from_json(text, source=str(spec), max_modules=max_modules)
 
 
 def save_body(body: Body, path: str | Path) -> None:
-    """Write a body file."""
-    Path(path).write_text(body_to_json(body))
+    """Write a body file (whole or not at all)."""
+    write_text(path, body_to_json(body), "body file")

@@ -1,35 +1,44 @@
-"""Read a body or a genome from the command line: a genome file is accepted wherever a body is."""
+"""Read a body from the command line: a body file, a standard body's name, a genome or a phenotype file.
+
+The file is read once; its top-level ``format`` says what it is (a body file has none).
+"""
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 from morphevo.body.body import Body
-from morphevo.body.io import load_body
+from morphevo.body.io import body_from_dict, load_body, standard_body_names
+from morphevo.errors import MorphevoError
+from morphevo.files import read_json
 from morphevo.genome.genome import develop
-from morphevo.genome.serialize import GENOME_FORMAT, load_genome
+from morphevo.genome.phenotype import PHENOTYPE_FORMAT, phenotype_from_dict
+from morphevo.genome.serialize import GENOME_FORMAT, genome_from_dict
 from morphevo.sim.controller import Brain
 
-
-def is_genome_file(spec: str) -> bool:
-    """True when ``spec`` names a readable JSON file whose top level says ``format: morphevo-genome``."""
-    path = Path(spec)
-    if not path.is_file():
-        return False
-    try:
-        data = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
-        return False
-    return isinstance(data, dict) and data.get("format") == GENOME_FORMAT
+#: What a BODY argument may be, for messages.
+KINDS = "a body file, a standard body name, a genome file or a phenotype file"
 
 
 def load_phenotype(spec: str) -> tuple[Body, Brain | None]:
-    """A body and, for a genome file, its developed brain (``None`` for a plain body or standard name).
-
-    A file that is not valid JSON, or has no genome ``format`` field, is read as a body file, whose
-    reader names the file in its error.
-    """
-    if is_genome_file(spec):
-        return develop(load_genome(spec))
-    return load_body(spec), None
+    """A body and, for a genome or phenotype file, its brain (``None`` for a body file or a name)."""
+    if spec in standard_body_names() and not Path(spec).exists():
+        return load_body(spec), None
+    try:
+        data = read_json(spec, "body", constants_as_names=True)
+    except MorphevoError as exc:
+        raise MorphevoError(f"{exc} ({KINDS}: {', '.join(standard_body_names())})") from None
+    kind = data.get("format") if isinstance(data, dict) else None
+    try:
+        if kind == GENOME_FORMAT:
+            return develop(genome_from_dict(data))
+        if kind == PHENOTYPE_FORMAT:
+            return phenotype_from_dict(data)
+        if kind is not None:
+            raise MorphevoError(
+                f"unknown format {kind!r} (genome files say {GENOME_FORMAT!r}, phenotype files "
+                f"{PHENOTYPE_FORMAT!r}, body files have no format)"
+            )
+        return body_from_dict(data), None
+    except MorphevoError as exc:
+        raise MorphevoError(f"{spec}: {exc}") from None

@@ -17,6 +17,7 @@ from functools import cached_property
 import numpy as np
 
 from morphevo.errors import MorphevoError
+from morphevo.limits import MAX_BRAIN_HIDDEN, MAX_BRAIN_LINKS
 
 #: Input node ids: the first hinge's grid cell, the second's, and the bias input (always 1).
 INPUTS = (0, 1, 2, 3, 4)
@@ -73,8 +74,9 @@ class Link:
 class Cppn:
     """A feed-forward CPPN: hidden nodes, links, and the next free innovation number.
 
-    Validated on construction: ids unique, links between existing nodes, into hidden nodes or the
-    output only, no duplicate or cyclic links, finite weights within +-8, known activations.
+    Validated on construction: at most ``MAX_BRAIN_HIDDEN`` hidden nodes and ``MAX_BRAIN_LINKS`` links,
+    ids unique, links between existing nodes, into hidden nodes or the output only, no duplicate or
+    cyclic links, finite weights within +-8, known activations.
     """
 
     hidden: tuple[Node, ...]
@@ -82,6 +84,11 @@ class Cppn:
     next_innovation: int
 
     def __post_init__(self) -> None:
+        if len(self.hidden) > MAX_BRAIN_HIDDEN or len(self.links) > MAX_BRAIN_LINKS:
+            raise MorphevoError(
+                f"brain: {len(self.hidden)} hidden nodes and {len(self.links)} links, more than the limits "
+                f"of {MAX_BRAIN_HIDDEN} and {MAX_BRAIN_LINKS}"
+            )
         ids = [node.id for node in self.hidden]
         if len(set(ids)) != len(ids) or any(i <= OUTPUT for i in ids):
             raise MorphevoError(f"brain: hidden node ids {ids} must be distinct and above {OUTPUT}")
@@ -231,10 +238,15 @@ def _change_activation(cppn: Cppn, rng: np.random.Generator) -> Cppn:
     return replace(cppn, hidden=(*cppn.hidden[:index], changed, *cppn.hidden[index + 1 :]))
 
 
+def _room_for_node(cppn: Cppn) -> bool:
+    """True when splitting a link (one more node, one more link) stays within the limits."""
+    return len(cppn.hidden) < MAX_BRAIN_HIDDEN and len(cppn.links) < MAX_BRAIN_LINKS
+
+
 _OPERATORS: dict[str, tuple[Callable[[Cppn], bool], Callable[[Cppn, np.random.Generator], Cppn]]] = {
-    "add_link": (lambda c: bool(_open_pairs(c)), _add_link),
+    "add_link": (lambda c: len(c.links) < MAX_BRAIN_LINKS and bool(_open_pairs(c)), _add_link),
     "remove_link": (lambda c: bool(c.links), _remove_link),
-    "add_node": (lambda c: bool(c.links), _add_node),
+    "add_node": (lambda c: bool(c.links) and _room_for_node(c), _add_node),
     "remove_node": (lambda c: bool(c.hidden), _remove_node),
     "weights": (lambda c: bool(c.links), _perturb_weights),
     "activation": (lambda c: bool(c.hidden), _change_activation),
@@ -242,7 +254,8 @@ _OPERATORS: dict[str, tuple[Callable[[Cppn], bool], Callable[[Cppn, np.random.Ge
 
 
 def mutate_brain(genotype: Cppn, rng: np.random.Generator) -> Cppn:
-    """One mutation, drawn by ``MUTATION_WEIGHTS`` among the operators that apply to ``genotype``.
+    """One mutation, drawn by ``MUTATION_WEIGHTS`` among the operators that apply to ``genotype`` (none
+    that would take it beyond ``MAX_BRAIN_HIDDEN`` nodes or ``MAX_BRAIN_LINKS`` links).
 
     Some operator always applies: a CPPN without links can add one, one with links can perturb them.
     """

@@ -23,6 +23,7 @@ import numpy as np
 from morphevo.body.body import CORE_CELLS, MAX_MODULES, Body
 from morphevo.body.modules import ActiveHinge, Brick, Core, Face, Module
 from morphevo.errors import MorphevoError
+from morphevo.limits import MAX_BODY_GENES
 
 #: A genome value below this starts a gene.
 PROMOTER_THRESHOLD = 0.8
@@ -77,6 +78,10 @@ class BodyGenotype:
     genes: tuple[float, ...]
 
     def __post_init__(self) -> None:
+        if len(self.genes) > MAX_BODY_GENES:
+            raise MorphevoError(
+                f"body genome has {len(self.genes)} values, more than the limit of {MAX_BODY_GENES}"
+            )
         values = tuple(float(g) for g in self.genes)
         for index, value in enumerate(values):
             if not 0.0 <= value <= 1.0:
@@ -269,9 +274,14 @@ def random_body_genotype(
 
 def mutate_body(genotype: BodyGenotype, rng: np.random.Generator) -> BodyGenotype:
     """One of perturb (+N(0, 0.1), rounded, clipped to [0, 1]), delete, insert (a uniform value) or swap
-    (with another uniform position), at a uniform position; drawn among those the length allows."""
+    (with another uniform position), at a uniform position; drawn among those the length allows (no
+    insert at ``MAX_BODY_GENES`` values)."""
     genes = list(genotype.genes)
-    operators = ["insert"] if not genes else ["perturb", "delete", "insert"] + (["swap"] * (len(genes) > 1))
+    if not genes:
+        operators = ["insert"]
+    else:
+        operators = ["perturb", "delete"] + ["insert"] * (len(genes) < MAX_BODY_GENES)
+        operators += ["swap"] * (len(genes) > 1)
     operator = operators[rng.integers(len(operators))]
     position = int(rng.integers(len(genes) + (operator == "insert")))
     if operator == "perturb":
@@ -288,14 +298,19 @@ def mutate_body(genotype: BodyGenotype, rng: np.random.Generator) -> BodyGenotyp
 
 def crossover_body(parent1: BodyGenotype, parent2: BodyGenotype, rng: np.random.Generator) -> BodyGenotype:
     """Child threshold = mean of the parents'; then each parent's genome up to the end of a uniformly
-    chosen gene (a parent without genes contributes nothing; two empty parents give an empty child)."""
+    chosen gene (a parent without genes contributes nothing; two empty parents give an empty child).
+
+    Parent 2's gene is chosen among those that keep the child within ``MAX_BODY_GENES`` values (none
+    fits: it contributes nothing); below the bound this is every gene, so the draw is the plain one.
+    """
     thresholds = [p.genes[0] for p in (parent1, parent2) if p.genes]
     if not thresholds:
         return BodyGenotype(())
     child = [sum(thresholds) / len(thresholds)]
     for parent in (parent1, parent2):
         values = parent.genes[1:]
-        positions = _promoter_positions(values)
+        room = MAX_BODY_GENES - len(child)
+        positions = [p for p in _promoter_positions(values) if p + 1 + GENE_LENGTH <= room]
         if positions:
             cut = positions[int(rng.integers(len(positions)))]
             child.extend(values[: cut + 1 + GENE_LENGTH])

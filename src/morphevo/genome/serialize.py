@@ -14,12 +14,12 @@ exactly. A reader of a later version keeps reading version 1; an unknown version
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 from typing import Any
 
 from morphevo.errors import MorphevoError
+from morphevo.files import json_text, parse_json, read_text, write_text
 from morphevo.genome.cppn import Cppn, Link, Node
 from morphevo.genome.genome import Genome
 from morphevo.genome.grn import BodyGenotype
@@ -115,16 +115,12 @@ def genome_from_dict(data: Any) -> Genome:
 
 def genome_to_json(genome: Genome) -> str:
     """Canonical JSON text of a genome: one line per top-level key."""
-    lines = [f"  {json.dumps(key)}: {json.dumps(value)}" for key, value in genome_to_dict(genome).items()]
-    return "{\n" + ",\n".join(lines) + "\n}\n"
+    return json_text(genome_to_dict(genome))
 
 
 def genome_from_json(text: str, source: str = "genome") -> Genome:
     """Parse genome JSON text; ``source`` names the file in error messages."""
-    try:
-        data = json.loads(text, parse_constant=lambda name: name)
-    except json.JSONDecodeError as exc:
-        raise MorphevoError(f"{source}: not valid JSON ({exc})") from None
+    data = parse_json(text, source, constants_as_names=True)
     try:
         return genome_from_dict(data)
     except MorphevoError as exc:
@@ -133,15 +129,9 @@ def genome_from_json(text: str, source: str = "genome") -> Genome:
 
 def load_genome(path: str | Path) -> Genome:
     """Read a genome file."""
-    try:
-        text = Path(path).read_text()
-    except OSError as exc:
-        raise MorphevoError(f"{path}: cannot read genome file ({exc.strerror})") from None
-    except UnicodeDecodeError:
-        raise MorphevoError(f"{path}: not a genome file (not UTF-8 text)") from None
-    return genome_from_json(text, source=str(path))
+    return genome_from_json(read_text(path, "genome"), source=str(path))
 
 
 def save_genome(genome: Genome, path: str | Path) -> None:
-    """Write a genome file."""
-    Path(path).write_text(genome_to_json(genome))
+    """Write a genome file (whole or not at all)."""
+    write_text(path, genome_to_json(genome), "genome file")
