@@ -85,7 +85,10 @@ def test_the_installed_command_refuses_a_bad_body_file_without_a_traceback(tmp_p
     [
         (["simulate", "octopus", "--out", "t.csv"], "standard bodies: "),
         (["simulate", "gecko", "--duration", "0.3", "--out", "t.csv"], "not a positive multiple of 0.2 s"),
-        (["simulate", "gecko", "--duration", "0.2", "--out", "no/such/dir/t.csv"], "cannot write trajectory"),
+        (
+            ["simulate", "gecko", "--duration", "0.2", "--out", "no/such/dir/t.csv"],
+            "cannot write no/such/dir/t.csv: the folder no/such/dir does not exist",
+        ),
         (["export-mjcf", "gecko", "--out", "no/such/dir/g.xml"], "cannot write"),
         (["video", "gecko", "--out", "walk.avi"], "a video must end in .mp4 or .gif"),
     ],
@@ -97,9 +100,8 @@ def test_bad_options_end_with_exit_2_and_a_message(tmp_path, monkeypatch, capsys
 
 
 def test_an_unknown_physics_preset_is_an_argparse_error(capsys):
-    with pytest.raises(SystemExit) as caught:
-        main(["simulate", "gecko", "--physics", "fast", "--out", "t.csv"])
-    assert caught.value.code == 2 and "invalid choice: 'fast'" in capsys.readouterr().err
+    assert main(["simulate", "gecko", "--physics", "fast", "--out", "t.csv"]) == 2
+    assert capsys.readouterr().err.startswith("error: argument --physics: invalid choice: 'fast'")
 
 
 def test_export_mjcf_writes_xml_that_mujoco_loads(tmp_path):

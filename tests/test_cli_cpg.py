@@ -86,9 +86,9 @@ def test_an_unwritable_output_exits_2(tmp_path, capsys):
 
 @pytest.mark.parametrize("value", ["nan", "inf", "abc"])
 def test_non_numbers_are_refused_by_the_parser_with_exit_2(tmp_path, capsys, value):
-    with pytest.raises(SystemExit) as exit_:
-        main(["cpg-sweep", "--omega", value, "--out-png", str(tmp_path / "f.png")])
-    assert exit_.value.code == 2 and "--omega" in capsys.readouterr().err
+    assert main(["cpg-sweep", "--omega", value, "--out-png", str(tmp_path / "f.png")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: argument --omega") and "cpg-sweep --help" in err
 
 
 def test_a_bad_option_exits_2_without_a_traceback_from_a_subprocess(tmp_path):

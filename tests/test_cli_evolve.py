@@ -2,6 +2,7 @@
 any work and leaves files as they were; a run killed with SIGKILL resumes to the uninterrupted result."""
 
 import os
+import shlex
 import signal
 import sqlite3
 import subprocess
@@ -67,10 +68,8 @@ def test_an_invalid_config_file_names_the_file_and_the_key(tmp_path, capsys):
 @pytest.mark.parametrize("option", ["--repetitions", "--generations", "--workers"])
 @pytest.mark.parametrize("value", ["0", "-2", "two"])
 def test_zero_negative_or_non_numeric_sizes_exit_2(tmp_path, capsys, option, value):
-    with pytest.raises(SystemExit) as exit_:
-        main(["evolve", *TINY, "--db", str(tmp_path / "x.sqlite"), option, value])
-    assert exit_.value.code == 2
-    assert f"argument {option}" in capsys.readouterr().err
+    assert main(["evolve", *TINY, "--db", str(tmp_path / "x.sqlite"), option, value]) == 2
+    assert capsys.readouterr().err.startswith(f"error: argument {option}")
 
 
 def test_bad_databases_exit_2_and_leave_the_file_untouched(tmp_path, capsys, finished):
@@ -147,9 +146,9 @@ def test_plot_fitness_writes_fig5(tmp_path, capsys, finished):
     assert "no database at" in capsys.readouterr().err
     (tmp_path / "folder.png").mkdir()
     assert main(["plot", "fitness", "--db", str(finished), "--out", str(tmp_path / "folder.png")]) == 2
-    assert f"cannot write {tmp_path / 'folder.png'}" in capsys.readouterr().err
+    assert f"{tmp_path / 'folder.png'} is a folder, not a picture" in capsys.readouterr().err
     assert main(["plot", "fitness", "--db", str(finished), "--out", str(tmp_path / "f.nope")]) == 2
-    assert "Format 'nope' is not supported" in capsys.readouterr().err
+    assert "f.nope: a picture must end in .png or .pdf or .svg" in capsys.readouterr().err
 
 
 def committed_generations(path) -> int:
@@ -212,8 +211,13 @@ def test_a_run_killed_mid_generation_resumes_to_exactly_the_uninterrupted_result
 
 def test_ctrl_c_stops_the_run_and_its_workers_cleanly(tmp_path):
     db = tmp_path / "interrupted.sqlite"
-    process = _start_and_wait_for_a_commit(_evolve_argv(db, 40), db)
+    argv = _evolve_argv(db, 40)
+    process = _start_and_wait_for_a_commit(argv, db)
     os.killpg(process.pid, signal.SIGINT)  # what Ctrl-C in a terminal does: the whole process group
     _, stderr = process.communicate(timeout=60)
     assert process.returncode == 130, stderr
-    assert "interrupted" in stderr and "Traceback" not in stderr
+    assert "Traceback" not in stderr
+    command = shlex.join(["morphevo", *argv, "--resume"])
+    assert stderr.strip().endswith(
+        f"interrupted: the work committed so far is kept; to continue, run: {command}"
+    )

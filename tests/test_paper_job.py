@@ -267,9 +267,8 @@ def test_bad_options_exit_2_before_any_work(tmp_path, capsys):
     assert main(["paper", "--config", str(tmp_path / "none.toml"), "--out", str(out)]) == 2
     assert "cannot read job file" in capsys.readouterr().err
     for argv in (["--workers", "0"], ["--seed", "-1"], ["--preset", "tiny", "--config", "x.toml"]):
-        with pytest.raises(SystemExit) as exit_:
-            main(["paper", *argv, "--out", str(out)])
-        assert exit_.value.code == 2
+        assert main(["paper", *argv, "--out", str(out)]) == 2
+        assert capsys.readouterr().err.startswith("error: ")
     assert not out.exists()
 
 

@@ -74,7 +74,13 @@ BAD_VALUES = [
     ("mutation_probability", -0.1, r"mutation_probability must be in \[0, 1\]"),
     ("mutation_probability", "high", "mutation_probability must be a finite number"),
     ("elitism", 1, "elitism must be true or false"),
-    ("duration", 0.0, "duration must be a positive multiple of 0.2 s"),
+    ("duration", 0.0, "duration must be > 0 s"),
+    ("duration", 3600.2, r"duration 3600.2 s is above the limit of 3600 s \(docs/limits.md\)"),
+    ("population_size", 100_000_000, "population_size 100,000,000 is above the limit of 10,000"),
+    ("generations", 100_001, "generations 100,001 is above the limit of 100,000"),
+    ("repetitions", 1_001, "repetitions 1,001 is above the limit of 1,000"),
+    ("offspring_size", 10_001, "offspring_size 10,001 is above the limit"),
+    ("tournament_size", 10_001, "tournament_size 10,001 is above the limit"),
     ("duration", 1.1, "duration must be a positive multiple of 0.2 s"),
     ("physics", "moon", "unknown physics preset 'moon'"),
     ("name", "", "name '' must be"),
@@ -139,3 +145,10 @@ def test_any_table_either_gives_valid_settings_or_a_clear_error(data):
         return
     assert s.population_size >= 2 and s.offspring_size >= 1 and s.duration > 0
     assert EvolutionSettings.from_dict(s.to_dict()) == s
+
+
+def test_sizes_within_each_limit_but_too_many_together_are_refused():
+    with pytest.raises(MorphevoError, match=r"repetitions x \(population_size \+ offspring_size\) 200,000"):
+        preset("tiny").replace(repetitions=100, population_size=1000, offspring_size=1000)
+    with pytest.raises(MorphevoError, match=r"evaluations \(repetitions x .*\) 100,010,000 is above"):
+        preset("tiny").replace(repetitions=1000, population_size=10, offspring_size=10, generations=10_000)

@@ -301,7 +301,6 @@ def test_steer_before_select_and_into_a_foreign_folder_are_refused(
     )
     assert "already holds other trajectory files (20339_0_input" in capsys.readouterr().err
     assert digest(db) == before
-    with pytest.raises(SystemExit) as exit_info:  # argparse: not a number at all
-        main(["steer", "--db", str(db), "--experiment", EXPERIMENT, "--gains", "abc"])
-    assert exit_info.value.code == 2
+    # argparse: not a number at all
+    assert main(["steer", "--db", str(db), "--experiment", EXPERIMENT, "--gains", "abc"]) == 2
     assert _runs(store_of(db, "after.db")) == []

@@ -71,12 +71,18 @@ def json_text(data: dict[str, Any]) -> str:
     return "{\n" + ",\n".join(lines) + "\n}\n"
 
 
-def check_output(path: str | Path, kind: str, suffixes: Sequence[str] = ()) -> Path:
-    """``path`` as a file that can be written: not a folder, its folder existing and writable, its
-    suffix one of ``suffixes`` (any when empty); else ``MorphevoError`` naming ``kind`` ("body file")."""
+def check_output(
+    path: str | Path, kind: str, suffixes: Sequence[str] = (), make_folders: bool = False
+) -> Path:
+    """``path`` as a file that can be written: not a folder, its folder existing and writable (with
+    ``make_folders``, for a writer that makes it: the nearest existing one), its suffix one of
+    ``suffixes`` (any when empty); else ``MorphevoError`` naming ``kind`` ("body file")."""
     path = Path(path)
     if suffixes and path.suffix.lower() not in suffixes:
         raise MorphevoError(f"{path}: a {kind} must end in {' or '.join(suffixes)}")
+    if make_folders and not path.parent.exists():
+        check_output_folder(path.parent, f"folder of the {kind}")
+        return path
     try:
         if path.is_dir():
             raise MorphevoError(f"{path} is a folder, not a {kind}: name a file in it")
@@ -88,6 +94,24 @@ def check_output(path: str | Path, kind: str, suffixes: Sequence[str] = ()) -> P
             pass
     except OSError as exc:
         raise MorphevoError(f"cannot write {path} ({exc.strerror or exc})") from None
+    return path
+
+
+def check_output_folder(path: str | Path, kind: str) -> Path:
+    """``path`` as a folder to write in: an existing folder we can write in, or a path whose nearest
+    existing parent is one (the folder is made later); else ``MorphevoError`` naming ``kind``."""
+    path = existing = Path(path)
+    try:
+        while not existing.exists() and existing.parent != existing:
+            existing = existing.parent
+        if not existing.is_dir():
+            raise MorphevoError(f"cannot use {path} as the {kind}: {existing} is not a folder")
+        with tempfile.TemporaryFile(dir=existing):
+            pass
+    except OSError as exc:
+        raise MorphevoError(
+            f"cannot write in {existing} (for the {kind} {path}): {exc.strerror or exc}"
+        ) from None
     return path
 
 

@@ -70,11 +70,13 @@ def check_count(name: str, value: Any, maximum: int, minimum: int = 1) -> int:
 
 
 def check_at_most(name: str, value: int | float, maximum: int | float, unit: str = "") -> Any:
-    """``value`` itself when it is at most ``maximum``; else a ``MorphevoError`` stating the limit."""
+    """``value`` itself when it is at most ``maximum``; else a ``MorphevoError`` stating the limit
+    (``name`` may be empty where the caller names the setting)."""
     if value > maximum:
         shown = f"{value:g}" if isinstance(value, float) else f"{value:,}"
         limit = f"{maximum:g}" if isinstance(maximum, float) else f"{maximum:,}"
-        raise MorphevoError(f"{name} {shown}{unit} is above the limit of {limit}{unit} ({_DOCS})")
+        what = f"{name} {shown}" if name else shown
+        raise MorphevoError(f"{what}{unit} is above the limit of {limit}{unit} ({_DOCS})")
     return value
 
 

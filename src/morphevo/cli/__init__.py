@@ -1,9 +1,13 @@
 """The ``morphevo`` command line: thin, over functions the tests also call.
 
 Each sub-command lives in its own module of this package and exposes ``register(subparsers)``, which
-adds its parser and sets ``func`` (taking the parsed arguments, returning the exit code). Modules are
-found by name (command ``export-mjcf`` lives in ``export_mjcf.py``), so adding a command never touches
-this file, and a command imports only its own module (start-up stays fast).
+adds its parser and sets ``func`` (taking the parsed arguments, returning the exit code) and, for a
+command that an interrupted run continues, ``continue_with`` (the command line as given -> the command
+that continues it). Modules are found by name (command ``export-mjcf`` lives in ``export_mjcf.py``),
+so adding a command never touches this file, and a command imports only its own module (start-up
+stays fast).
+
+Every bad input, a usage error included, prints one ``error: ...`` line on stderr and exits 2.
 """
 
 from __future__ import annotations
@@ -14,6 +18,7 @@ import os
 import pkgutil
 import sys
 from collections.abc import Sequence
+from typing import NoReturn
 
 from morphevo import __version__
 from morphevo.errors import MorphevoError
@@ -24,9 +29,16 @@ def _command_modules() -> list[str]:
     return sorted(m.name for m in pkgutil.iter_modules(__path__) if not m.name.startswith("_"))
 
 
+class _Parser(argparse.ArgumentParser):
+    """A parser whose usage errors are ``MorphevoError``s (``error: ...``, exit 2) pointing at ``--help``."""
+
+    def error(self, message: str) -> NoReturn:
+        raise MorphevoError(f"{message} (`{self.prog} --help` shows the options)")
+
+
 def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     """The parser with sub-command ``command`` registered, or every one (for help and unknown names)."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="morphevo",
         description="Evolve modular creatures in MuJoCo and steer them with sensory input.",
     )
@@ -43,12 +55,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run one command; bad input prints ``error: ...`` and returns 2."""
     argv = list(sys.argv[1:] if argv is None else argv)
     first = next((a for a in argv if not a.startswith("-")), None)
-    parser = build_parser(first)
-    args = parser.parse_args(argv)
-    if not getattr(args, "func", None):
-        parser.print_help()
-        return 2
+    args = argparse.Namespace()
     try:
+        parser = build_parser(first)
+        args = parser.parse_args(argv)
+        if not getattr(args, "func", None):
+            raise MorphevoError("name a command (`morphevo --help` lists them)")
         return int(args.func(args) or 0)
     except MorphevoError as exc:
         print(f"error: {exc}", file=sys.stderr)
@@ -57,7 +69,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 1
     except KeyboardInterrupt:
-        print("interrupted; committed work is kept (re-run with --resume where offered)", file=sys.stderr)
+        continue_with = getattr(args, "continue_with", None)
+        how = f"; to continue, run: {continue_with(argv)}" if continue_with else ""
+        print(f"interrupted: the work committed so far is kept{how}", file=sys.stderr)
         return 130
 
 

@@ -5,6 +5,7 @@ The file is read once; its top-level ``format`` says what it is (a body file has
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 from morphevo.body.body import Body
@@ -16,18 +17,16 @@ from morphevo.genome.phenotype import PHENOTYPE_FORMAT, phenotype_from_dict
 from morphevo.genome.serialize import GENOME_FORMAT, genome_from_dict
 from morphevo.sim.controller import Brain
 
-#: What a BODY argument may be, for messages.
-KINDS = "a body file, a standard body name, a genome file or a phenotype file"
-
 
 def load_phenotype(spec: str) -> tuple[Body, Brain | None]:
     """A body and, for a genome or phenotype file, its brain (``None`` for a body file or a name)."""
     if spec in standard_body_names() and not Path(spec).exists():
         return load_body(spec), None
     try:
-        data = read_json(spec, "body", constants_as_names=True)
+        data = read_json(spec, "body, genome or phenotype", constants_as_names=True)
     except MorphevoError as exc:
-        raise MorphevoError(f"{exc} ({KINDS}: {', '.join(standard_body_names())})") from None
+        names = f"; standard bodies: {', '.join(standard_body_names())}" if not os.path.exists(spec) else ""
+        raise MorphevoError(f"{exc}{names}") from None
     kind = data.get("format") if isinstance(data, dict) else None
     try:
         if kind == GENOME_FORMAT:

@@ -6,7 +6,8 @@ import argparse
 
 import numpy as np
 
-from morphevo.cli._common import positive_int, seed
+from morphevo.cli._common import at_most, seed
+from morphevo.limits import MAX_BOOTSTRAP
 from morphevo.study.statistics import CASCADE_FORMATS, ENCODINGS, correlation_cascade
 from morphevo.study.trajectories import read_steering_folder
 
@@ -25,7 +26,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--format", choices=list(CASCADE_FORMATS), default="markdown")
     parser.add_argument(
-        "--bootstrap", type=positive_int, default=1000, metavar="N", help="bootstrap resamples (default 1000)"
+        "--bootstrap",
+        type=at_most(MAX_BOOTSTRAP),
+        default=1000,
+        metavar="N",
+        help="bootstrap resamples (default 1000)",
     )
     parser.add_argument("--seed", type=seed, default=0, help="seed of the bootstrap (default 0)")
     parser.set_defaults(func=run)

@@ -13,7 +13,8 @@ from morphevo.brain.demo import (
     run_oscillator,
     write_csv,
 )
-from morphevo.cli._common import finite_float
+from morphevo.cli._common import finite_float, output_file, positive_float
+from morphevo.limits import MAX_OSCILLATOR_STEPS, check_at_most
 
 
 def add_oscillator_arguments(parser: argparse.ArgumentParser) -> None:
@@ -33,14 +34,22 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--s", type=finite_float, default=0.0, help="sensory input during the window")
     parser.add_argument("--t-on", type=finite_float, default=6.0, help="input window start, s")
     parser.add_argument("--t-off", type=finite_float, default=14.0, help="input window end, s")
-    parser.add_argument("--duration", type=finite_float, default=30.0, help="length of the run, s")
-    parser.add_argument("--dt", type=finite_float, default=0.01, help="RK4 step, s")
-    parser.add_argument("--out-csv", required=True, help="CSV file to write (columns t,x,y)")
-    parser.add_argument("--out-png", help="plot to write")
+    parser.add_argument("--duration", type=positive_float, default=30.0, help="length of the run, s")
+    parser.add_argument(
+        "--dt",
+        type=positive_float,
+        default=0.01,
+        help=f"RK4 step, s (at most {MAX_OSCILLATOR_STEPS:,} steps)",
+    )
+    parser.add_argument(
+        "--out-csv", required=True, type=output_file("CSV file"), help="CSV file to write (columns t,x,y)"
+    )
+    parser.add_argument("--out-png", type=output_file("picture", (".png",)), help="plot to write")
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    check_at_most("steps (duration / dt)", args.duration / args.dt, MAX_OSCILLATOR_STEPS)
     oscillation = run_oscillator(
         args.omega,
         args.amplitude,

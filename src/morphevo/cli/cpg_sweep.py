@@ -15,8 +15,9 @@ from morphevo.brain.demo import (
     stopping_threshold,
     write_csv,
 )
-from morphevo.cli._common import positive_float, positive_int
+from morphevo.cli._common import at_most, output_file, positive_float
 from morphevo.cli.cpg_demo import add_oscillator_arguments
+from morphevo.limits import MAX_SWEEP_POINTS
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -24,10 +25,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "cpg-sweep", help="find the smallest |s| at which the oscillation of Eq. 2 stops; plot amplitude vs s"
     )
     add_oscillator_arguments(parser)
-    parser.add_argument("--points", type=positive_int, default=81, help="s values in the sweep")
+    parser.add_argument("--points", type=at_most(MAX_SWEEP_POINTS), default=81, help="s values in the sweep")
     parser.add_argument("--s-max", type=positive_float, help="sweep s over [-s-max, s-max] (default 2 s*)")
-    parser.add_argument("--out-png", required=True, help="plot of amplitude against s")
-    parser.add_argument("--out-csv", help="CSV file to write (columns s,amplitude)")
+    parser.add_argument(
+        "--out-png", required=True, type=output_file("picture", (".png",)), help="plot of amplitude against s"
+    )
+    parser.add_argument(
+        "--out-csv", type=output_file("CSV file"), help="CSV file to write (columns s,amplitude)"
+    )
     parser.set_defaults(func=run)
 
 

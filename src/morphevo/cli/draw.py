@@ -7,9 +7,10 @@ from __future__ import annotations
 
 import argparse
 
-from morphevo.cli._common import positive_int
+from morphevo.cli._common import PICTURES, positive_int
 from morphevo.cli._phenotype import load_phenotype
 from morphevo.cli.simulate import add_body_argument
+from morphevo.files import check_output
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -27,7 +28,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=run)
 
 
+#: What each kind of picture can be written as.
+SUFFIXES = {"drawing": PICTURES, "render": (".png",)}
+
+
 def run(args: argparse.Namespace) -> int:
+    check_output(args.out, "picture", SUFFIXES["render" if args.render else "drawing"])
     body, _ = load_phenotype(args.body)
     if args.render:
         from morphevo.render import render_body

@@ -11,6 +11,7 @@ from morphevo.cli._common import (
     add_executor_arguments,
     executor_from_args,
     positive_int,
+    same_command,
     seed,
 )
 from morphevo.evolve.run import run_experiment
@@ -37,7 +38,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--resume", action="store_true", help="continue the experiment of this name")
     parser.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
-    parser.set_defaults(func=run)
+    parser.set_defaults(func=run, continue_with=continue_command)
+
+
+def continue_command(argv: list[str]) -> str:
+    """The command that continues an interrupted ``evolve``: the same with ``--resume``."""
+    return same_command(argv if "--resume" in argv else [*argv, "--resume"])
 
 
 def settings_from_args(args: argparse.Namespace) -> EvolutionSettings:

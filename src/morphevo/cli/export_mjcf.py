@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from morphevo.body.mjcf import build_mjcf
+from morphevo.cli._common import output_file
 from morphevo.cli._phenotype import load_phenotype
 from morphevo.cli.simulate import add_body_argument, add_physics_argument
 from morphevo.errors import MorphevoError
@@ -19,7 +20,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     add_body_argument(parser)
     add_physics_argument(parser)
-    parser.add_argument("--out", required=True, metavar="F.xml", help="the XML file to write")
+    parser.add_argument(
+        "--out", required=True, type=output_file("model file"), metavar="F.xml", help="the XML file to write"
+    )
     parser.set_defaults(func=run)
 
 

@@ -7,7 +7,7 @@ import contextlib
 import sys
 import time
 
-from morphevo.cli._common import add_executor_arguments, executor_from_args, seed
+from morphevo.cli._common import add_executor_arguments, executor_from_args, same_command, seed
 from morphevo.job.folder import check_folder
 from morphevo.job.run import JobOutcome, run_job
 from morphevo.job.settings import JOB_PRESET_NAMES, JobSettings, job_preset, load_job
@@ -45,7 +45,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--seed", type=seed, help="the job's seed (default: the job's own)")
     parser.add_argument("--quiet", action="store_true", help="no progress, only the summary at the end")
-    parser.set_defaults(func=run)
+    parser.set_defaults(func=run, continue_with=same_command)
 
 
 def job_from_args(args: argparse.Namespace) -> JobSettings:
@@ -91,21 +91,15 @@ def run(args: argparse.Namespace) -> int:
             print(f"[{time.monotonic() - started:5.0f} s] {line}", file=sys.stderr, flush=True)
 
     say(f"job {job.name!r} (seed {job.seed}) into {args.out}")
-    try:
-        with contextlib.ExitStack() as stack:
-            executor = executor_from_args(stack, args)
-            outcome = run_job(
-                job,
-                args.out,
-                workers=args.workers,
-                executor=executor,
-                progress=not args.quiet and sys.stderr.isatty(),
-                say=say,
-            )
-    except KeyboardInterrupt:
-        print(
-            "interrupted: the committed work is kept; run the same command again to continue", file=sys.stderr
+    with contextlib.ExitStack() as stack:
+        executor = executor_from_args(stack, args)
+        outcome = run_job(
+            job,
+            args.out,
+            workers=args.workers,
+            executor=executor,
+            progress=not args.quiet and sys.stderr.isatty(),
+            say=say,
         )
-        return 130
     _print(outcome)
     return 0

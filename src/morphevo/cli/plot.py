@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from morphevo.cli._common import add_db_argument, add_experiment_argument
+from morphevo.cli._common import PICTURES, add_db_argument, add_experiment_argument, output_file
 from morphevo.errors import MorphevoError
 from morphevo.evolve.fitness_plot import fitness_curves, plot_fitness
 from morphevo.store.db import experiments, find_experiment, open_store
@@ -21,7 +21,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     add_db_argument(fitness)
     add_experiment_argument(fitness, repeatable=True)
-    fitness.add_argument("--out", required=True, metavar="PNG", help="the image to write")
+    fitness.add_argument(
+        "--out",
+        required=True,
+        type=output_file("picture", PICTURES, make_folders=True),
+        metavar="PNG",
+        help="the image to write",
+    )
     fitness.set_defaults(func=run_fitness)
 
 

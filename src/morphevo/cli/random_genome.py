@@ -6,7 +6,7 @@ import argparse
 
 import numpy as np
 
-from morphevo.cli._common import seed
+from morphevo.cli._common import output_file, seed
 from morphevo.genome.genome import random_genome
 from morphevo.genome.grn import develop_body
 from morphevo.genome.serialize import save_genome
@@ -19,7 +19,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Draw a random genome (as evolution's initial population does) and write it as JSON.",
     )
     parser.add_argument("--seed", type=seed, required=True, help="seed of the random generator")
-    parser.add_argument("--out", required=True, metavar="GENOME.json", help="the genome file to write")
+    parser.add_argument(
+        "--out",
+        required=True,
+        type=output_file("genome file"),
+        metavar="GENOME.json",
+        help="the genome file to write",
+    )
     parser.set_defaults(func=run)
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from morphevo.cli._common import add_db_argument, add_experiment_argument, seed
+from morphevo.cli._common import add_db_argument, add_experiment_argument, output_folder, seed
 from morphevo.store.db import open_store
 from morphevo.study.report import write_report
 
@@ -18,7 +18,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "asked for, read from the database alone; the figures are also kept in DIR.",
     )
     add_db_argument(parser)
-    parser.add_argument("--out", required=True, metavar="DIR", help="folder of the page and its figures")
+    parser.add_argument(
+        "--out",
+        required=True,
+        type=output_folder("report folder"),
+        metavar="DIR",
+        help="folder of the page and its figures",
+    )
     add_experiment_argument(parser, repeatable=True)
     parser.add_argument("--seed", type=seed, default=0, help="seed of Table I's bootstrap (default 0)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 
 from morphevo.body.measures import PAPER_MEASURES
-from morphevo.cli._common import add_db_argument, add_experiment_argument, positive_int
+from morphevo.cli._common import add_db_argument, add_experiment_argument, at_most, finite_float
+from morphevo.limits import MAX_CHOSEN
 from morphevo.store.db import open_store
 from morphevo.study.choose import Selection, choose_agents
 from morphevo.study.select import SCALINGS
@@ -21,12 +22,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     add_db_argument(parser)
     add_experiment_argument(parser)
-    parser.add_argument("--n", type=positive_int, default=10, help="agents to choose (default 10)")
+    parser.add_argument("--n", type=at_most(MAX_CHOSEN), default=10, help="agents to choose (default 10)")
     parser.add_argument(
-        "--top", type=positive_int, default=30, help="most diverse candidates scanned (default 30)"
+        "--top", type=at_most(MAX_CHOSEN), default=30, help="most diverse candidates scanned (default 30)"
     )
     parser.add_argument(
-        "--min-distance", type=float, default=0.5, help="least distance between two chosen (default 0.5)"
+        "--min-distance",
+        type=finite_float,
+        default=0.5,
+        help="least distance between two chosen (default 0.5)",
     )
     parser.add_argument(
         "--scaling", choices=SCALINGS, default="raw", help="measures raw (default) or as z-scores"

@@ -9,9 +9,10 @@ import sys
 import numpy as np
 
 from morphevo.body.body import Body
-from morphevo.cli._common import finite_float, positive_float, seed
+from morphevo.cli._common import finite_float, output_file, seconds, seed
 from morphevo.cli._phenotype import load_phenotype
 from morphevo.errors import EvaluationError
+from morphevo.limits import MAX_DURATION
 from morphevo.physics import PHYSICS_PRESETS
 from morphevo.sim.controller import Brain
 from morphevo.sim.simulate import Simulator
@@ -22,7 +23,9 @@ CONTROLLERS = ("sine", "cpg")
 
 def add_body_argument(parser: argparse.ArgumentParser) -> None:
     """The positional BODY: a body file, a standard body's name or a genome file."""
-    parser.add_argument("body", metavar="BODY", help="a body file, a standard body name or a genome file")
+    parser.add_argument(
+        "body", metavar="BODY", help="a body file, a standard body name, a genome or a phenotype file"
+    )
 
 
 def add_physics_argument(parser: argparse.ArgumentParser) -> None:
@@ -30,8 +33,11 @@ def add_physics_argument(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--physics", choices=list(PHYSICS_PRESETS), default="paper", help="physics preset")
 
 
-def add_phenotype_arguments(parser: argparse.ArgumentParser, duration: float) -> None:
-    """BODY and the options that choose its brain and physics (shared with ``view`` and ``video``)."""
+def add_phenotype_arguments(
+    parser: argparse.ArgumentParser, duration: float, max_duration: float = MAX_DURATION
+) -> None:
+    """BODY and the options that choose its brain and physics (shared with ``view`` and ``video``);
+    ``--duration`` defaults to ``duration`` and may be at most ``max_duration`` seconds."""
     add_body_argument(parser)
     parser.add_argument(
         "--controller",
@@ -41,7 +47,10 @@ def add_phenotype_arguments(parser: argparse.ArgumentParser, duration: float) ->
     )
     parser.add_argument("--seed", type=seed, default=0, help="seed of the random brain (default 0)")
     parser.add_argument(
-        "--duration", type=positive_float, default=duration, help=f"seconds (default {duration:g})"
+        "--duration",
+        type=seconds(max_duration),
+        default=duration,
+        help=f"seconds (default {duration:g}, at most {max_duration:g})",
     )
     add_physics_argument(parser)
     parser.add_argument(
@@ -83,7 +92,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Simulate a body in MuJoCo; write the core's trajectory sampled at 5 Hz as CSV.",
     )
     add_phenotype_arguments(parser, duration=30.0)
-    parser.add_argument("--out", required=True, metavar="TRAJ.csv", help="the trajectory file to write")
+    parser.add_argument(
+        "--out",
+        required=True,
+        type=output_file("trajectory file"),
+        metavar="TRAJ.csv",
+        help="the CSV to write",
+    )
     parser.set_defaults(func=run)
 
 

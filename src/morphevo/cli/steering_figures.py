@@ -6,7 +6,7 @@ import argparse
 
 import numpy as np
 
-from morphevo.cli._common import seed
+from morphevo.cli._common import output_folder, seed
 from morphevo.study.figures import steering_figures
 from morphevo.study.statistics import ENCODINGS
 from morphevo.study.trajectories import read_steering_folder
@@ -17,7 +17,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "steering-figures", help="paths, per-robot correlations, Table I (and s over time) as PNG files"
     )
     parser.add_argument("traj_dir", metavar="TRAJ_DIR", help="trajectory folder (docs/steering-analysis.md)")
-    parser.add_argument("--out", required=True, metavar="DIR", help="folder for the figures (created)")
+    parser.add_argument(
+        "--out",
+        required=True,
+        type=output_folder("figure folder"),
+        metavar="DIR",
+        help="folder for the figures (created)",
+    )
     parser.add_argument("--encoding", choices=ENCODINGS, default="numeric")
     parser.add_argument("--seed", type=seed, default=0, help="seed of Table I's bootstrap (default 0)")
     parser.set_defaults(func=run)

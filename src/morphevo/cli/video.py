@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import argparse
 
-from morphevo.cli._common import positive_int
+from morphevo.cli._common import output_file, positive_int
 from morphevo.cli.simulate import add_phenotype_arguments, evaluation_failed, phenotype_from_args
 from morphevo.errors import EvaluationError
+from morphevo.limits import MAX_VIDEO_DURATION
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -15,8 +16,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="simulate a body and write a video of it (MP4 or GIF, offscreen)",
         description="Simulate a body and render every control tick (20 fps) into a video; needs ffmpeg.",
     )
-    add_phenotype_arguments(parser, duration=10.0)
-    parser.add_argument("--out", required=True, metavar="walk.mp4", help="the video to write (.mp4 or .gif)")
+    add_phenotype_arguments(parser, duration=10.0, max_duration=MAX_VIDEO_DURATION)
+    parser.add_argument(
+        "--out",
+        required=True,
+        type=output_file("video", (".mp4", ".gif")),
+        metavar="walk.mp4",
+        help="the video to write (.mp4 or .gif)",
+    )
     parser.add_argument("--width", type=positive_int, default=640, help="width in pixels")
     parser.add_argument("--height", type=positive_int, default=480, help="height in pixels")
     parser.set_defaults(func=run)

@@ -22,11 +22,9 @@ from morphevo.errors import MorphevoError
 from morphevo.evolve.algorithm import Child, Member, Population
 from morphevo.evolve.evaluation import EvaluationResult, GenomeData
 from morphevo.evolve.settings import EvolutionSettings
+from morphevo.limits import MAX_SEED
 from morphevo.store.db import last_generation
 from morphevo.store.schema import Experiment, Generation, Individual, PopulationMember, Repetition, RunLog
-
-#: Seeds are stored as signed 64-bit integers.
-MAX_SEED = 2**63 - 1
 
 
 def code_version() -> str:
@@ -44,6 +42,14 @@ def code_version() -> str:
     return f"{__version__}+g{commit}"
 
 
+def check_seed(seed: int | None) -> None:
+    """Refuse a seed the store cannot keep (a signed 64-bit integer)."""
+    if seed is not None and (
+        isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED
+    ):
+        raise MorphevoError(f"seed must be a whole number in [0, 2^63 - 1], not {seed}")
+
+
 def open_experiment(
     session: Session, settings: EvolutionSettings, seed: int | None, resume: bool, store_url: str
 ) -> Experiment:
@@ -53,8 +59,7 @@ def open_experiment(
     experiment of that name is refused; with it, its settings and seed must be the stored ones (``seed``
     None takes the stored seed). Nothing is written on refusal.
     """
-    if seed is not None and not 0 <= seed <= MAX_SEED:
-        raise MorphevoError(f"seed must be in [0, 2^63 - 1], not {seed}")
+    check_seed(seed)
     experiment = session.scalar(select(Experiment).where(Experiment.name == settings.name))
     if experiment is None:
         seed = secrets.randbelow(MAX_SEED + 1) if seed is None else seed

@@ -24,7 +24,7 @@ from morphevo.evolve.evaluation import (
     ProcessEvaluator,
     evaluate_genome,
 )
-from morphevo.evolve.persistence import load_populations, open_experiment, save_generation
+from morphevo.evolve.persistence import check_seed, load_populations, open_experiment, save_generation
 from morphevo.evolve.settings import EvolutionSettings
 from morphevo.genome import genome as genomes
 from morphevo.genome.serialize import genome_from_dict, genome_to_dict
@@ -73,6 +73,7 @@ def run_experiment(
     store, a name already taken, resuming with other settings) raises ``MorphevoError`` before any
     evaluation.
     """
+    check_seed(seed)  # before the store is created
     store = open_store(db_url)
     try:
         with store.session() as session, session.begin():

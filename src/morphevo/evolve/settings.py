@@ -17,6 +17,18 @@ from pathlib import Path
 from typing import Any
 
 from morphevo.errors import MorphevoError
+from morphevo.limits import (
+    MAX_EVALUATIONS,
+    MAX_GENERATIONS,
+    MAX_LIVING_INDIVIDUALS,
+    MAX_OFFSPRING_SIZE,
+    MAX_POPULATION_SIZE,
+    MAX_REPETITIONS,
+    MAX_TOURNAMENT_SIZE,
+    check_at_most,
+    check_count,
+    check_duration,
+)
 from morphevo.physics import SAMPLE_RATE, physics_settings
 from morphevo.tomlfile import read_toml
 
@@ -27,6 +39,16 @@ _PRESETS = resources.files("morphevo.evolve") / "presets"
 PRESET_NAMES: tuple[str, ...] = tuple(
     sorted(p.name.removesuffix(".toml") for p in _PRESETS.iterdir() if p.name.endswith(".toml"))
 )
+
+
+#: The whole-number settings and their limits (docs/limits.md).
+_MAXIMA = {
+    "population_size": MAX_POPULATION_SIZE,
+    "offspring_size": MAX_OFFSPRING_SIZE,
+    "generations": MAX_GENERATIONS,
+    "repetitions": MAX_REPETITIONS,
+    "tournament_size": MAX_TOURNAMENT_SIZE,
+}
 
 
 @dataclass(frozen=True)
@@ -60,14 +82,14 @@ class EvolutionSettings:
             raise MorphevoError(
                 f"name {self.name!r} must be 1-100 letters, digits or '_.+-', starting with a letter or digit"
             )
-        for key in ("population_size", "offspring_size", "generations", "repetitions", "tournament_size"):
-            value = getattr(self, key)
-            if isinstance(value, bool) or not isinstance(value, int):
-                raise MorphevoError(f"{key} must be a whole number, not {value!r}")
-            if value < 1:
-                raise MorphevoError(f"{key} must be >= 1, not {value}")
+        for key, maximum in _MAXIMA.items():
+            check_count(key, getattr(self, key), maximum)
         if self.population_size < 2:
             raise MorphevoError("population_size must be >= 2 (each child has two distinct parents)")
+        living = self.repetitions * (self.population_size + self.offspring_size)
+        check_at_most("repetitions x (population_size + offspring_size)", living, MAX_LIVING_INDIVIDUALS)
+        evaluations = self.repetitions * self.evaluations_until(self.generations)
+        check_at_most("evaluations (repetitions x (mu + generations x lambda))", evaluations, MAX_EVALUATIONS)
         for key in ("crossover_probability", "mutation_probability"):
             value = _number(key, getattr(self, key))
             if not 0.0 <= value <= 1.0:
@@ -75,7 +97,7 @@ class EvolutionSettings:
             object.__setattr__(self, key, value)
         if not isinstance(self.elitism, bool):
             raise MorphevoError(f"elitism must be true or false, not {self.elitism!r}")
-        duration = _number("duration", self.duration)
+        duration = check_duration(self.duration)
         periods = duration * SAMPLE_RATE
         if periods < 1 - 1e-9 or abs(periods - round(periods)) > 1e-6:
             period = 1 / SAMPLE_RATE

@@ -9,13 +9,13 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from morphevo.errors import MorphevoError
 from morphevo.evolve.settings import EvolutionSettings
+from morphevo.files import check_output_folder
 from morphevo.job.settings import JobSettings
 from morphevo.store.db import experiments, open_store
 
@@ -50,22 +50,6 @@ class JobFolder:
     def trajectories(self, experiment: str) -> Path:
         """The trajectory folder of an experiment's steering runs (published layout)."""
         return self.path / "trajectories" / experiment
-
-
-def _check_writable(path: Path) -> None:
-    """Refuse a path that is not a folder, or a folder (or nearest existing parent) we cannot write in."""
-    existing = path
-    while not existing.exists():
-        if existing.parent == existing:
-            break
-        existing = existing.parent
-    if not existing.is_dir():
-        raise MorphevoError(f"cannot use {path} as the output folder: {existing} is not a folder")
-    try:
-        with tempfile.TemporaryFile(dir=existing):
-            pass
-    except OSError as exc:
-        raise MorphevoError(f"cannot write in {existing} (for the output folder {path}): {exc}") from None
 
 
 def _flat(data: Any, prefix: str = "") -> dict[str, Any]:
@@ -141,7 +125,7 @@ def check_folder(job: JobSettings, out_dir: str | Path) -> JobFolder:
     """The job's folder at ``out_dir``, checked: ``MorphevoError`` (writing nothing) when it is not a
     writable folder, or holds a job record or a store of another job."""
     folder = JobFolder(Path(out_dir))
-    _check_writable(folder.path)
+    check_output_folder(folder.path, "output folder")
     if folder.path.exists():
         _check_record(folder, job)
         _check_database(folder, job)

@@ -42,8 +42,8 @@ from typing import Any
 import numpy as np
 
 from morphevo.errors import MorphevoError
-from morphevo.evolve.persistence import MAX_SEED
 from morphevo.evolve.settings import EvolutionSettings, preset
+from morphevo.limits import MAX_SEED
 from morphevo.study.select import SCALINGS
 from morphevo.study.steer import DEFAULT_DURATION, DEFAULT_GAINS, SteeringSetup, check_gains
 from morphevo.tomlfile import read_toml
