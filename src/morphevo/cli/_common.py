@@ -13,7 +13,6 @@ from morphevo.errors import MorphevoError
 from morphevo.files import check_output, check_output_folder
 from morphevo.limits import MAX_DURATION, MAX_SEED, MAX_WORKERS, check_at_most
 
-
 #: Suffixes of the pictures Matplotlib writes for us.
 PICTURES = (".png", ".pdf", ".svg")
 
