@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 
 from morphevo.body.body import Body
 from morphevo.body.io import standard_body
+from morphevo.body.modules import Core
 from morphevo.brain.cpg import CpgBrain, random_cpg_brain
 from morphevo.cli import main
 from morphevo.cli._phenotype import load_phenotype
@@ -36,12 +37,13 @@ def test_every_brain_field_round_trips_and_a_body_without_hinges_has_an_empty_br
         amplitude=0.7,
         input_hinge=3,
         sensory_gain=0.05,
-        lam=0.2,
+        steering_strength=0.2,
         initial_state=state,
         max_step=0.01,
+        dynamics="paper-code",
     )
     assert phenotype_from_dict(json.loads(json.dumps(phenotype_to_dict(spider, brain)))) == (spider, brain)
-    lone = Body(standard_body("snake").core.__class__())
+    lone = Body(Core())
     empty = CpgBrain(np.zeros((0, 0)))
     assert phenotype_from_dict(json.loads(json.dumps(phenotype_to_dict(lone, empty)))) == (lone, empty)
 
@@ -81,8 +83,9 @@ def test_develop_with_only_a_body_file_says_the_brain_is_not_kept(tmp_path, caps
         (lambda d: d.update(brain={"weights": [[1.0]]}), "the brain drives 1 hinges, the body has"),
         (lambda d: d["brain"].update(weights="x"), "brain weights must be a list of lists"),
         (lambda d: d["brain"].update(omega=[True]), "brain omega must hold numbers only"),
-        (lambda d: d["brain"].update(lam=[1]), "brain lam must be a single value"),
-        (lambda d: d["brain"].update(lam="fast"), "lam must be a number"),
+        (lambda d: d["brain"].update(max_step=[1]), "brain max_step must be a single value"),
+        (lambda d: d["brain"].update(max_step="fast"), "max_step must be a number"),
+        (lambda d: d["brain"].update(dynamics="fast"), "unknown dynamics .fast."),
         (lambda d: d["brain"].update(input_hinge=99), "input_hinge 99 does not exist"),
         (lambda d: d["brain"].update(sensory_gain="NaN"), "sensory_gain must be finite"),
         (lambda d: d["brain"].pop("weights"), "needs 'weights'"),

@@ -19,7 +19,7 @@ from morphevo.study.figures import (
 )
 from morphevo.study.statistics import correlation_cascade, robot_correlations
 from morphevo.study.trajectories import read_steering_folder
-from tests.test_study_trajectories import PAPER_DATA, write_synthetic_folder
+from tests.conftest import PAPER_DATA, write_synthetic_folder
 
 
 def picture(path) -> np.ndarray:
@@ -105,4 +105,4 @@ def test_steering_figures_command(tmp_path, capsys):
     assert not (tmp_path / "figs" / "sensory-input.png").exists()  # the published data carry no s
     picture(tmp_path / "figs" / "robot-correlations.png")
     assert main(["steering-figures", str(tmp_path / "missing"), "--out", str(tmp_path / "x")]) == 2
-    assert "not a folder" in capsys.readouterr().err
+    assert "missing: does not exist" in capsys.readouterr().err

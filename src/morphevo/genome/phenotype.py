@@ -5,13 +5,14 @@ Version 1::
     {"format": "morphevo-phenotype", "version": 1,
      "body": {"type": "core", "children": {...}},          # a body file's form (morphevo.body.io)
      "brain": {"weights": [[0.3, -0.1], [0.2, 0.0]],       # every field of CpgBrain: arrays as lists
-               "omega": [6.283185307179586, ...], "amplitude": [1.0, ...], "input_hinge": 0,
-               "sensory_gain": 0.0, "lam": 0.1, "initial_state": null, "max_step": 0.025}}
+               "omega": null, "amplitude": null, "input_hinge": 0, "sensory_gain": 0.0,
+               "steering_strength": 0.4, "initial_state": null, "max_step": 0.025,
+               "dynamics": "continuous"}}
 
 Floats keep Python's shortest round-trip repr, so ``phenotype_from_dict(phenotype_to_dict(b, c))``
 gives the same body and brain, and a simulation of either is identical. The brain takes every field of
 ``CpgBrain``; a file may leave out any but ``weights`` (a reader of a later version, whose brain has
-more fields, reads it with their defaults).
+more fields, reads it with their defaults). ``null`` is an unset field (the dynamics' default).
 """
 
 from __future__ import annotations
@@ -71,13 +72,13 @@ def brain_from_dict(data: Any) -> CpgBrain:
     """A CPG brain from its JSON form; ``MorphevoError`` naming the bad field."""
     if not isinstance(data, dict):
         raise MorphevoError(f"brain must be a JSON object, not {type(data).__name__}")
-    known = {f.name for f in dataclasses.fields(CpgBrain)}
-    unknown = sorted(set(data) - known)
+    known = {f.name: f.default for f in dataclasses.fields(CpgBrain)}
+    unknown = sorted(set(data) - set(known))
     if unknown or "weights" not in data:
         raise MorphevoError(f"brain: unknown key(s) {unknown}, needs 'weights' (keys: {sorted(known)})")
     fields = {}
     for key, value in data.items():
-        if key in _ARRAYS and not (key == "initial_state" and value is None):
+        if key in _ARRAYS and not (value is None and known[key] is None):
             fields[key] = _numbers(value, _ARRAYS[key], f"brain {key}")
         elif isinstance(value, list | dict):
             raise MorphevoError(f"brain {key} must be a single value, not {type(value).__name__}")
