@@ -167,7 +167,7 @@ def test_an_unknown_dynamics_exits_2(tmp_path, capsys, command):
     out = ["--out-csv", str(tmp_path / "f.csv")] if command == "cpg-demo" else ["spider", "--out", "t.csv"]
     assert main([command, "--dynamics", "euler", *out]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("error: argument --dynamics") and "--dynamics" in err and "paper-code" in err and "Traceback" not in err
+    assert err.startswith("error: argument --dynamics") and "paper-code" in err and "Traceback" not in err
     assert not (tmp_path / "f.csv").exists()
 
 
