@@ -170,9 +170,7 @@ def test_crashing_evaluations_get_fitness_zero_with_the_reason_and_the_run_goes_
 def test_an_existing_experiment_is_never_overwritten_and_resumes_only_as_it_was(baseline):
     path, experiment_id, rows = baseline
     before = path.read_bytes()
-    with pytest.raises(
-        MorphevoError, match=r"experiment 'tiny' \(id 1\) already exists in sqlite:///.*--resume"
-    ):
+    with pytest.raises(MorphevoError, match=r"experiment 'tiny' \(id 1\) already exists in /.*--resume"):
         run_experiment(TINY, str(path), seed=SEED, progress=False)
     with pytest.raises(MorphevoError, match=r"cannot resume 'tiny' with other settings .*generations 2 -> 3"):
         run_experiment(TINY.replace(generations=3), str(path), seed=SEED, resume=True, progress=False)

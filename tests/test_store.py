@@ -124,7 +124,7 @@ def test_an_sqlite_store_keeps_everything_and_reopens(tmp_path):
     store.close()
     check_contents(open_store(path, create=False), ids)
     check_contents(open_store(f"sqlite:///{path}"), ids)
-    assert set(RESULT_TABLES) | {"run_log"} == set(Base.metadata.tables)
+    assert set(RESULT_TABLES) | {"run_log", "writer_lock"} == set(Base.metadata.tables)
 
 
 def test_a_postgresql_store_keeps_everything(postgres_url):

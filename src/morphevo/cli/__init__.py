@@ -51,6 +51,11 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     return parser
 
 
+def _resumable(error: MorphevoError) -> bool:
+    """True for a store failure after which the same work continues (``store.db.StoreError``)."""
+    return bool(getattr(error, "resumable", False))
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run one command; bad input prints ``error: ...`` and returns 2."""
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -63,7 +68,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise MorphevoError("name a command (`morphevo --help` lists them)")
         return int(args.func(args) or 0)
     except MorphevoError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        continue_with = getattr(args, "continue_with", None)
+        then = f"; then continue with: {continue_with(argv)}" if continue_with and _resumable(exc) else ""
+        print(f"error: {exc}{then}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # output piped into a command that stopped reading (``| head``)
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())

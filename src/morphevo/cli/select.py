@@ -7,7 +7,8 @@ import argparse
 from morphevo.body.measures import PAPER_MEASURES
 from morphevo.cli._common import add_db_argument, add_experiment_argument, at_most, finite_float
 from morphevo.limits import MAX_CHOSEN
-from morphevo.store.db import open_store
+from morphevo.store.db import find_experiment, open_store
+from morphevo.store.lock import writing
 from morphevo.study.choose import Selection, choose_agents
 from morphevo.study.select import SCALINGS
 
@@ -62,16 +63,19 @@ def _print(selection: Selection) -> None:
 def run(args: argparse.Namespace) -> int:
     store = open_store(args.db, create=False)
     try:
-        selection = choose_agents(
-            store,
-            args.experiment,
-            n=args.n,
-            top=args.top,
-            min_distance=args.min_distance,
-            scaling=args.scaling,
-            measures=[name.strip() for name in args.measures.split(",") if name.strip()],
-            replace=args.replace,
-        )
+        with store.session() as session:
+            name = find_experiment(session, args.experiment).name
+        with writing(store, name):
+            selection = choose_agents(
+                store,
+                name,
+                n=args.n,
+                top=args.top,
+                min_distance=args.min_distance,
+                scaling=args.scaling,
+                measures=[m.strip() for m in args.measures.split(",") if m.strip()],
+                replace=args.replace,
+            )
     finally:
         store.close()
     _print(selection)

@@ -50,25 +50,16 @@ def check_seed(seed: int | None) -> None:
         raise MorphevoError(f"seed must be a whole number in [0, 2^63 - 1], not {seed}")
 
 
-def open_experiment(
+def stored_experiment(
     session: Session, settings: EvolutionSettings, seed: int | None, resume: bool, store_url: str
-) -> Experiment:
-    """The experiment named ``settings.name``: created, or with ``resume`` the stored one.
-
-    A new experiment with ``seed`` None gets a fresh random seed. Without ``resume`` an existing
-    experiment of that name is refused; with it, its settings and seed must be the stored ones (``seed``
-    None takes the stored seed). Nothing is written on refusal.
-    """
+) -> Experiment | None:
+    """The stored experiment named ``settings.name`` that a run may continue, None when there is none;
+    reads only. Without ``resume`` an existing experiment of that name is refused; with it, its
+    settings and seed must be the stored ones (``seed`` None takes the stored seed)."""
     check_seed(seed)
     experiment = session.scalar(select(Experiment).where(Experiment.name == settings.name))
     if experiment is None:
-        seed = secrets.randbelow(MAX_SEED + 1) if seed is None else seed
-        experiment = Experiment(
-            name=settings.name, settings=settings.to_dict(), seed=seed, code_version=code_version()
-        )
-        session.add(experiment)
-        session.flush()
-        return experiment
+        return None
     if not resume:
         raise MorphevoError(
             f"experiment {settings.name!r} (id {experiment.id}) already exists in {store_url}; "
@@ -81,6 +72,24 @@ def open_experiment(
         raise MorphevoError(f"cannot resume {settings.name!r} with other settings ({differences})")
     if seed is not None and seed != experiment.seed:
         raise MorphevoError(f"cannot resume {settings.name!r} with seed {seed}: it has {experiment.seed}")
+    return experiment
+
+
+def open_experiment(
+    session: Session, settings: EvolutionSettings, seed: int | None, resume: bool, store_url: str
+) -> Experiment:
+    """The experiment named ``settings.name``: with ``resume`` the stored one (``stored_experiment``),
+    else created; a new one with ``seed`` None gets a fresh random seed. Nothing is written on refusal.
+    """
+    experiment = stored_experiment(session, settings, seed, resume, store_url)
+    if experiment is not None:
+        return experiment
+    seed = secrets.randbelow(MAX_SEED + 1) if seed is None else seed
+    experiment = Experiment(
+        name=settings.name, settings=settings.to_dict(), seed=seed, code_version=code_version()
+    )
+    session.add(experiment)
+    session.flush()
     return experiment
 
 

@@ -15,6 +15,7 @@ from concurrent.futures import Executor
 import numpy as np
 from tqdm import tqdm
 
+from morphevo.errors import MorphevoError
 from morphevo.evolve.algorithm import Child, Operators, Population, SteadyState
 from morphevo.evolve.evaluation import (
     EvaluateFunction,
@@ -24,11 +25,18 @@ from morphevo.evolve.evaluation import (
     ProcessEvaluator,
     evaluate_genome,
 )
-from morphevo.evolve.persistence import check_seed, load_populations, open_experiment, save_generation
+from morphevo.evolve.persistence import (
+    check_seed,
+    load_populations,
+    open_experiment,
+    save_generation,
+    stored_experiment,
+)
 from morphevo.evolve.settings import EvolutionSettings
 from morphevo.genome import genome as genomes
 from morphevo.genome.serialize import genome_from_dict, genome_to_dict
 from morphevo.store.db import Store, open_store
+from morphevo.store.lock import check_unlocked, writing
 from morphevo.store.schema import Experiment
 
 
@@ -71,23 +79,31 @@ def run_experiment(
     Evaluations run on ``executor`` when given (e.g. Dask's), else on ``workers`` local processes (one
     per core by default); ``evaluate`` is what each runs. Returns the experiment id. Bad input (the
     store, a name already taken, resuming with other settings) raises ``MorphevoError`` before any
-    evaluation.
+    evaluation, and so does another process writing the experiment (``store.lock``).
     """
     check_seed(seed)  # before the store is created
     store = open_store(db_url)
     try:
-        with store.session() as session, session.begin():
-            experiment = open_experiment(session, settings, seed, resume, store.url)
-            populations = load_populations(session, experiment.id)
-        evaluation = Evaluation(evaluate, settings.physics, settings.duration, settings.dynamics)
-        evaluator: Evaluator = (
-            ExecutorEvaluator(evaluation, executor) if executor else ProcessEvaluator(evaluation, workers)
-        )
-        try:
-            _evolve(store, experiment, settings, populations, evaluator, progress)
-        finally:
-            evaluator.close()
-        return experiment.id
+        try:  # refusals first, writing nothing (not even the lock)
+            check_unlocked(store, settings.name)
+            with store.session() as session:
+                stored_experiment(session, settings, seed, resume, store.url)
+        except MorphevoError:  # e.g. "already exists": a writer that started meanwhile is the reason
+            check_unlocked(store, settings.name)
+            raise
+        with writing(store, settings.name):
+            with store.session() as session, session.begin():
+                experiment = open_experiment(session, settings, seed, resume, store.url)
+                populations = load_populations(session, experiment.id)
+            evaluation = Evaluation(evaluate, settings.physics, settings.duration, settings.dynamics)
+            evaluator: Evaluator = (
+                ExecutorEvaluator(evaluation, executor) if executor else ProcessEvaluator(evaluation, workers)
+            )
+            try:
+                _evolve(store, experiment, settings, populations, evaluator, progress)
+            finally:
+                evaluator.close()
+            return experiment.id
     finally:
         store.close()
 

@@ -10,6 +10,7 @@ ids included, of one never stopped.
 
 from __future__ import annotations
 
+import contextlib
 import time
 from collections import Counter
 from collections.abc import Callable
@@ -26,6 +27,7 @@ from morphevo.job.estimate import estimate_job
 from morphevo.job.folder import JobFolder, check_folder, prepare_folder
 from morphevo.job.settings import JobExperiment, JobSettings
 from morphevo.store.db import Store, find_experiment, open_store, population_fitness
+from morphevo.store.lock import writing
 from morphevo.study.choose import choose_agents, chosen_agents
 from morphevo.study.report import write_report
 from morphevo.study.steer import SteeringSummary, run_steering
@@ -197,12 +199,15 @@ def run_job(
     db = str(folder.database)
     store = open_store(db)
     try:
-        _evolve(job, store, db, workers, executor, say, progress)
-        _choose(job, store, say)
-        summaries = _steer(job, store, folder, say, progress)
-        say(f"report: {folder.report}")
-        write_report(store, folder.path, job.names, seed=job.seed, progress=progress)
-        outcomes = [_outcome(store, folder, summary) for summary in summaries]
+        with contextlib.ExitStack() as locks:
+            for name in job.names:  # one job at a time writes these experiments
+                locks.enter_context(writing(store, name))
+            _evolve(job, store, db, workers, executor, say, progress)
+            _choose(job, store, say)
+            summaries = _steer(job, store, folder, say, progress)
+            say(f"report: {folder.report}")
+            write_report(store, folder.path, job.names, seed=job.seed, progress=progress)
+            outcomes = [_outcome(store, folder, summary) for summary in summaries]
     finally:
         store.close()
     return JobOutcome(job, folder, outcomes, time.perf_counter() - started)

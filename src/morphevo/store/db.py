@@ -3,23 +3,141 @@
 ``open_store`` checks everything before it writes: a path that is a folder or a file that is not an
 SQLite database, an unknown driver, an unreachable server, or a database that already holds other
 tables is a ``MorphevoError`` and the data are left as they were.
+
+Once open, a failure of the database itself (read-only, damaged, disk full, locked, a lost server, a
+row another process wrote at the same moment) is a ``StoreError`` naming the store and what to do,
+raised by the engine's ``handle_error`` event wherever the statement ran; the transaction it broke is
+rolled back, so what was committed before stays whole.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from sqlalchemy import URL, Engine, create_engine, event, func, inspect, make_url, select
-from sqlalchemy.exc import ArgumentError, NoSuchModuleError, SQLAlchemyError
+from sqlalchemy import URL, Engine, ExceptionContext, create_engine, event, func, inspect, make_url, select
+from sqlalchemy.exc import (
+    ArgumentError,
+    IntegrityError,
+    NoSuchModuleError,
+    OperationalError,
+    ProgrammingError,
+    SQLAlchemyError,
+)
 from sqlalchemy.orm import Session, sessionmaker
 
 from morphevo.errors import MorphevoError
 from morphevo.store.schema import Base, Experiment, Generation, Individual, PopulationMember, Repetition
 
 _SQLITE_HEADER = b"SQLite format 3\x00"
+#: Seconds SQLite waits for another process's write before ``database is locked``.
+SQLITE_TIMEOUT = 60.0
+#: Execution option: a unique-key conflict is expected (``store.lock``), not a store error.
+CONFLICT_EXPECTED = "morphevo_conflict_expected"
+
+
+class StoreError(MorphevoError):
+    """The database failed (read-only, damaged, full, locked, unreachable); the message says what to do.
+
+    ``resumable``: the committed work is whole and the same command continues it once the cause is gone.
+    """
+
+    def __init__(self, message: str, resumable: bool = False) -> None:
+        super().__init__(message)
+        self.resumable = resumable
+
+
+def _problem(exc: BaseException, backend: str) -> str | None:
+    """What went wrong with the database, by SQLite's error name or PostgreSQL's SQLSTATE."""
+    name = getattr(exc, "sqlite_errorname", "") or ""
+    state = getattr(exc, "sqlstate", None) or ""
+    checks = (
+        ("read-only", name.startswith("SQLITE_READONLY") or state in ("25006", "42501")),
+        ("damaged", name.startswith(("SQLITE_CORRUPT", "SQLITE_NOTADB")) or state in ("XX001", "XX002")),
+        ("full", name == "SQLITE_FULL" or state.startswith("53")),
+        ("io", name.startswith("SQLITE_IOERR")),
+        ("locked", name.startswith("SQLITE_BUSY") or state in ("55P03", "40P01")),
+        ("cannot open", name.startswith("SQLITE_CANTOPEN")),
+        ("conflict", name.startswith("SQLITE_CONSTRAINT") or state == "23505"),
+        ("connection", backend == "postgresql" and (state.startswith(("08", "57P")) or not state)),
+    )
+    return next((problem for problem, applies in checks if applies), None)
+
+
+def _advice(problem: str, shown: str, file: str | None) -> tuple[str, bool]:
+    """The sentence for a problem with the store ``shown`` (an SQLite ``file`` or None), and whether the
+    same command continues once its cause is gone."""
+    copy = f"cp {file} copy.sqlite" if file else "a copy"
+    advice = {
+        "read-only": (
+            f"{shown} is read-only: make it writable, or work on a writable copy ({copy}); commands that "
+            "only read a store (report, plot, verdicts) work on a read-only one",
+            False,
+        ),
+        "damaged": (
+            f"{shown} is damaged: nothing more was written to it; restore it from a backup"
+            + (
+                f", or save what is intact with `sqlite3 {file} .recover | sqlite3 recovered.sqlite`"
+                if file
+                else ""
+            ),
+            False,
+        ),
+        "full": (
+            f"the disk holding {shown} is full: what was committed before is kept; free some space",
+            True,
+        ),
+        "io": (
+            f"could not write {shown} (the disk may be full, failing, or past a file-size limit): what was "
+            "committed before is kept",
+            True,
+        ),
+        "locked": (
+            f"{shown} stayed locked by another process for {SQLITE_TIMEOUT:g} s: wait for it to finish",
+            True,
+        ),
+        "cannot open": (
+            f"cannot open {shown}: its folder must exist and be writable (SQLite writes a journal beside it)",
+            False,
+        ),
+        "conflict": (
+            f"another process wrote the same rows to {shown} at the same moment: run one writer per "
+            "experiment; this command's last step was not kept",
+            False,
+        ),
+        "connection": (f"lost the database server of {shown}: what was committed before is kept", True),
+    }
+    return advice[problem]
+
+
+def _translate_errors(backend: str, shown: str, file: str | None) -> Callable[[ExceptionContext], None]:
+    """A ``handle_error`` listener raising a ``StoreError`` in place of the database failures it knows."""
+
+    def translate(context: ExceptionContext) -> None:
+        original = context.original_exception
+        problem = _problem(original, backend)
+        if problem is None or not isinstance(context.sqlalchemy_exception, SQLAlchemyError):
+            return
+        if problem == "connection" and not isinstance(context.sqlalchemy_exception, OperationalError):
+            return
+        expected = context.connection is not None and context.connection.get_execution_options().get(
+            CONFLICT_EXPECTED
+        )
+        if problem == "conflict" and (
+            expected or not isinstance(context.sqlalchemy_exception, IntegrityError)
+        ):
+            return
+        if problem == "connection" and context.connection is None:  # connecting, not connected
+            message, resumable = f"cannot open database {shown}: its server cannot be reached", True
+        else:
+            message, resumable = _advice(problem, shown, file)
+        reason = str(original).strip().splitlines()[0] if str(original).strip() else type(original).__name__
+        raise StoreError(f"{message} ({reason})", resumable) from None
+
+    return translate
 
 
 @dataclass(frozen=True)
@@ -47,6 +165,18 @@ def database_url(url_or_path: str | Path) -> URL:
         raise MorphevoError(f"{text!r} is not a database URL (e.g. {example})") from None
 
 
+def sqlite_file(url: URL) -> str | None:
+    """The file of an SQLite URL (``sqlite:///path``, or ``sqlite:///file:path?mode=ro&uri=true``); None
+    for another database or an in-memory one."""
+    database = url.database or ""
+    if url.get_backend_name() != "sqlite" or database in ("", ":memory:"):
+        return None
+    if url.query.get("uri") == "true" and database.startswith("file:"):
+        path = database.removeprefix("file:").split("?")[0]
+        return None if path in ("", ":memory:") or url.query.get("mode") == "memory" else path
+    return database
+
+
 def _check_sqlite_file(path: Path, create: bool) -> None:
     if path.is_dir():
         raise MorphevoError(f"{path} is a folder, not a database file")
@@ -71,11 +201,11 @@ def _enable_sqlite_foreign_keys(dbapi_connection: Any, _record: Any) -> None:
     dbapi_connection.execute("PRAGMA foreign_keys = ON")
 
 
-def _engine(url: URL, shown: str) -> Engine:
+def _engine(url: URL, shown: str, file: str | None) -> Engine:
     backend = url.get_backend_name()
     connect_args: dict[str, Any] = {}
     if backend == "sqlite":
-        connect_args["timeout"] = 60.0
+        connect_args["timeout"] = SQLITE_TIMEOUT
     elif backend == "postgresql" and "connect_timeout" not in url.query:
         connect_args["connect_timeout"] = 10
     try:
@@ -84,7 +214,23 @@ def _engine(url: URL, shown: str) -> Engine:
         raise MorphevoError(f"cannot use database {shown}: {exc} (is its driver installed?)") from None
     if backend == "sqlite":
         event.listen(engine, "connect", _enable_sqlite_foreign_keys)
+    event.listen(engine, "handle_error", _translate_errors(backend, shown, file))
     return engine
+
+
+def _create_tables(engine: Engine, tries: int = 3) -> None:
+    """Make the missing tables; when another process makes them at the same moment (SQLite: "already
+    exists", PostgreSQL: a duplicate type or table), look again: they are there then."""
+    for attempt in range(tries):
+        try:
+            with engine.connect() as connection:
+                Base.metadata.create_all(connection.execution_options(**{CONFLICT_EXPECTED: True}))
+                connection.commit()
+            return
+        except (OperationalError, IntegrityError, ProgrammingError):
+            if attempt == tries - 1:
+                raise
+            time.sleep(0.1)
 
 
 def open_store(url_or_path: str | Path, create: bool = True) -> Store:
@@ -94,9 +240,11 @@ def open_store(url_or_path: str | Path, create: bool = True) -> Store:
     """
     url = database_url(url_or_path)
     shown = url.render_as_string(hide_password=True)
-    if url.get_backend_name() == "sqlite" and url.database not in (None, "", ":memory:"):
-        _check_sqlite_file(Path(url.database), create)
-    engine = _engine(url, shown)
+    file = sqlite_file(url)
+    if file is not None:
+        _check_sqlite_file(Path(file), create)
+        shown = file
+    engine = _engine(url, shown, file)
     try:
         tables = set(inspect(engine).get_table_names())
         if tables and Experiment.__tablename__ not in tables:
@@ -105,7 +253,7 @@ def open_store(url_or_path: str | Path, create: bool = True) -> Store:
         if not tables and not create:
             raise MorphevoError(f"{shown} is not a morphevo store (it has no tables)")
         if create:
-            Base.metadata.create_all(engine)
+            _create_tables(engine)
     except SQLAlchemyError as exc:
         engine.dispose()
         reason = str(getattr(exc, "orig", None) or exc).strip().splitlines()[0]

@@ -204,5 +204,20 @@ class SteeringRun(Base):
     individual: Mapped[Individual] = relationship()
 
 
-#: The tables whose rows are results (everything but ``run_log``).
-RESULT_TABLES: tuple[str, ...] = tuple(name for name in Base.metadata.tables if name != RunLog.__tablename__)
+class WriterLock(Base):
+    """The process writing one experiment, by name (it may not exist yet): ``morphevo.store.lock``."""
+
+    __tablename__ = "writer_lock"
+
+    experiment: Mapped[str] = mapped_column(String(100), primary_key=True)
+    token: Mapped[str] = mapped_column(String(32))
+    host: Mapped[str] = mapped_column(String(255))
+    pid: Mapped[int] = mapped_column(Integer)
+    command: Mapped[str] = mapped_column(String(500))
+    since: Mapped[datetime.datetime] = mapped_column(DateTime(timezone=True))
+
+
+#: The tables whose rows are results (everything but ``run_log`` and ``writer_lock``).
+RESULT_TABLES: tuple[str, ...] = tuple(
+    name for name in Base.metadata.tables if name not in (RunLog.__tablename__, WriterLock.__tablename__)
+)
