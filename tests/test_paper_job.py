@@ -183,7 +183,8 @@ def test_every_preset_loads_and_the_paper_preset_is_the_papers_study():
         assert (s.generations, s.repetitions, s.physics, s.duration) == (150, 10, "paper", 30.0)
     assert (paper.selection.n, paper.selection.top, paper.selection.min_distance) == (10, 30, 0.5)
     assert paper.steering.gains == (-0.05, 0.0, 0.05) and paper.steering.duration == 30.0
-    assert paper.steering.physics == "paper" and paper.timing_sample > 0
+    assert paper.physics == paper.steering_setup.physics == "paper" and paper.timing_sample > 0
+    assert TINY.physics == "default" and {e.settings.physics for e in TINY.experiments} == {"default"}
 
 
 def test_seed_and_physics_change_every_experiment():
@@ -192,7 +193,10 @@ def test_seed_and_physics_change_every_experiment():
         a.seed != b.seed for a, b in zip(other.experiments, TINY.experiments, strict=True)
     )
     paper = TINY.with_physics("paper")
-    assert {e.settings.physics for e in paper.experiments} == {"paper"} and paper.steering.physics == "paper"
+    assert {e.settings.physics for e in paper.experiments} == {
+        "paper"
+    } and paper.steering_setup.physics == "paper"
+    assert paper.to_dict()["physics"] == "paper"
     assert [e.seed for e in paper.experiments] == [e.seed for e in TINY.experiments]
 
 
@@ -208,12 +212,18 @@ def test_the_estimate_scales_a_real_timing_to_the_remaining_work():
     assert "divided by the cluster's cores" in estimate.describe(None)
 
 
+_MIXED = 'overrides = { physics = "paper" }\n[[experiments]]\nlabel = "b"\nevolution = "tiny"\n'
+_MIXED += 'overrides = { physics = "default" }'
 BAD_JOBS = [
     ('evolution = "huge"', "experiments[0] (pop10): unknown preset 'huge'"),
     ("overrides = { population_size = 0 }", "experiments[0] (pop10): population_size must be >= 1, not 0"),
     ("overrides = { colour = 1 }", "experiments[0] (pop10): cannot override ['colour']"),
     ('overrides = { name = "x" }', "cannot override ['name']"),
     ('overrides = { physics = "fast" }', "unknown physics preset 'fast'"),
+    (
+        _MIXED,
+        "a job runs in one physics, this one names ['default', 'paper']: set `physics = ...` once",
+    ),
 ]
 
 
@@ -291,7 +301,7 @@ def test_a_folder_of_another_job_or_seed_is_refused_and_left_untouched(finished,
     cases = [
         (["--preset", "quick"], "holds the job 'tiny' with other settings (name 'tiny' -> 'quick'"),
         (["--preset", "tiny", "--seed", "4"], "holds the job 'tiny' with other settings (seed 3 -> 4)"),
-        (["--preset", "tiny", "--physics", "paper"], "experiments[0].overrides.physics 'default' -> 'paper'"),
+        (["--preset", "tiny", "--physics", "paper"], "other settings (physics 'default' -> 'paper')"),
     ]
     for options, message in cases:
         assert main(["paper", *options, "--out", str(out)]) == 2
@@ -377,3 +387,25 @@ def test_a_corrupted_preset_file_raises_a_clear_error_or_loads(tmp_path_factory,
         assert str(path) in str(exc)
         return
     assert JobSettings.from_dict(job.to_dict()) == job
+
+
+def test_a_job_file_of_an_earlier_version_reads_as_its_one_physics(tmp_path):
+    """Physics per experiment and in [steering] (the form before one physics per job) is the same job."""
+    old = TINY.to_dict()
+    del old["physics"]
+    for table in old["experiments"]:
+        table["overrides"] = table.get("overrides", {}) | {"physics": "default"}
+    old["steering"] = old["steering"] | {"physics": "default"}
+    assert JobSettings.from_dict(old) == TINY
+    old["steering"]["physics"] = "paper"
+    with pytest.raises(MorphevoError, match=r"one physics, this one names \['default', 'paper'\]"):
+        JobSettings.from_dict(old)
+
+
+def test_presets_shows_every_job_presets_physics_as_the_job_record_has_it(capsys):
+    assert main(["presets"]) == 0
+    jobs = capsys.readouterr().out.split("job presets")[1].splitlines()
+    for name in JOB_PRESET_NAMES:
+        line = next(row for row in jobs if row.startswith(f"{name} "))
+        assert line.split()[1] == job_preset(name).to_dict()["physics"]
+    assert job_preset("quick").physics == "default" and job_preset("paper").physics == "paper"

@@ -1,26 +1,51 @@
-"""``morphevo presets``: list the shipped evolution presets."""
+"""``morphevo presets``: list the shipped evolution presets and job presets, with what each runs."""
 
 from __future__ import annotations
 
 import argparse
 
-from morphevo.evolve.settings import PRESET_NAMES, preset
+from morphevo.evolve.settings import PRESET_NAMES, EvolutionSettings, preset
+from morphevo.job.settings import JOB_PRESET_NAMES, job_preset
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
-        "presets", help="list the evolution presets (morphevo evolve --preset NAME)"
+        "presets",
+        help="list the evolution presets (evolve --preset NAME) and job presets (paper --preset NAME)",
+        description="The evolution presets, and the job presets with the one physics each runs in "
+        "(evolution and steering alike; the job record job.json and the report show the same).",
     )
     parser.set_defaults(func=run)
 
 
+def _evaluations(s: EvolutionSettings) -> int:
+    return s.repetitions * s.evaluations_until(s.generations)
+
+
 def run(args: argparse.Namespace) -> int:
-    print("name           mu lambda  gens  reps   evals  sim s elitism physics")
+    print("evolution presets (morphevo evolve --preset NAME):")
+    print("name           mu lambda  gens  reps   evals  sim s elitism physics  dynamics")
     for name in PRESET_NAMES:
         s = preset(name)
-        evaluations = s.repetitions * s.evaluations_until(s.generations)
         print(
             f"{name:12s} {s.population_size:4d} {s.offspring_size:6d} {s.generations:5d} {s.repetitions:5d} "
-            f"{evaluations:7d} {s.duration:6g} {'on' if s.elitism else 'off':7s} {s.physics}"
+            f"{_evaluations(s):7d} {s.duration:6g} {'on' if s.elitism else 'off':7s} {s.physics:8s} "
+            f"{s.dynamics}"
         )
+    print(
+        "\njob presets (morphevo paper --preset NAME), every evolution and steering run in the job's physics:"
+    )
+    print(
+        "name     physics   evals  steering                          "
+        "experiments: evolution preset (mu + lambda)"
+    )
+    for name in JOB_PRESET_NAMES:
+        job = job_preset(name)
+        evaluations = sum(_evaluations(e.settings) for e in job.experiments)
+        steering = f"{job.selection.n} agents x {len(job.steering.gains)} gains x {job.steering.duration:g} s"
+        experiments = ", ".join(
+            f"{e.label}: {e.evolution} ({e.settings.population_size} + {e.settings.offspring_size})"
+            for e in job.experiments
+        )
+        print(f"{name:8s} {job.physics:8s} {evaluations:6d}  {steering:33s} {experiments}")
     return 0

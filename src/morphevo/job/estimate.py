@@ -70,7 +70,7 @@ def time_evaluations(sample: int, physics: str, duration: float, rng: np.random.
 def estimate_job(job: JobSettings, remaining: dict[str, int], rng: np.random.Generator) -> Estimate:
     """Time ``job.timing_sample`` genomes per physics preset used; scale to ``remaining`` evaluations
     (by experiment name) and to every steering run (``selection.n`` agents per experiment)."""
-    steering = [job.steering.setup(e.settings.physics) for e in job.experiments]
+    steering = [job.steering_setup for _ in job.experiments]
     durations: dict[str, float] = {}
     for e in job.experiments:
         durations.setdefault(e.settings.physics, e.settings.duration)

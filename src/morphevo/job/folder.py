@@ -7,6 +7,7 @@ settings or another seed, recorded or stored) is refused before anything is writ
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 from dataclasses import dataclass
@@ -82,6 +83,8 @@ def _check_record(folder: JobFolder, job: JobSettings) -> None:
         recorded = json.loads(folder.record.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise MorphevoError(f"{folder.record} is not a job record: {exc}") from None
+    with contextlib.suppress(MorphevoError):  # an earlier version's record reads as the job it ran
+        recorded = JobSettings.from_dict(recorded).to_dict()
     if recorded != job.to_dict():
         name = recorded.get("name") if isinstance(recorded, dict) else None
         raise MorphevoError(

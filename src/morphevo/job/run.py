@@ -147,7 +147,7 @@ def _steer(
             name,
             job.steering.gains,
             input_hinge=job.steering.input_hinge,
-            physics=job.steering.physics,
+            physics=job.physics,
             duration=job.steering.duration,
             export=folder.trajectories(name),
             progress=progress,

@@ -4,27 +4,30 @@ A job file (presets in ``morphevo/job/presets/<name>.toml``)::
 
     name = "quick"                  # its experiments are named <name>-<label>
     seed = 1                        # every experiment's seed is drawn from it
+    physics = "default"             # the one physics preset of every evolution and steering run
     timing_sample = 0               # evaluations timed for an estimate before starting (0: none)
 
     [[experiments]]                 # one table per population configuration
     label = "pop10"
     evolution = "quick"             # an evolution preset (``morphevo presets``)
-    overrides = { physics = "default" }   # any of its fields but its name
+    overrides = { generations = 8 } # any of its fields but its name and physics
 
-    [selection]                     # ``study.choose.choose_agents`` (paper-notes section 8)
+    [selection]                     # ``study.choose.choose_agents`` (docs/steering-study.md)
     n = 5
     top = 30
     min_distance = 0.5
     scaling = "raw"
 
-    [steering]                      # ``study.steer.run_steering`` (paper-notes section 9)
+    [steering]                      # ``study.steer.run_steering`` (docs/steering-study.md)
     gains = [-0.05, 0.0, 0.05]
     input_hinge = 0
     duration = 10.0
-    # physics = "paper"             # omitted: each experiment's own
 
-Only ``name``, ``seed`` and ``experiments`` are required; selection and steering default to the paper's
-values, ``timing_sample`` to 0.
+Only ``name``, ``seed`` and ``experiments`` are required; ``physics`` defaults to ``paper``, selection
+and steering to the paper's values, ``timing_sample`` to 0. A job runs in one physics: ``physics`` is
+``JobSettings.physics``, what ``morphevo presets``, the job record and the report show. Job files of
+earlier versions named it per experiment (``overrides = { physics = ... }``) and in ``[steering]``;
+they are read as the one physics when they agree, and refused when they do not.
 """
 
 from __future__ import annotations
@@ -43,7 +46,16 @@ import numpy as np
 
 from morphevo.errors import MorphevoError
 from morphevo.evolve.settings import EvolutionSettings, preset
-from morphevo.limits import MAX_SEED
+from morphevo.limits import (
+    MAX_CHOSEN,
+    MAX_GAINS,
+    MAX_SEED,
+    MAX_TIMING_SAMPLE,
+    check_at_most,
+    check_count,
+    check_duration,
+)
+from morphevo.physics import physics_settings
 from morphevo.study.select import SCALINGS
 from morphevo.study.steer import DEFAULT_DURATION, DEFAULT_GAINS, SteeringSetup, check_gains
 from morphevo.tomlfile import read_toml
@@ -55,14 +67,6 @@ _PRESETS = resources.files("morphevo.job") / "presets"
 JOB_PRESET_NAMES: tuple[str, ...] = tuple(
     sorted(p.name.removesuffix(".toml") for p in _PRESETS.iterdir() if p.name.endswith(".toml"))
 )
-
-
-def _whole(key: str, value: Any, minimum: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise MorphevoError(f"{key} must be a whole number, not {value!r}")
-    if value < minimum:
-        raise MorphevoError(f"{key} must be >= {minimum}, not {value}")
-    return value
 
 
 def _name(key: str, value: Any) -> str:
@@ -85,8 +89,8 @@ class SelectionSettings:
     scaling: str = "raw"
 
     def __post_init__(self) -> None:
-        _whole("selection n", self.n, 1)
-        _whole("selection top", self.top, 1)
+        check_count("selection n", self.n, MAX_CHOSEN)
+        check_count("selection top", self.top, MAX_CHOSEN)
         distance = self.min_distance
         if isinstance(distance, bool) or not isinstance(distance, int | float) or not math.isfinite(distance):
             raise MorphevoError(f"selection min_distance must be a finite number, not {distance!r}")
@@ -99,8 +103,8 @@ class SelectionSettings:
 
 @dataclass(frozen=True)
 class SteeringSettings:
-    """The steering runs (paper-notes section 9): every chosen agent with every gain, s entering hinge
-    ``input_hinge``, ``duration`` simulated seconds in ``physics`` (None: the experiment's own).
+    """The steering runs (docs/steering-study.md): every chosen agent with every gain, s entering hinge
+    ``input_hinge``, for ``duration`` simulated seconds (in the job's physics).
 
     The gains must hold 0, a negative and a positive gain: the analysis compares the steered runs with
     the run without input, on both sides.
@@ -109,13 +113,13 @@ class SteeringSettings:
     gains: tuple[float, ...] = DEFAULT_GAINS
     input_hinge: int = 0
     duration: float = DEFAULT_DURATION
-    physics: str | None = None
 
     def __post_init__(self) -> None:
         if isinstance(self.gains, str) or not isinstance(self.gains, list | tuple):
             raise MorphevoError(f"steering gains must be a list of numbers, not {self.gains!r}")
         if any(isinstance(g, bool) or not isinstance(g, int | float) for g in self.gains):
             raise MorphevoError(f"steering gains must be numbers, not {list(self.gains)!r}")
+        check_at_most("steering gains: count", len(self.gains), MAX_GAINS)
         gains = check_gains(self.gains)
         if 0.0 not in gains or min(gains) >= 0 or max(gains) <= 0:
             raise MorphevoError(
@@ -123,16 +127,13 @@ class SteeringSettings:
                 f"{', '.join(f'{g:g}' for g in DEFAULT_GAINS)})"
             )
         object.__setattr__(self, "gains", gains)
-        if isinstance(self.duration, bool) or not isinstance(self.duration, int | float):
-            raise MorphevoError(f"steering duration must be a number, not {self.duration!r}")
-        if self.physics is not None and not isinstance(self.physics, str):
-            raise MorphevoError(f"steering physics must be a preset name, not {self.physics!r}")
-        setup = SteeringSetup(self.input_hinge, self.physics or "paper", self.duration)
+        check_duration(self.duration, "steering duration")
+        setup = SteeringSetup(self.input_hinge, "paper", self.duration)
         object.__setattr__(self, "duration", setup.duration)
 
-    def setup(self, experiment_physics: str) -> SteeringSetup:
-        """The steering setup of an experiment evolved in ``experiment_physics``."""
-        return SteeringSetup(self.input_hinge, self.physics or experiment_physics, self.duration)
+    def setup(self, physics: str) -> SteeringSetup:
+        """The steering setup in the physics preset ``physics`` (the job's)."""
+        return SteeringSetup(self.input_hinge, physics, self.duration)
 
 
 def experiment_seed(job_seed: int, index: int) -> int:
@@ -144,8 +145,8 @@ def experiment_seed(job_seed: int, index: int) -> int:
 
 @dataclass(frozen=True)
 class JobExperiment:
-    """One experiment of a job: ``settings`` are the evolution preset ``evolution`` with ``overrides``
-    and the name ``<job>-<label>``; ``seed`` comes from the job's seed."""
+    """One experiment of a job: ``settings`` are the evolution preset ``evolution`` with ``overrides``,
+    the job's physics and the name ``<job>-<label>``; ``seed`` comes from the job's seed."""
 
     label: str
     evolution: str
@@ -154,8 +155,8 @@ class JobExperiment:
     seed: int
 
     @classmethod
-    def build(cls, data: Any, job_name: str, job_seed: int, index: int) -> JobExperiment:
-        """The experiment of table ``data`` (label, evolution, overrides), validated."""
+    def build(cls, data: Any, job_name: str, job_seed: int, index: int, physics: str) -> JobExperiment:
+        """The experiment of table ``data`` (label, evolution, overrides), validated, in ``physics``."""
         where = f"experiments[{index}]"
         if not isinstance(data, dict):
             raise MorphevoError(f"{where} must be a table, not {data!r}")
@@ -166,12 +167,15 @@ class JobExperiment:
             raise MorphevoError(f"{where} evolution must be an evolution preset name, not {evolution!r}")
         if not isinstance(overrides, dict):
             raise MorphevoError(f"{where} overrides must be a table of settings, not {overrides!r}")
-        fields = {f.name for f in dataclasses.fields(EvolutionSettings)} - {"name"}
+        fields = {f.name for f in dataclasses.fields(EvolutionSettings)} - {"name", "physics"}
         unknown = sorted(set(overrides) - fields)
         if unknown:
-            raise MorphevoError(f"{where} ({label}): cannot override {unknown} (settings: {sorted(fields)})")
+            raise MorphevoError(
+                f"{where} ({label}): cannot override {unknown} (settings: {sorted(fields)}; the physics "
+                "is the job's: `physics = ...` at the top of the job file)"
+            )
         try:
-            settings = preset(evolution).replace(name=f"{job_name}-{label}", **overrides)
+            settings = preset(evolution).replace(name=f"{job_name}-{label}", physics=physics, **overrides)
         except MorphevoError as exc:
             raise MorphevoError(f"{where} ({label}): {exc}") from None
         return cls(label, evolution, dict(overrides), settings, experiment_seed(job_seed, index))
@@ -201,7 +205,8 @@ def _table(cls: type, where: str, data: Any) -> Any:
 
 @dataclass(frozen=True)
 class JobSettings:
-    """A whole study: ``experiments`` evolved, agents chosen by ``selection``, steered by ``steering``.
+    """A whole study: ``experiments`` evolved, agents chosen by ``selection``, steered by ``steering``,
+    all in the one physics preset ``physics``.
 
     ``timing_sample`` random genomes are evaluated and timed before the work starts, for an estimate
     of its time (0: none).
@@ -210,22 +215,25 @@ class JobSettings:
     name: str
     seed: int
     experiments: tuple[JobExperiment, ...]
+    physics: str = "paper"
     selection: SelectionSettings = field(default_factory=SelectionSettings)
     steering: SteeringSettings = field(default_factory=SteeringSettings)
     timing_sample: int = 0
 
     def __post_init__(self) -> None:
         _name("job name", self.name)
-        _whole("seed", self.seed, 0)
-        if self.seed > MAX_SEED:
-            raise MorphevoError(f"seed must be in [0, 2^63 - 1], not {self.seed}")
-        _whole("timing_sample", self.timing_sample, 0)
+        check_count("seed", self.seed, MAX_SEED, minimum=0)
+        check_count("timing_sample", self.timing_sample, MAX_TIMING_SAMPLE, minimum=0)
         if not self.experiments:
             raise MorphevoError("a job needs at least one experiment ([[experiments]])")
         labels = [e.label for e in self.experiments]
         repeated = sorted({label for label in labels if labels.count(label) > 1})
         if repeated:
             raise MorphevoError(f"experiment label(s) {repeated} given more than once")
+        physics_settings(self.physics)
+        other = sorted({e.settings.physics for e in self.experiments} - {self.physics})
+        if other:
+            raise MorphevoError(f"experiments in physics {other}, not the job's {self.physics!r}")
 
     @property
     def names(self) -> list[str]:
@@ -234,15 +242,20 @@ class JobSettings:
 
     def to_dict(self) -> dict[str, Any]:
         """The job as plain data (TOML / JSON form; ``from_dict`` reads it back)."""
-        steering = dataclasses.asdict(self.steering) | {"gains": list(self.steering.gains)}
         return {
             "name": self.name,
             "seed": self.seed,
+            "physics": self.physics,
             "timing_sample": self.timing_sample,
             "experiments": [e.to_dict() for e in self.experiments],
             "selection": dataclasses.asdict(self.selection),
-            "steering": {k: v for k, v in steering.items() if v is not None},
+            "steering": dataclasses.asdict(self.steering) | {"gains": list(self.steering.gains)},
         }
+
+    @property
+    def steering_setup(self) -> SteeringSetup:
+        """Where s enters, the physics and the duration of every steering run of the job."""
+        return self.steering.setup(self.physics)
 
     def with_seed(self, seed: int) -> JobSettings:
         """The same job with another seed (every experiment's seed changes with it)."""
@@ -250,10 +263,7 @@ class JobSettings:
 
     def with_physics(self, physics: str) -> JobSettings:
         """The same job with every evolution and the steering in the physics preset ``physics``."""
-        data = self.to_dict()
-        for experiment in data["experiments"]:
-            experiment["overrides"] = experiment.get("overrides", {}) | {"physics": physics}
-        data["steering"]["physics"] = physics
+        data = self.to_dict() | {"physics": physics}
         return JobSettings.from_dict(data, f"job {self.name!r} with --physics {physics}")
 
     @classmethod
@@ -266,10 +276,11 @@ class JobSettings:
                 "job",
                 data,
                 required={"name", "seed", "experiments"},
-                optional={"timing_sample", "selection", "steering"},
+                optional={"physics", "timing_sample", "selection", "steering"},
             )
+            data, physics = _one_physics(data)
             name = _name("job name", data["name"])
-            seed = _whole("seed", data["seed"], 0)
+            seed = check_count("seed", data["seed"], MAX_SEED, minimum=0)
             experiments = data["experiments"]
             if not isinstance(experiments, list):
                 raise MorphevoError(
@@ -279,14 +290,47 @@ class JobSettings:
                 name=name,
                 seed=seed,
                 experiments=tuple(
-                    JobExperiment.build(table, name, seed, index) for index, table in enumerate(experiments)
+                    JobExperiment.build(table, name, seed, index, physics)
+                    for index, table in enumerate(experiments)
                 ),
+                physics=physics,
                 selection=_table(SelectionSettings, "selection", data.get("selection", {})),
                 steering=_table(SteeringSettings, "steering", data.get("steering", {})),
                 timing_sample=data.get("timing_sample", 0),
             )
         except MorphevoError as exc:
             raise MorphevoError(f"{source}: {exc}") from None
+
+
+def _one_physics(data: dict[str, Any]) -> tuple[dict[str, Any], str]:
+    """The job table without the physics of earlier versions' job files (per experiment, in
+    ``[steering]``), and the job's one physics: ``physics``, or the one those name ("paper" if none)."""
+    data = dict(data)
+    named = [] if data.get("physics") is None else [data["physics"]]
+    experiments = data.get("experiments")
+    if isinstance(experiments, list):
+        data["experiments"] = []
+        for table in experiments:
+            overrides = table.get("overrides") if isinstance(table, dict) else None
+            if isinstance(overrides, dict) and "physics" in overrides:
+                named.append(overrides["physics"])
+                rest = {k: v for k, v in overrides.items() if k != "physics"}
+                table = {k: v for k, v in table.items() if k != "overrides"} | (
+                    {"overrides": rest} if rest else {}
+                )
+            data["experiments"].append(table)
+    steering = data.get("steering")
+    if isinstance(steering, dict) and "physics" in steering:
+        named.append(steering["physics"])
+        data["steering"] = {k: v for k, v in steering.items() if k != "physics"}
+    if any(not isinstance(p, str) for p in named):
+        raise MorphevoError(f"physics must be a physics preset name, not {named!r}")
+    if len(set(named)) > 1:
+        raise MorphevoError(
+            f"a job runs in one physics, this one names {sorted(set(named))}: set `physics = ...` once, at "
+            "the top of the job file"
+        )
+    return data, named[0] if named else "paper"
 
 
 def load_job(path: str | Path) -> JobSettings:

@@ -17,6 +17,7 @@ import numpy as np
 from morphevo.body.body import Body
 from morphevo.body.mjcf import IMU_SENSORS, build_model
 from morphevo.errors import EvaluationError, MorphevoError
+from morphevo.limits import MAX_DURATION, check_at_most
 from morphevo.physics import (
     CONTROL_RATE,
     SAMPLE_RATE,
@@ -50,7 +51,9 @@ def _yaw(quaternion: np.ndarray) -> float:
 
 
 def _ticks(duration: float) -> int:
-    """Control ticks in ``duration`` seconds, which must be a positive multiple of the sample period."""
+    """Control ticks in ``duration`` seconds, which must be a positive multiple of the sample period
+    and at most ``MAX_DURATION`` (docs/limits.md)."""
+    check_at_most("duration", duration, MAX_DURATION, " s")
     periods = duration * SAMPLE_RATE
     if not (math.isfinite(periods) and periods >= 1 - 1e-9 and abs(periods - round(periods)) < 1e-6):
         raise MorphevoError(f"duration {duration!r} s is not a positive multiple of {1 / SAMPLE_RATE:g} s")

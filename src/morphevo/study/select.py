@@ -16,6 +16,7 @@ from numpy.typing import ArrayLike
 from scipy.spatial.distance import pdist, squareform
 
 from morphevo.errors import MorphevoError
+from morphevo.limits import MAX_SELECTION_CANDIDATES, check_at_most
 
 T = TypeVar("T")
 
@@ -58,6 +59,7 @@ def _check(ids: Sequence[object], vectors: np.ndarray, n: int, top: int, min_dis
         raise MorphevoError(f"measure vectors of agents {[ids[i] for i in bad]} are not finite")
     if n < 1 or top < 1:
         raise MorphevoError(f"n ({n}) and top ({top}) must be >= 1")
+    check_at_most("candidates compared pairwise", len(vectors), MAX_SELECTION_CANDIDATES)
     if not np.isfinite(min_distance) or min_distance < 0:
         raise MorphevoError(f"min_distance must be a finite number >= 0, got {min_distance}")
 
