@@ -7,15 +7,16 @@ settings or another seed, recorded or stored) is refused before anything is writ
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from morphevo.errors import MorphevoError
 from morphevo.evolve.settings import EvolutionSettings
+from morphevo.files import check_output_folder
 from morphevo.job.settings import JobSettings
 from morphevo.store.db import experiments, open_store
 
@@ -52,22 +53,6 @@ class JobFolder:
         return self.path / "trajectories" / experiment
 
 
-def _check_writable(path: Path) -> None:
-    """Refuse a path that is not a folder, or a folder (or nearest existing parent) we cannot write in."""
-    existing = path
-    while not existing.exists():
-        if existing.parent == existing:
-            break
-        existing = existing.parent
-    if not existing.is_dir():
-        raise MorphevoError(f"cannot use {path} as the output folder: {existing} is not a folder")
-    try:
-        with tempfile.TemporaryFile(dir=existing):
-            pass
-    except OSError as exc:
-        raise MorphevoError(f"cannot write in {existing} (for the output folder {path}): {exc}") from None
-
-
 def _flat(data: Any, prefix: str = "") -> dict[str, Any]:
     """Nested tables and lists as ``a.b[0].c`` -> value."""
     if isinstance(data, dict):
@@ -98,6 +83,8 @@ def _check_record(folder: JobFolder, job: JobSettings) -> None:
         recorded = json.loads(folder.record.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise MorphevoError(f"{folder.record} is not a job record: {exc}") from None
+    with contextlib.suppress(MorphevoError):  # an earlier version's record reads as the job it ran
+        recorded = JobSettings.from_dict(recorded).to_dict()
     if recorded != job.to_dict():
         name = recorded.get("name") if isinstance(recorded, dict) else None
         raise MorphevoError(
@@ -141,7 +128,7 @@ def check_folder(job: JobSettings, out_dir: str | Path) -> JobFolder:
     """The job's folder at ``out_dir``, checked: ``MorphevoError`` (writing nothing) when it is not a
     writable folder, or holds a job record or a store of another job."""
     folder = JobFolder(Path(out_dir))
-    _check_writable(folder.path)
+    check_output_folder(folder.path, "output folder")
     if folder.path.exists():
         _check_record(folder, job)
         _check_database(folder, job)
