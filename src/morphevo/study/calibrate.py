@@ -55,8 +55,7 @@ from morphevo.study.steer import (
     PlannedRun,
     SteeringSetup,
     check_gains,
-    check_new_runs,
-    experiment_dynamics,
+    new_runs_setup,
     steer_agent,
     steerable_agents,
     stored_replicates,
@@ -425,13 +424,7 @@ def run_calibration(
     check_threads(threads)
     with store.session() as session:
         found = find_experiment(session, experiment)
-        setup = SteeringSetup(
-            PAPER_HINGE,
-            physics or found.settings.get("physics", "paper"),
-            duration,
-            dynamics or experiment_dynamics(found),
-        )
-        check_new_runs(setup)
+        setup = new_runs_setup(found, PAPER_HINGE, physics, duration, dynamics)
         _check(setup)
         steerable, notes = steerable_agents(session, found, setup)
     result = CalibrationResult(found.name, setup, design, notes=notes)

@@ -191,6 +191,21 @@ def check_new_runs(setup: SteeringSetup) -> None:
     check_duration(setup.duration)
 
 
+def new_runs_setup(
+    experiment: Experiment, input_hinge: int, physics: str | None, duration: float, dynamics: str | None
+) -> SteeringSetup:
+    """The setup of new runs of ``experiment`` (``physics`` and ``dynamics`` None: the experiment's),
+    checked as ``check_new_runs`` does."""
+    setup = SteeringSetup(
+        input_hinge,
+        physics or experiment.settings.get("physics", "paper"),
+        duration,
+        dynamics or experiment_dynamics(experiment),
+    )
+    check_new_runs(setup)
+    return setup
+
+
 def _reason(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {exc}"[:MAX_REASON]
 
@@ -419,13 +434,7 @@ def run_steering(
     check_threads(threads)
     with store.session() as session:
         found = find_experiment(session, experiment)
-        setup = SteeringSetup(
-            input_hinge,
-            physics or found.settings.get("physics", "paper"),
-            duration,
-            dynamics or experiment_dynamics(found),
-        )
-        check_new_runs(setup)
+        setup = new_runs_setup(found, input_hinge, physics, duration, dynamics)
         agents, notes = steerable_agents(session, found, setup)
         done = stored_replicates(session, [a.chosen.individual_id for a in agents], setup)
     if export is not None:

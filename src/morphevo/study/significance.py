@@ -1,0 +1,254 @@
+"""A statistical steering verdict from replicated runs (docs/steering-analysis.md, issue 11).
+
+The gaits are chaotic: where a robot goes in 30 s changes with a 1e-9 change of its start. So the
+measure does not look at where it goes but at how its course turns, and the steered runs are compared
+with zero-gain replicates by a stated test:
+
+- **Measure**: the signed turning rate of the course, deg/s, counter-clockwise (left) positive
+  (``course_turning_rate``). The course at sample k is the direction of the displacement over the next
+  ``COURSE_WINDOW_S`` seconds (one gait period averages the undulation out); the rate is the sum of the
+  course changes between consecutive windows, each wrapped to (-180, 180], over the time the windows
+  span. A window whose displacement is below ``MIN_DISPLACEMENT`` has no course, and a change to or
+  from it counts 0: a body that barely moves has rate 0. Only x, y at 5 Hz are needed, so the published
+  data are measured alike.
+- **Effect** of a gain g: mean rate of the replicates at g minus that of the zero-gain replicates, with
+  Welch's (1 - alpha) confidence interval (``gain_effect``).
+- **Test**: Welch's two-sided t-test per gain (unequal variances; valid, if conservative, for the
+  paired design of the steering runs too). An exact permutation test cannot reach p < 0.05 / 10 with
+  K = 4 replicates per group (its smallest p is 2 / C(8, 4) = 0.029); Welch's t can, and the rates are
+  sums of many course changes, so close to normal. The suite checks its false-positive rate.
+- **Verdict** per robot: its p is the largest of its steered gains' p (an intersection-union test:
+  the claim is that every gain has an effect), Holm-corrected across the robots at ``ALPHA``; the
+  robot is steered only if that corrected p < ALPHA and every steered gain's |effect| >=
+  ``MIN_EFFECT``. Then "as intended" if every positive gain turns left (effect > 0) and every negative
+  gain right, "swapped" if the reverse, otherwise (and when not steered) "no effect".
+
+``judge`` works on plain sequences of trajectories (anything with ``t``, ``x``, ``y`` arrays, such as
+``morphevo.sim.trajectory.Trajectory``), ``judge_values`` on measure values, and
+``steering_significance`` on a replicated trajectory folder.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from enum import StrEnum
+from typing import Protocol
+
+import numpy as np
+from scipy import stats
+
+from morphevo.errors import MorphevoError
+from morphevo.study.trajectories import SteeringData
+
+ALPHA = 0.05
+"""Family-wise error rate of the verdicts of one folder (Holm across robots)."""
+MIN_EFFECT = 0.5
+"""Smallest |effect| (deg/s) that counts as steering: a course turned 15 degrees further in 30 s."""
+COURSE_WINDOW_S = 5.0
+"""Time over which a chord of the path gives the course, and the lag between the two courses compared:
+five periods of a 1-Hz gait, so the undulation averages out (docs/steering-analysis.md)."""
+MIN_SPEED = 0.002
+"""Slowest mean speed (m/s) over a course window that gives a course: 1 cm in 5 s."""
+
+
+class Track(Protocol):
+    """What the measure needs of a run: times (s) and core positions (m), arrays of one length."""
+
+    t: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+
+
+class SteeringVerdict(StrEnum):
+    AS_INTENDED = "as intended"
+    SWAPPED = "swapped"
+    NO_EFFECT = "no effect"
+
+
+@dataclass(frozen=True)
+class GainEffect:
+    """The effect of one steered gain: mean turning rate at ``gain`` minus at gain 0 (deg/s), its
+    confidence interval [low, high], Welch's two-sided p (not corrected) and the replicates compared."""
+
+    gain: float
+    effect: float
+    low: float
+    high: float
+    p: float
+    n: int
+    n_zero: int
+
+
+@dataclass(frozen=True)
+class RobotSignificance:
+    """A robot's verdict: the effects of its steered gains (ascending), the intersection-union p (the
+    largest of theirs), that p Holm-corrected across the robots judged together, and the verdict."""
+
+    robot_id: str
+    effects: tuple[GainEffect, ...]
+    p: float
+    p_adjusted: float
+    verdict: SteeringVerdict
+
+
+def course_turning_rate(run: Track, window_s: float = COURSE_WINDOW_S, min_speed: float = MIN_SPEED) -> float:
+    """Signed turning rate of the course, deg/s, left (counter-clockwise) positive.
+
+    The course of the chord from sample k to k + w (w samples span ``window_s``) is c_k; the rate is
+    the mean over k of wrap(c_(k+w) - c_k) / ``window_s``, a change counting 0 when either chord is
+    shorter than ``min_speed * window_s``. ``MorphevoError`` for a run shorter than two windows.
+    """
+    t, x, y = (np.asarray(a, dtype=float) for a in (run.t, run.x, run.y))
+    w = int(np.searchsorted(t, t[0] + window_s - 1e-9))
+    if w < 1 or len(t) <= 2 * w:
+        raise MorphevoError(
+            f"a run of {t[-1] - t[0]:g} s is too short for the course turning rate: it needs two "
+            f"{window_s:g}-s windows and one sample more"
+        )
+    dx, dy = x[w:] - x[:-w], y[w:] - y[:-w]
+    moving = np.hypot(dx, dy) >= min_speed * window_s
+    course = np.arctan2(dy, dx)
+    change = (course[w:] - course[:-w] + math.pi) % (2 * math.pi) - math.pi
+    change[~(moving[w:] & moving[:-w])] = 0.0
+    return math.degrees(float(change.mean())) / float(t[w] - t[0])
+
+
+def welch(
+    steered: Sequence[float], zero: Sequence[float], confidence: float = 1 - ALPHA
+) -> tuple[float, float, float, float]:
+    """Mean of ``steered`` minus mean of ``zero``, Welch's confidence interval and two-sided p.
+
+    Both groups need two values or more. With no spread in either group the difference is exact:
+    p = 1 when it is 0, else p = 0 (a ``MIN_EFFECT`` keeps such differences of 1e-16 out of a verdict).
+    """
+    a, b = np.asarray(steered, dtype=float), np.asarray(zero, dtype=float)
+    if len(a) < 2 or len(b) < 2:
+        raise MorphevoError(
+            f"Welch's test needs >= 2 replicates per group, got {len(a)} steered and {len(b)} at gain 0"
+        )
+    if not (np.isfinite(a).all() and np.isfinite(b).all()):
+        raise MorphevoError("the measure is not finite for every replicate")
+    effect = float(a.mean() - b.mean())
+    va, vb = a.var(ddof=1) / len(a), b.var(ddof=1) / len(b)
+    se = math.sqrt(va + vb)
+    if se == 0 or se <= 1e-12 * max(abs(a).max(), abs(b).max()):
+        return effect, effect, effect, 1.0 if effect == 0 else 0.0
+    df = (va + vb) ** 2 / (va**2 / (len(a) - 1) + vb**2 / (len(b) - 1))
+    p = float(2 * stats.t.sf(abs(effect) / se, df))
+    half = float(stats.t.ppf(0.5 + confidence / 2, df)) * se
+    return effect, effect - half, effect + half, p
+
+
+def gain_effects(
+    values: Mapping[float, Sequence[float]], confidence: float = 1 - ALPHA
+) -> tuple[GainEffect, ...]:
+    """The effect of every steered gain (ascending) against the values at gain 0 (which must be there)."""
+    if 0.0 not in values:
+        raise MorphevoError(f"no zero-gain replicates among the gains {sorted(values)}")
+    zero = values[0.0]
+    effects = []
+    for gain in sorted(g for g in values if g != 0):
+        effect, low, high, p = welch(values[gain], zero, confidence)
+        effects.append(GainEffect(gain, effect, low, high, p, len(values[gain]), len(zero)))
+    if not effects:
+        raise MorphevoError("no steered gain (only gain 0) to compare")
+    return tuple(effects)
+
+
+def holm(p_values: Sequence[float]) -> np.ndarray:
+    """Holm's step-down adjusted p-values (same order): max over j <= rank of (m - j) * p_(j), capped at 1."""
+    p = np.asarray(p_values, dtype=float)
+    order = np.argsort(p, kind="stable")
+    scaled = np.maximum.accumulate((len(p) - np.arange(len(p))) * p[order])
+    adjusted = np.empty_like(p)
+    adjusted[order] = np.minimum(scaled, 1.0)
+    return adjusted
+
+
+def _verdict(
+    effects: tuple[GainEffect, ...], p_adjusted: float, alpha: float, min_effect: float
+) -> SteeringVerdict:
+    if not (p_adjusted < alpha and all(abs(e.effect) >= min_effect for e in effects)):
+        return SteeringVerdict.NO_EFFECT
+    signs = {int(np.sign(e.effect) * np.sign(e.gain)) for e in effects}
+    if signs == {1}:
+        return SteeringVerdict.AS_INTENDED
+    if signs == {-1}:
+        return SteeringVerdict.SWAPPED
+    return SteeringVerdict.NO_EFFECT
+
+
+def _check_level(alpha: float, min_effect: float) -> None:
+    if not 0 < alpha < 1:
+        raise MorphevoError(f"alpha must be in (0, 1), not {alpha!r}")
+    if not (math.isfinite(min_effect) and min_effect >= 0):
+        raise MorphevoError(f"the minimum effect must be a finite number >= 0, not {min_effect!r}")
+
+
+def judge_values(
+    robots: Mapping[str, Mapping[float, Sequence[float]]],
+    *,
+    alpha: float = ALPHA,
+    min_effect: float = MIN_EFFECT,
+) -> list[RobotSignificance]:
+    """Verdicts from measure values: robot id -> gain -> one value per replicate (gain 0 included).
+
+    The robots are judged together (Holm across them); the order is kept.
+    """
+    _check_level(alpha, min_effect)
+    if not robots:
+        raise MorphevoError("no robots to judge")
+    effects = {robot: gain_effects(values, 1 - alpha) for robot, values in robots.items()}
+    p = [max(e.p for e in found) for found in effects.values()]
+    adjusted = holm(p)
+    return [
+        RobotSignificance(robot, found, p_i, float(q), _verdict(found, float(q), alpha, min_effect))
+        for (robot, found), p_i, q in zip(effects.items(), p, adjusted, strict=True)
+    ]
+
+
+def judge(
+    robots: Mapping[str, Mapping[float, Sequence[Track]]],
+    *,
+    alpha: float = ALPHA,
+    min_effect: float = MIN_EFFECT,
+) -> list[RobotSignificance]:
+    """Verdicts from plain runs: robot id -> gain -> the replicates' trajectories (gain 0 included).
+
+    For calibration and other callers without a folder: e.g. ``judge({"7": {0.0: zero_runs, 0.05:
+    left_runs, -0.05: right_runs}})``. Each run is measured by ``course_turning_rate``.
+    """
+    values = {
+        robot: {gain: [course_turning_rate(run) for run in runs] for gain, runs in by_gain.items()}
+        for robot, by_gain in robots.items()
+    }
+    return judge_values(values, alpha=alpha, min_effect=min_effect)
+
+
+def steering_significance(
+    data: SteeringData,
+    gains: Sequence[float] | None = None,
+    *,
+    alpha: float = ALPHA,
+    min_effect: float = MIN_EFFECT,
+) -> list[RobotSignificance]:
+    """Verdicts of a replicated folder (K >= 2), in its robot order, on its steered gains or ``gains``."""
+    if data.replicates < 2:
+        raise MorphevoError(
+            f"{data.folder}: one run per gain; the significance verdict needs replicates (steer with "
+            "--replicates K, K >= 2), the single-run verdict and the chance test judge this folder"
+        )
+    chosen = [g for g in data.gains if g != 0] if gains is None else sorted({float(g) + 0.0 for g in gains})
+    unknown = [g for g in chosen if g not in data.gains or g == 0]
+    if unknown or not chosen:
+        raise MorphevoError(
+            f"{data.folder}: gains {[f'{g:g}' for g in unknown or chosen]} are not steered gains of this "
+            f"folder (it has {[f'{g:g}' for g in data.gains]})"
+        )
+    runs = {
+        robot_id: {gain: robot.replicates[gain] for gain in (0.0, *chosen)}
+        for robot_id, robot in data.robots.items()
+    }
+    return judge(runs, alpha=alpha, min_effect=min_effect)
