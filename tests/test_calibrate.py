@@ -51,7 +51,7 @@ def _candidate(hinge: int, plus: float, minus: float, p: float = 0.01, kept: flo
 
 def test_the_choice_is_the_largest_significant_steering_that_keeps_half_the_walk():
     found = [
-        _candidate(0, 3.0, -1.0),  # steers, smaller |effect| 1
+        _candidate(0, 3.0, -1.5),  # steers, smaller |effect| 1.5
         _candidate(1, -4.0, 2.0),  # steers swapped: its left gain is -0.05, smaller |effect| 2
         _candidate(2, 9.0, -9.0, p=0.2),  # not significant
         _candidate(3, 9.0, -9.0, kept=0.4),  # keeps too little displacement
