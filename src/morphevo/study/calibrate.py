@@ -66,7 +66,7 @@ from morphevo.study.steer import (
 DEFAULT_MAGNITUDES: tuple[float, ...] = (0.05, 0.2)
 #: Replicates the choice is made on, and replicates it is judged on (other seeds).
 DEFAULT_CALIBRATION_REPLICATES = 4
-DEFAULT_HELD_OUT_REPLICATES = 4
+DEFAULT_HELD_OUT_REPLICATES = 8
 #: Simulated seconds of every calibration run, as the paper's steering runs.
 DEFAULT_DURATION = 30.0
 #: Smallest share of the zero-gain displacement a steering gain must keep.
