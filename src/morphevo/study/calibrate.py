@@ -336,8 +336,11 @@ def choose(found: Sequence[Candidate]) -> Candidate | None:
     return max(steering, key=lambda c: c.score) if steering else None
 
 
-def _choice(store: Store, agent: Agent, setup: SteeringSetup, design: Design, runs: _Runs) -> Calibration:
-    """The agent's stored choice, or the one its calibration runs give (then stored)."""
+def _choice(
+    store: Store, agent: Agent, setup: SteeringSetup, design: Design, runs: _Runs, notes: list[str]
+) -> Calibration:
+    """The agent's stored choice, or the one its calibration runs give (then stored; candidates left
+    out are noted in ``notes``)."""
     individual = agent.chosen.individual_id
     where = (
         (Calibration.individual_id == individual)
@@ -351,7 +354,8 @@ def _choice(store: Store, agent: Agent, setup: SteeringSetup, design: Design, ru
     if stored is not None:
         return stored
     assert agent.body is not None
-    found, _ = candidates(runs, len(agent.body.hinges), design)
+    found, left_out = candidates(runs, len(agent.body.hinges), design)
+    notes += [f"individual {individual}, {note}" for note in left_out]
     best = choose(found)
     choice = Calibration(
         individual_id=individual,
@@ -444,7 +448,7 @@ def run_calibration(
         ]
         own = _simulate(store, agent, setup, wanted, found.seed, threads, result, progress)
         try:
-            choice = _choice(store, agent, setup, design, own)
+            choice = _choice(store, agent, setup, design, own, result.notes)
         except MorphevoError as exc:
             result.notes.append(f"individual {individual} left out: {exc}")
             continue
