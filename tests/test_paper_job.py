@@ -6,10 +6,14 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import html
+import json
+import math
 import os
 import re
 import shutil
 import signal
+import sqlite3
 import subprocess
 import sys
 import time
@@ -28,14 +32,16 @@ from morphevo.genome.serialize import genome_from_dict
 from morphevo.job.estimate import estimate_job
 from morphevo.job.settings import JOB_PRESET_NAMES, JobSettings, job_preset, load_job
 from morphevo.store.db import experiments, open_store, population_fitness
-from morphevo.store.schema import SteeringRun
+from morphevo.store.schema import Calibration, SteeringRun
 from morphevo.study.choose import chosen_agents
-from morphevo.study.trajectories import read_steering_folder
-from morphevo.study.verdicts import steering_verdicts
+from morphevo.study.report_replicates import effect_cell
+from morphevo.study.significance import SteeringVerdict, steering_significance
+from morphevo.study.trajectories import read_steering_folder, run_file_name
 from tests.browser import check_page
 from tests.conftest import committed_generations, result_rows
 
 TINY = job_preset("tiny")
+VERDICT_WORDS = [str(v) for v in SteeringVerdict]
 PRESET_FILES = Path(__file__).parents[1] / "src" / "morphevo" / "job" / "presets"
 
 
@@ -65,12 +71,32 @@ def finished(tmp_path_factory):
     return out, done.stdout, done.stderr
 
 
-def test_the_tiny_job_stores_every_stage_draws_the_figures_and_reports_it(finished):
+FIGURES = {"fitness", "chosen-bodies", "sensory-input", "paths", "correlations", "cascade", "dose-response"}
+
+
+def _calibration_json(database: Path, name: str, tmp_path: Path) -> dict:
+    """``morphevo calibrate`` on a copy of the job's store with the job's calibration: everything is
+    stored, so it simulates nothing and answers what the job found."""
+    copy = tmp_path / f"{name}.sqlite"
+    shutil.copy(database, copy)
+    c = TINY.calibration
+    argv = ["calibrate", "--db", str(copy), "--experiment", name, "--duration", f"{c.duration:g}"]
+    argv += ["--magnitudes", *(f"{m:g}" for m in c.magnitudes), "--format", "json", "--quiet"]
+    argv += ["--calibration-replicates", str(c.calibration_replicates)]
+    argv += ["--held-out-replicates", str(c.held_out_replicates), "--physics", TINY.physics]
+    done = subprocess.run([*command(tmp_path)[:1], *argv], capture_output=True, text=True, check=True)
+    return json.loads(done.stdout)
+
+
+def test_the_tiny_job_stores_every_stage_draws_the_figures_and_reports_it(finished, tmp_path):
     out, stdout, stderr = finished
-    gains = TINY.steering.gains
+    gains, replicates = TINY.steering.gains, TINY.steering.replicates
     assert "estimate from timing 2 random genome(s) here" in stderr and "on 2 workers" in stderr
+    assert "calibration up to" in stderr
     for line in (f"database:   {out / 'morphevo.sqlite'}", f"report:     {out / 'report.html'}"):
         assert line in stdout
+    page = out / "report.html"
+    text = page.read_text(encoding="utf-8")
     store = open_store(out / "morphevo.sqlite", create=False)
     with store.session() as session:
         stored = experiments(session)
@@ -83,67 +109,139 @@ def test_the_tiny_job_stores_every_stage_draws_the_figures_and_reports_it(finish
             assert [(r, g) for r, g, _, _ in fitness] == every
             chosen = chosen_agents(session, experiment.id)
             assert 1 <= len(chosen) <= TINY.selection.n
-            steerable = [a for a in chosen if develop(genome_from_dict(a.individual.genome))[0].hinges]
-            runs = session.scalars(
-                select(SteeringRun).where(SteeringRun.individual_id.in_([a.individual_id for a in chosen]))
-            )
-            runs = list(runs)
-            assert sorted((r.individual_id, r.gain) for r in runs) == sorted(
-                (a.individual_id, g) for a in steerable for g in gains
-            )
-            assert {(r.input_hinge, r.physics, r.duration) for r in runs} == {(0, "default", 1.0)}
+            bodies = {a.individual_id: develop(genome_from_dict(a.individual.genome))[0] for a in chosen}
+            steerable = [i for i, body in bodies.items() if body.hinges]
+            runs = list(session.scalars(select(SteeringRun).where(SteeringRun.individual_id.in_(bodies))))
+            assert {(r.physics, r.duration) for r in runs} == {("default", TINY.steering.duration)}
+            # Steering: every gain in every replicate at hinge 0; calibration: +-0.05 at every other
+            # hinge on the calibration replicates (its zero-gain runs are those of hinge 0).
+            c = TINY.calibration
+            assert replicates == c.calibration_replicates + c.held_out_replicates  # all of hinge 0 shared
+            expected = {(i, 0, g, k) for i in steerable for g in gains for k in range(replicates)}
+            expected |= {
+                (i, h, sign * m, k)
+                for i in steerable
+                for h in range(1, len(bodies[i].hinges))
+                for m in c.magnitudes
+                for sign in (1, -1)
+                for k in range(c.calibration_replicates)
+            }
+            choices = session.scalars(select(Calibration).where(Calibration.individual_id.in_(bodies))).all()
+            assert sorted(choice.individual_id for choice in choices) == sorted(steerable)
+            for choice in choices:  # the held-out runs of a calibrated choice at another hinge or gain
+                expected |= {
+                    (choice.individual_id, choice.input_hinge, g, k)
+                    for g in (choice.gain, -choice.gain)
+                    for k in range(c.calibration_replicates, replicates)
+                }
+            assert {(r.individual_id, r.input_hinge, r.gain, r.replicate) for r in runs} == expected
             best = max(high for _, g, high, _ in fitness if g == settings_.generations)
             assert f"{experiment.name}: best fitness {best:.3f} m" in stdout
             ids = ", ".join(str(a.individual_id) for a in chosen)
             assert f"chosen agents: {len(chosen)} (individuals {ids})" in stdout
             trajectories = out / "trajectories" / experiment.name
             assert f"trajectories: {trajectories}" in stdout
-            robots = {p.name.split("_")[0] for p in trajectories.glob("*.csv")}
+            files = {p.name for p in trajectories.glob("*.csv")}
             failed = {r.individual_id for r in runs if r.failure is not None}
-            assert robots == {str(a.individual_id) for a in steerable if a.individual_id not in failed}
-            assert f"figures:      {out / experiment.name} (6 PNG files)" in stdout
-            verdicts = [str(v.verdict) for v in steering_verdicts(read_steering_folder(trajectories))]
-            counts = re.search(rf"{experiment.name}:.*?verdicts \(lateral\): ([^\n]*)", stdout, re.S)[1]
-            assert counts == ", ".join(
-                f"{verdicts.count(v)} {v}" for v in ("as intended", "swapped", "not bounded")
-            )
+            kept = [i for i in steerable if i not in failed]
+            assert files == {run_file_name(i, g, k) for i in kept for g in gains for k in range(replicates)}
+            assert f"figures:      {out / experiment.name} ({len(FIGURES)} PNG files)" in stdout
+            # The printed verdicts are the statistical verdicts of the exported folder, as the report's.
+            judged = steering_significance(read_steering_folder(trajectories))
+            counts = ", ".join(f"{sum(str(v.verdict) == w for v in judged)} {w}" for w in VERDICT_WORDS)
+            block = stdout.split(f"{experiment.name}: best fitness")[1].split("\n  figures:")[0]
+            assert f"verdicts (statistical, {replicates} replicates): {counts}" in block
+            rows = _rows(_part(text, experiment.name, "verdicts over replicates"))
+            for result in judged:
+                (row,) = (r for r in rows if r[0] == result.robot_id)
+                assert row[1] == str(result.verdict) and row[-2] == effect_cell(result.effects[-1])
+            # The calibration the job printed and reported is what `morphevo calibrate` answers.
+            answer = _calibration_json(out / "morphevo.sqlite", experiment.name, tmp_path)
+            assert answer["runs_simulated"] == 0 and len(answer["agents"]) == len(steerable)
+            n = len(answer["agents"])
+            paper = round(answer["rate_paper_protocol"] * n)
+            calibrated = round(answer["rate_calibrated"] * n)
+            assert f"paper protocol {paper} of {n}, calibrated {calibrated} of {n}" in block
+            assert f"paper protocol {paper} of {n} ({paper / n:.0%}), calibrated {calibrated} of {n}" in text
+            rows = _rows(_part(text, experiment.name, "calibration, "))
+            for agent in answer["agents"]:
+                choice, held_out = (r for r in rows if r[0] == str(agent["robot"]))
+                assert [choice[1], *choice[3:5]] == [
+                    str(agent["hinges"]),
+                    str(agent["input_hinge"]),
+                    f"{agent['gain']:+g}",
+                ]
+                assert held_out[1] == agent["paper_protocol"]["verdict"] and held_out[5] == agent["verdict"]
             figures = {p.stem for p in (out / experiment.name).rglob("*.png")}
-            assert figures == {
-                "fitness",
-                "chosen-bodies",
-                "sensory-input",
-                "paths",
-                "correlations",
-                "cascade",
-            }
+            assert figures == FIGURES
     store.close()
-    page = out / "report.html"
-    text = page.read_text(encoding="utf-8")
-    assert all(name in text for name in TINY.names) and "Table I" in text and "verdicts" in text
+    assert all(name in text for name in TINY.names) and "Table I" in text
+    for part in ("verdicts (one run per gain)", "verdicts over replicates", "dose-response", "calibration"):
+        assert part in text
     assert 'src="file' not in text and "http" not in text.split("<body>")[1]
     check = check_page(page, height=3000)
     assert check.console_errors == []
-    assert check.images_total == len(list(out.rglob("*.png"))) == 12
+    assert check.images_total == len(list(out.rglob("*.png"))) == 2 * len(FIGURES)
     assert check.images_loaded == check.images_total
 
 
-def test_a_job_killed_mid_evolution_and_run_again_equals_the_uninterrupted_job(finished, tmp_path):
-    reference = finished[0] / "morphevo.sqlite"
-    out = tmp_path / "tiny"
-    database = out / "morphevo.sqlite"
-    process = subprocess.Popen(command(out, "--quiet"), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    deadline = time.monotonic() + 120
-    while committed_generations(database) == 0 and process.poll() is None and time.monotonic() < deadline:
+def _part(text: str, experiment: str, title: str) -> str:
+    """The report's level-3 part of ``experiment`` whose title starts with ``title``."""
+    rest = text.split(f'<h2 id="experiment-{experiment}">')[1]
+    return rest.split(f">{title}")[1].split("<h3")[0].split("<h2")[0]
+
+
+def _rows(part: str) -> list[list[str]]:
+    """The body rows of the tables in ``part``, each as its cells' text."""
+    rows = [
+        [html.unescape(cell) for cell in re.findall(r"<td[^>]*>(.*?)</td>", row)]
+        for row in re.findall(r"<tr>(.*?)</tr>", part)
+    ]
+    return [row for row in rows if row]
+
+
+def _calibration_runs(path: Path) -> int:
+    """Calibration candidate runs (input hinges other than 0) stored so far in an SQLite file another
+    process may be writing (0 before any)."""
+    try:
+        with sqlite3.connect(f"file:{path}?mode=ro", uri=True, timeout=5) as connection:
+            return connection.execute("select count(*) from steering_run where input_hinge > 0").fetchone()[0]
+    except sqlite3.OperationalError:
+        return 0
+
+
+def _kill_when(process: subprocess.Popen, ready) -> None:
+    deadline = time.monotonic() + 240
+    while not ready() and process.poll() is None and time.monotonic() < deadline:
         time.sleep(0.01)
     os.kill(process.pid, signal.SIGKILL)
     process.wait()
     assert process.returncode == -signal.SIGKILL
+
+
+def test_a_job_killed_mid_evolution_and_mid_calibration_and_run_again_equals_the_uninterrupted_job(
+    finished, tmp_path
+):
+    reference = finished[0] / "morphevo.sqlite"
+    calibration = result_rows(reference)["calibration"]
+    candidates = _calibration_runs(reference)
+    assert candidates > 1 and calibration  # the tiny job calibrates a body with several hinges
+    out = tmp_path / "tiny"
+    database = out / "morphevo.sqlite"
+
+    def started() -> subprocess.Popen:
+        return subprocess.Popen(command(out, "--quiet"), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+
+    _kill_when(started(), lambda: committed_generations(database) > 0)
     total = sum(e.settings.repetitions * (e.settings.generations + 1) for e in TINY.experiments)
     assert 0 < committed_generations(database) < total
+    # Run again, killed as the calibration has stored its first candidate run.
+    _kill_when(started(), lambda: _calibration_runs(database) > 0)
+    assert committed_generations(database) == total
+    assert 0 < _calibration_runs(database) < candidates and result_rows(database)["calibration"] == []
 
     again = subprocess.run(command(out), capture_output=True, text=True, timeout=300)
     assert again.returncode == 0, again.stderr
-    assert committed_generations(database) == total
     assert result_rows(database) == result_rows(reference)
 
     # Once complete, the same command changes no result: every stage finds its work done.
@@ -153,19 +251,31 @@ def test_a_job_killed_mid_evolution_and_run_again_equals_the_uninterrupted_job(f
         assert f"evolution {name}: complete" in third.stderr
         assert f"selection {name}: kept the" in third.stderr
         assert re.search(rf"steering {name} .*: 0 runs simulated, \d+ already stored", third.stderr)
+        assert re.search(rf"calibration {name} .*: 0 runs simulated, \d+ already stored", third.stderr)
     assert "estimate" not in third.stderr
     assert result_rows(database) == result_rows(reference)
+
+
+def _evolution_only_job(path: Path) -> Path:
+    """The ``tiny`` job file with one 1-s steering run per gain and no calibration: the same evolution
+    and choice of agents, for a test of the evolution's executor."""
+    text = (PRESET_FILES / "tiny.toml").read_text(encoding="utf-8").split("[steering]")[0]
+    path.write_text(text + "[steering]\nduration = 1.0\n", encoding="utf-8")
+    return path
 
 
 def test_a_job_on_a_dask_cluster_equals_the_job_on_local_processes(finished, tmp_path, capsys):
     from distributed import LocalCluster
 
     out = tmp_path / "dask"
+    config = _evolution_only_job(tmp_path / "tiny.toml")
     with LocalCluster(n_workers=1, processes=False, protocol="tcp", dashboard_address=None) as cluster:
-        argv = ["paper", "--preset", "tiny", "--out", str(out), "--dask-scheduler", cluster.scheduler_address]
-        assert main([*argv, "--quiet"]) == 0
+        argv = ["paper", "--config", str(config), "--out", str(out)]
+        assert main([*argv, "--dask-scheduler", cluster.scheduler_address, "--quiet"]) == 0
     assert capsys.readouterr().err == ""  # --quiet: the summary only, on stdout
-    assert result_rows(out / "morphevo.sqlite") == result_rows(finished[0] / "morphevo.sqlite")
+    rows, reference = result_rows(out / "morphevo.sqlite"), result_rows(finished[0] / "morphevo.sqlite")
+    evolved = ("experiment", "repetition", "generation", "individual", "population_member", "chosen_agent")
+    assert all(rows[table] == reference[table] for table in evolved)
 
 
 def test_every_preset_loads_and_the_paper_preset_is_the_papers_study():
@@ -185,6 +295,16 @@ def test_every_preset_loads_and_the_paper_preset_is_the_papers_study():
     assert paper.steering.gains == (-0.05, 0.0, 0.05) and paper.steering.duration == 30.0
     assert paper.physics == paper.steering_setup.physics == "paper" and paper.timing_sample > 0
     assert TINY.physics == "default" and {e.settings.physics for e in TINY.experiments} == {"default"}
+    # The paper's protocol in replicates, calibrated; every hinge-0 run is shared by both stages.
+    for job in (paper, job_preset("quick"), TINY):
+        c = job.calibration
+        assert c is not None and job.steering.replicates == c.calibration_replicates + c.held_out_replicates
+        assert c.duration == job.steering.duration
+    assert paper.steering.replicates == 12 and paper.calibration.magnitudes == (0.05, 0.1)
+    assert paper.calibration.held_out_replicates == 8 and paper.calibration.duration == 30.0
+    assert {e.settings.dynamics for e in (*paper.experiments, *job_preset("quick").experiments)} == {
+        "paper-code"
+    }
 
 
 def test_seed_and_physics_change_every_experiment():
@@ -204,11 +324,19 @@ def test_the_estimate_scales_a_real_timing_to_the_remaining_work():
     job = dataclasses.replace(TINY, timing_sample=1)
     remaining = {"tiny-pop10": 14, "tiny-pop50": 4}
     estimate = estimate_job(job, remaining, np.random.default_rng(0))
-    assert estimate.evaluations == 18 and estimate.steering_runs == 2 * 3 * 3
+    runs = 2 * TINY.selection.n * 3 * TINY.steering.replicates
+    assert estimate.evaluations == 18 and estimate.steering_runs == runs
     speed = estimate.per_simulated_second["default"]
     assert speed > 0 and estimate.evolution_core_seconds == pytest.approx(18 * 0.6 * speed)
-    assert estimate.steering_seconds == pytest.approx(18 * 1.0 * speed)
+    assert estimate.steering_seconds == pytest.approx(runs * TINY.steering.duration * speed)
+    # Calibration: every hinge of bodies with the timed genome's number of hinges.
+    per_agent = TINY.calibration.design.runs_per_agent(math.ceil(estimate.hinges))
+    assert estimate.hinges >= 1 and estimate.calibration_runs == 2 * TINY.selection.n * per_agent
+    assert estimate.calibration_seconds == pytest.approx(
+        estimate.calibration_runs * TINY.calibration.duration * speed
+    )
     assert "18 evaluations" in estimate.describe(2) and "on 2 workers" in estimate.describe(2)
+    assert f"calibration up to {estimate.calibration_runs} runs" in estimate.describe(2)
     assert "divided by the cluster's cores" in estimate.describe(None)
 
 
@@ -227,7 +355,7 @@ BAD_JOBS = [
 ]
 
 
-def _job_file(path: Path, experiment_line: str = "", steering: str = "") -> Path:
+def _job_file(path: Path, experiment_line: str = "", steering: str = "", calibration: str = "") -> Path:
     path.write_text(
         'name = "mine"\nseed = 1\n[[experiments]]\nlabel = "pop10"\n'
         + (
@@ -235,7 +363,8 @@ def _job_file(path: Path, experiment_line: str = "", steering: str = "") -> Path
             if experiment_line.startswith("evolution")
             else f'evolution = "tiny"\n{experiment_line}'
         )
-        + f"\n[steering]\n{steering}\n",
+        + f"\n[steering]\n{steering}\n"
+        + (f"[calibration]\n{calibration}\n" if calibration else ""),
         encoding="utf-8",
     )
     return path
@@ -259,12 +388,53 @@ def test_a_bad_job_file_exits_2_naming_the_file_and_the_problem(tmp_path, capsys
         ("duration = 0.3", "is not a positive multiple of 0.2 s"),
         ("input_hinge = -1", "input hinge must be a hinge index >= 0"),
         ("speed = 1", "steering: unknown key(s) ['speed']"),
+        ("replicates = 0", "steering replicates must be >= 1, not 0"),
+        ("replicates = 2.5", "steering replicates must be a whole number, not 2.5"),
+        ("replicates = 1001\nduration = 30.0", "steering replicates 1,001 is above the limit of 1,000"),
+        (
+            "replicates = 4\nduration = 10.0",
+            "duration 10 s is too short for the statistical verdict of 4 replicates: the course turning "
+            "rate needs at least 10.2 s",
+        ),
     ],
 )
 def test_bad_steering_settings_exit_2(tmp_path, capsys, steering, message):
     config = _job_file(tmp_path / "job.toml", steering=steering)
     assert main(["paper", "--config", str(config), "--out", str(tmp_path / "out")]) == 2
     assert message in capsys.readouterr().err and not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize(
+    ("calibration", "message"),
+    [
+        ("magnitudes = [0.05, -0.1]", "calibration: gain magnitudes must be > 0"),
+        ("magnitudes = [0.05, 0.05]", "calibration: gain 0.05 is given twice"),
+        ('magnitudes = "0.05"', "calibration: magnitudes must be a list of numbers"),
+        ("magnitudes = []", "calibration: no gains given"),
+        ("calibration_replicates = 1", "calibration: calibration replicates must be >= 2, not 1"),
+        ("held_out_replicates = 0", "calibration: held-out replicates must be >= 2, not 0"),
+        ("held_out_replicates = 999", "calibration: replicates in all 1,003 is above the limit of 1,000"),
+        ("duration = 10.0", "calibration: duration 10 s is too short to calibrate"),
+        ("duration = 10.3", "calibration: duration 10.3 s is not a positive multiple of 0.2 s"),
+        ("duration = 4000.0", "calibration: duration 4000 s is above the limit of 3600 s"),
+        ("speed = 1", "calibration: unknown key(s) ['speed']"),
+    ],
+)
+def test_bad_calibration_settings_exit_2(tmp_path, capsys, calibration, message):
+    config = _job_file(tmp_path / "job.toml", calibration=calibration)
+    assert main(["paper", "--config", str(config), "--out", str(tmp_path / "out")]) == 2
+    assert message in capsys.readouterr().err and not (tmp_path / "out").exists()
+
+
+def test_a_job_file_calibrates_only_with_a_calibration_table(tmp_path):
+    plain = load_job(_job_file(tmp_path / "plain.toml"))
+    assert plain.calibration is None and "calibration" not in plain.to_dict()
+    assert plain.steering.replicates == 1  # the paper's protocol: one run per gain
+    calibrated = load_job(_job_file(tmp_path / "mine.toml", calibration="magnitudes = [0.2, 0.05]"))
+    assert calibrated.calibration.magnitudes == (0.05, 0.2) and calibrated.calibration.duration == 30.0
+    assert JobSettings.from_dict(calibrated.to_dict()) == calibrated
+    with pytest.raises(MorphevoError, match="job: calibration must be a table, not 3"):
+        JobSettings.from_dict(TINY.to_dict() | {"calibration": 3})
 
 
 def test_bad_options_exit_2_before_any_work(tmp_path, capsys):
@@ -300,7 +470,7 @@ def test_a_folder_of_another_job_or_seed_is_refused_and_left_untouched(finished,
     before = digests(out)
     cases = [
         (["--preset", "quick"], "holds the job 'tiny' with other settings (name 'tiny' -> 'quick'"),
-        (["--preset", "tiny", "--seed", "4"], "holds the job 'tiny' with other settings (seed 3 -> 4)"),
+        (["--preset", "tiny", "--seed", "4"], "holds the job 'tiny' with other settings (seed 9 -> 4)"),
         (["--preset", "tiny", "--physics", "paper"], "other settings (physics 'default' -> 'paper')"),
     ]
     for options, message in cases:

@@ -19,7 +19,7 @@ from morphevo.store.schema import SteeringRun
 from morphevo.study.choose import chosen_agents
 from morphevo.study.report import write_report
 from morphevo.study.report_steering import SetupDigest, analyse_setup
-from morphevo.study.report_terms import VERDICT_MEANINGS
+from morphevo.study.report_terms import SINGLE_RUN, VERDICT_MEANINGS
 from morphevo.study.steer import run_steering
 from morphevo.study.trajectories import read_steering_folder, write_run
 from morphevo.study.verdicts import Verdict, steering_verdicts
@@ -84,13 +84,17 @@ def test_the_report_reads_on_its_own_and_renders(tmp_path_factory, tmp_path, cap
     counts = Counter(v.verdict for v in steering_verdicts(data, "lateral"))
     row = _row(text, "study", "input hinge 0, dynamics continuous, physics paper, 1 s per run")
     n = len(data.robots)
-    assert _cells(row)[2:] == ["-0.05, 0, 0.05", f"{n} of {n}", *(str(counts[v]) for v in Verdict)]
-    # Every verdict word is defined where it appears: in the summary and beside the verdicts table.
+    single = [str(counts[v]) for v in Verdict]
+    assert _cells(row)[2:] == ["-0.05, 0, 0.05", "1", f"{n} of {n}", *single, "-", "-", "-"]
+    # Every verdict word is defined where it appears: in the summary (with its family) and beside the
+    # verdicts table; one run per gain: no statistical verdict, no calibration.
     summary, rest = text.split('id="experiment-study"')
     verdicts = rest.split("verdicts (one run per gain)</h3>")[1]
     for word in Verdict:
-        definition = f"<dt>“{word}”</dt><dd>{html.escape(VERDICT_MEANINGS[word])}</dd>"
-        assert definition in summary and definition in verdicts
+        meaning = html.escape(VERDICT_MEANINGS[SINGLE_RUN][word])
+        assert f"<dt>“{word}” (one run per gain)</dt><dd>{meaning}</dd>" in summary
+        assert f"<dt>“{word}”</dt><dd>{meaning}</dd>" in verdicts
+    assert "over replicates" not in text and "calibration" not in text.lower().split("job settings")[0]
     assert "<dt>lateral (primary)</dt>" in summary and "verdict (lateral, primary)" in verdicts
     # Fewer than 6 robots: Table I's intervals are flagged as uninformative, with the reason.
     assert n < 6 and "uninformative" in summary and "two distinct robots has r = ±1" in summary
@@ -159,8 +163,10 @@ def test_a_job_report_says_what_ran_and_how_long(tmp_path_factory, tmp_path):
     summary = text.split('id="experiment-study"')[0]
     assert "morphevo steering study: job &#x27;tiny&#x27;" in text
     assert "this run of the job took 12 s before this report" in summary and "Job settings" in summary
-    assert "<td>steering duration</td><td>1 s per run</td>" in summary
-    assert "<td>steering physics</td><td>each experiment&#x27;s own</td>" in summary
+    assert "<td>steering duration</td><td>10.4 s per run</td>" in summary
+    assert "<td>steering replicates</td><td class=\"num\">4</td>" in summary
+    assert "<td>calibration held_out_replicates</td><td class=\"num\">2</td>" in summary
+    assert "<td>physics (every evolution, steering and calibration run)</td><td>default (RK4" in summary
     check_html(text)
 
 
@@ -185,7 +191,7 @@ def test_parts_not_run_yet_are_named_not_failed(tmp_path_factory, tmp_path):
     text = _report(chosen, tmp_path / "one-gain", experiments=["1"])
     assert "No analysis of these runs:" in text and "need a zero gain" in text and "Table I" not in text
     row = _row(text, "study", "input hinge 0, dynamics continuous, physics paper, 0.2 s per run")
-    assert _cells(row)[-3:] == ["n/a"] * 3
+    assert _cells(row)[-6:] == ["n/a"] * 3 + ["-"] * 3
     assert sorted(p.stem for p in (tmp_path / "one-gain").rglob("*.png")) == ["chosen-bodies", "fitness"]
     check_html(text)
 

@@ -19,10 +19,12 @@ DEFAULT_PRESET = "quick"
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "paper",
-        help="the whole study: evolve both population sizes, choose and steer agents, analyse, report",
+        help="the whole study: evolve both population sizes, choose, steer and calibrate agents, analyse, "
+        "report",
         description="Evolve both population configurations, choose diverse agents of each, steer them "
-        "with the sensory gains, compute Table I and the verdicts and write DIR/report.html, all into "
-        "DIR (database DIR/morphevo.sqlite). Interrupted, the same command continues where it stopped.",
+        "with the sensory gains in replicates, calibrate their input hinge and gain, compute Table I and "
+        "the verdicts and write DIR/report.html, all into DIR (database DIR/morphevo.sqlite). "
+        "Interrupted, the same command continues where it stopped.",
     )
     source = parser.add_mutually_exclusive_group()
     source.add_argument(
@@ -73,7 +75,9 @@ def _print(outcome: JobOutcome) -> None:
         figures = len(list(e.figures.rglob("*.png")))
         print(f"{e.name}: best fitness {e.best_fitness:.3f} m (final populations)")
         print(f"  chosen agents: {len(e.chosen)} (individuals {chosen})")
-        print(f"  verdicts (lateral): {verdicts}")
+        print(f"  verdicts ({e.verdict_kind}): {verdicts}")
+        if e.calibration is not None:
+            print(f"  calibration: {e.calibration.describe()}")
         print(f"  trajectories: {e.trajectories}")
         print(f"  figures:      {e.figures} ({figures} PNG files)")
         for note in e.notes:

@@ -2,20 +2,23 @@
 
 A few random genomes (as evolution's initial populations draw them) are developed and simulated here,
 one after another, in each physics preset the job uses; their mean wall time per simulated second
-scales to the job's remaining evaluations (spread over the workers) and its steering runs (run one
-after another). Evolved bodies cost more than random ones (``EVOLVED_COST``), so the estimate is a
-range: from the random genomes' cost up to that ratio times it.
+scales to the job's remaining evaluations (spread over the workers), its steering runs and its
+calibration runs (in core seconds: they run in threads, one per core, ``sim.batch``). Calibration
+tries every hinge of a body, so its runs are counted for bodies with the timed genomes' mean number of
+hinges. Evolved bodies cost more than random ones (``EVOLVED_COST``), so the estimate is a range: from
+the random genomes' cost up to that ratio times it.
 """
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
 from morphevo.evolve.evaluation import evaluate_genome
-from morphevo.genome.genome import random_genome
+from morphevo.genome.genome import develop, random_genome
 from morphevo.genome.serialize import genome_to_dict
 from morphevo.job.settings import JobSettings
 
@@ -25,8 +28,17 @@ EVOLVED_COST = 1.8
 
 
 @dataclass(frozen=True)
+class Timing:
+    """Mean wall seconds per simulated second of the timed genomes, and their mean number of hinges."""
+
+    per_simulated_second: float
+    hinges: float
+
+
+@dataclass(frozen=True)
 class Estimate:
-    """Seconds per simulated second by physics preset, and the job's remaining work in core seconds."""
+    """Seconds per simulated second by physics preset, and the job's remaining work in core seconds:
+    evolution, steering and calibration (runs at most; ``hinges`` the bodies assumed for the latter)."""
 
     sample: int
     per_simulated_second: dict[str, float]
@@ -34,6 +46,9 @@ class Estimate:
     evaluations: int
     steering_seconds: float
     steering_runs: int
+    calibration_seconds: float = 0.0
+    calibration_runs: int = 0
+    hinges: float = 0.0
 
     def describe(self, workers: int | None) -> str:
         """One paragraph for the user; ``workers`` None: evaluations run on a cluster of unknown size."""
@@ -44,10 +59,17 @@ class Estimate:
             evolution = f"{_range(self.evolution_core_seconds)} of one core, divided by the cluster's cores"
         else:
             evolution = f"{_range(self.evolution_core_seconds / workers)} on {workers} workers"
+        calibration = (
+            f"; calibration up to {self.calibration_runs} runs (bodies of {self.hinges:.0f} hinges, the "
+            f"timed genomes' mean), {_range(self.calibration_seconds)} of one core"
+            if self.calibration_runs
+            else ""
+        )
         return (
             f"estimate from timing {self.sample} random genome(s) here ({speeds}; evolved bodies cost up to "
             f"{EVOLVED_COST:g}x as much): evolution {self.evaluations:,} evaluations, {evolution}; steering "
-            f"up to {self.steering_runs} runs, {_range(self.steering_seconds)} (one after another)"
+            f"up to {self.steering_runs} runs, {_range(self.steering_seconds)} of one core{calibration} "
+            "(steering and calibration in threads, one per core)"
         )
 
 
@@ -59,29 +81,45 @@ def _range(seconds: float) -> str:
     return f"{seconds / scale:.{digits}f}-{high / scale:.{digits}f} {unit}"
 
 
-def time_evaluations(sample: int, physics: str, duration: float, rng: np.random.Generator) -> float:
-    """Mean wall seconds per simulated second of ``sample`` random genomes, evaluated here."""
+def time_evaluations(sample: int, physics: str, duration: float, rng: np.random.Generator) -> Timing:
+    """Mean wall seconds per simulated second of ``sample`` random genomes, evaluated here, and their mean
+    number of hinges."""
+    genomes = [random_genome(rng) for _ in range(sample)]
+    hinges = float(np.mean([len(develop(genome)[0].hinges) for genome in genomes]))
     started = time.perf_counter()
-    for _ in range(sample):
-        evaluate_genome(genome_to_dict(random_genome(rng)), physics, duration)
-    return (time.perf_counter() - started) / (sample * duration)
+    for genome in genomes:
+        evaluate_genome(genome_to_dict(genome), physics, duration)
+    return Timing((time.perf_counter() - started) / (sample * duration), hinges)
 
 
 def estimate_job(job: JobSettings, remaining: dict[str, int], rng: np.random.Generator) -> Estimate:
     """Time ``job.timing_sample`` genomes per physics preset used; scale to ``remaining`` evaluations
-    (by experiment name) and to every steering run (``selection.n`` agents per experiment)."""
-    steering = [job.steering_setup for _ in job.experiments]
+    (by experiment name), to every steering run and to every calibration run (``selection.n`` agents per
+    experiment)."""
     durations: dict[str, float] = {}
     for e in job.experiments:
         durations.setdefault(e.settings.physics, e.settings.duration)
-    for setup in steering:
-        durations.setdefault(setup.physics, setup.duration)
-    speed = {p: time_evaluations(job.timing_sample, p, d, rng) for p, d in durations.items()}
+    durations.setdefault(job.physics, job.steering.duration)
+    timings = {p: time_evaluations(job.timing_sample, p, d, rng) for p, d in durations.items()}
+    speed = {p: t.per_simulated_second for p, t in timings.items()}
     evolution = sum(
         remaining[e.settings.name] * e.settings.duration * speed[e.settings.physics] for e in job.experiments
     )
-    runs = job.selection.n * len(job.steering.gains)
-    steer = sum(runs * s.duration * speed[s.physics] for s in steering)
+    agents = job.selection.n * len(job.experiments)
+    steering = agents * len(job.steering.gains) * job.steering.replicates
+    hinges = timings[job.physics].hinges
+    calibration = 0
+    if job.calibration is not None:
+        calibration = agents * job.calibration.design.runs_per_agent(max(1, math.ceil(hinges)))
+    seconds = speed[job.physics]
     return Estimate(
-        job.timing_sample, speed, evolution, sum(remaining.values()), steer, runs * len(job.experiments)
+        job.timing_sample,
+        speed,
+        evolution,
+        sum(remaining.values()),
+        steering * job.steering.duration * seconds,
+        steering,
+        calibration * job.calibration.duration * seconds if job.calibration else 0.0,
+        calibration,
+        hinges,
     )

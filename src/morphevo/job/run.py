@@ -1,11 +1,12 @@
-"""Run a job: evolve every experiment, choose its agents, steer them, judge them, write the report.
+"""Run a job: evolve every experiment, choose its agents, steer them, calibrate them, write the report.
 
 Every stage is idempotent, so re-running an interrupted job continues it: evolution resumes from the
 last committed generation of each repetition, a choice already recorded is kept (the folder's job
-record guarantees it was made with these settings), stored steering runs are skipped, and the
-trajectory folders and the report are written again. The stages run in a fixed order (all evolution,
-then every choice, then every steering run), so an interrupted and resumed job stores the very rows,
-ids included, of one never stopped.
+record guarantees it was made with these settings), stored steering and calibration runs and stored
+calibration choices are skipped, and the trajectory folders and the report are written again. The
+stages run in a fixed order (all evolution, then every choice, then every steering run, then every
+calibration), so an interrupted and resumed job stores the very rows, ids included, of one never
+stopped.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from tqdm import tqdm
 
 from morphevo.errors import MorphevoError
 from morphevo.evolve.evaluation import default_workers
@@ -28,9 +30,11 @@ from morphevo.job.folder import JobFolder, check_folder, prepare_folder
 from morphevo.job.settings import JobExperiment, JobSettings
 from morphevo.store.db import Store, find_experiment, open_store, population_fitness
 from morphevo.store.lock import writing
+from morphevo.study.calibrate import CalibrationResult, run_calibration
 from morphevo.study.choose import choose_agents, chosen_agents
 from morphevo.study.report import write_report
-from morphevo.study.steer import SteeringSummary, run_steering
+from morphevo.study.significance import SteeringVerdict, steering_significance
+from morphevo.study.steer import Export, SteeringSummary, run_steering
 from morphevo.study.trajectories import read_steering_folder
 from morphevo.study.verdicts import Verdict, steering_verdicts
 
@@ -41,15 +45,49 @@ ESTIMATE_STREAM = 2**31
 
 
 @dataclass(frozen=True)
+class CalibrationOutcome:
+    """An experiment's calibration on its held-out replicates: agents judged, how many of their choices
+    qualified, and the verdict counts under the paper's protocol and the calibrated choice."""
+
+    agents: int
+    qualified: int
+    paper: dict[str, int]
+    calibrated: dict[str, int]
+
+    @classmethod
+    def of(cls, result: CalibrationResult) -> CalibrationOutcome:
+        words = [*(str(v) for v in SteeringVerdict), "failed"]
+
+        def counts(protocol: str) -> dict[str, int]:
+            found = Counter(getattr(a, protocol).verdict for a in result.agents)
+            return {word: found[word] for word in words}
+
+        qualified = sum(a.choice.qualified for a in result.agents)
+        return cls(len(result.agents), qualified, counts("paper"), counts("calibrated"))
+
+    def describe(self) -> str:
+        """``as intended on held-out replicates: paper protocol 1 of 4, calibrated 2 of 4 (3 qualified)``."""
+        word = str(SteeringVerdict.AS_INTENDED)
+        return (
+            f"{word} on held-out replicates: paper protocol {self.paper[word]} of {self.agents}, calibrated "
+            f"{self.calibrated[word]} of {self.agents} ({self.qualified} choices qualified)"
+        )
+
+
+@dataclass(frozen=True)
 class ExperimentOutcome:
     """What one experiment of the job gave: the best fitness of its final populations (paper Eq. 4),
     its chosen agents (individual ids, by rank), the verdict counts of the robots steered with every
-    gain (criterion ``lateral``), where its trajectories and figures are, and notes."""
+    gain in every replicate (``verdict_kind``: the statistical verdict with replicates, else the
+    single-run verdict of criterion ``lateral``), its calibration (None: none), where its trajectories
+    and figures are, and notes."""
 
     name: str
     best_fitness: float
     chosen: list[int]
     verdicts: dict[str, int]
+    verdict_kind: str
+    calibration: CalibrationOutcome | None
     trajectories: Path
     figures: Path
     notes: list[str]
@@ -146,6 +184,7 @@ def _steer(
             store,
             name,
             job.steering.gains,
+            replicates=job.steering.replicates,
             input_hinge=job.steering.input_hinge,
             physics=job.physics,
             duration=job.steering.duration,
@@ -160,20 +199,68 @@ def _steer(
     return summaries
 
 
-def _outcome(store: Store, folder: JobFolder, summary: SteeringSummary) -> ExperimentOutcome:
-    """An experiment's outcome; its verdicts from the robots exported with a run at every gain."""
+def _calibrate(
+    job: JobSettings, store: Store, say: Say, progress: bool
+) -> dict[str, CalibrationResult | None]:
+    """Calibrate every experiment's agents (``job.calibration``; None for each when it has none)."""
+    settings = job.calibration
+    results: dict[str, CalibrationResult | None] = dict.fromkeys(job.names)
+    if settings is None:
+        return results
+    for name in job.names:
+        with tqdm(unit="run", desc=f"calibrate {name}", disable=not progress) as bar:
+            result = run_calibration(
+                store,
+                name,
+                settings.design,
+                physics=job.physics,
+                duration=settings.duration,
+                progress=bar.update,
+            )
+        found = CalibrationOutcome.of(result)
+        say(
+            f"calibration {name} ({result.setup.describe()}): {result.ran} runs simulated, "
+            f"{result.already_stored} already stored; {found.describe()}"
+        )
+        results[name] = result
+    return results
+
+
+def _verdict_counts(export: Export, replicates: int) -> dict[str, int]:
+    """The verdict counts (word -> count) of an exported folder: the statistical verdict with
+    replicates, the single-run verdict (criterion ``lateral``) with one run per gain."""
+    data = read_steering_folder(export.folder)
+    if replicates > 1:
+        found = Counter(str(v.verdict) for v in steering_significance(data))
+        return {str(word): found[str(word)] for word in SteeringVerdict}
+    found = Counter(str(v.verdict) for v in steering_verdicts(data))
+    return {str(word): found[str(word)] for word in Verdict}
+
+
+def _outcome(
+    store: Store, folder: JobFolder, summary: SteeringSummary, calibration: CalibrationResult | None
+) -> ExperimentOutcome:
+    """An experiment's outcome; its verdicts from the robots exported with every run."""
     name = summary.experiment
     with store.session() as session:
         chosen = [a.individual_id for a in chosen_agents(session, find_experiment(session, name).id)]
     best = max(fitness for _, fitness in _last_generations(store, name).values())
     export = summary.export
-    verdicts: dict[str, int] = {}
-    if export is not None and export.robots:
-        counts = Counter(v.verdict for v in steering_verdicts(read_steering_folder(export.folder)))
-        verdicts = {str(verdict): counts[verdict] for verdict in Verdict}
+    verdicts = _verdict_counts(export, summary.replicates) if export is not None and export.robots else {}
+    kind = "lateral" if summary.replicates == 1 else f"statistical, {summary.replicates} replicates"
     notes = summary.notes + [f"failed: {f}" for f in summary.failures] + (export.notes if export else [])
+    if calibration is not None:
+        notes += [f"calibration: {note}" for note in calibration.notes]
     return ExperimentOutcome(
-        name, best, chosen, verdicts, folder.trajectories(name), folder.figures(name), notes
+        name,
+        best,
+        chosen,
+        verdicts,
+        kind,
+        None if calibration is None else CalibrationOutcome.of(calibration),
+        folder.trajectories(name),
+        folder.figures(name),
+        notes,
     )
 
 
@@ -205,6 +292,7 @@ def run_job(
             _evolve(job, store, db, workers, executor, say, progress)
             _choose(job, store, say)
             summaries = _steer(job, store, folder, say, progress)
+            calibrations = _calibrate(job, store, say, progress)
             say(f"report: {folder.report}")
             write_report(
                 store,
@@ -215,7 +303,9 @@ def run_job(
                 job=job.to_dict(),
                 elapsed_s=time.perf_counter() - started,
             )
-            outcomes = [_outcome(store, folder, summary) for summary in summaries]
+            outcomes = [
+                _outcome(store, folder, summary, calibrations[summary.experiment]) for summary in summaries
+            ]
     finally:
         store.close()
     return JobOutcome(job, folder, outcomes, time.perf_counter() - started)

@@ -21,10 +21,18 @@ A job file (presets in ``morphevo/job/presets/<name>.toml``)::
     [steering]                      # ``study.steer.run_steering`` (docs/steering-study.md)
     gains = [-0.05, 0.0, 0.05]
     input_hinge = 0
-    duration = 10.0
+    duration = 12.0
+    replicates = 6                  # runs per agent and gain (1: the paper's protocol, one run)
+
+    [calibration]                   # ``study.calibrate.run_calibration``; no table: no calibration
+    magnitudes = [0.05]             # gain magnitudes, each tried with both signs at every hinge
+    calibration_replicates = 3      # replicates 0..Kc-1 choose
+    held_out_replicates = 3         # replicates Kc..Kc+Kh-1 judge
+    duration = 12.0
 
 Only ``name``, ``seed`` and ``experiments`` are required; ``physics`` defaults to ``paper``, selection
-and steering to the paper's values, ``timing_sample`` to 0. A job runs in one physics: ``physics`` is
+and steering to the paper's values (one replicate), ``timing_sample`` to 0; without ``[calibration]``
+the job calibrates nothing. A job runs in one physics: ``physics`` is
 ``JobSettings.physics``, what ``morphevo presets``, the job record and the report show. Job files of
 earlier versions named it per experiment (``overrides = { physics = ... }``) and in ``[steering]``;
 they are read as the one physics when they agree, and refused when they do not.
@@ -49,6 +57,7 @@ from morphevo.evolve.settings import EvolutionSettings, preset
 from morphevo.limits import (
     MAX_CHOSEN,
     MAX_GAINS,
+    MAX_REPLICATES,
     MAX_SEED,
     MAX_TIMING_SAMPLE,
     check_at_most,
@@ -56,6 +65,13 @@ from morphevo.limits import (
     check_duration,
 )
 from morphevo.physics import physics_settings
+from morphevo.study.calibrate import (
+    DEFAULT_CALIBRATION_REPLICATES,
+    DEFAULT_HELD_OUT_REPLICATES,
+    DEFAULT_MAGNITUDES,
+    Design,
+    check_measurable,
+)
 from morphevo.study.select import SCALINGS
 from morphevo.study.steer import DEFAULT_DURATION, DEFAULT_GAINS, SteeringSetup, check_gains
 from morphevo.tomlfile import read_toml
@@ -101,26 +117,35 @@ class SelectionSettings:
             raise MorphevoError(f"selection scaling {self.scaling!r} is not one of {list(SCALINGS)}")
 
 
+def _numbers(name: str, values: Any) -> tuple[float, ...]:
+    """A list of numbers of a job table (``MorphevoError`` naming ``name`` otherwise)."""
+    if isinstance(values, str) or not isinstance(values, list | tuple):
+        raise MorphevoError(f"{name} must be a list of numbers, not {values!r}")
+    if any(isinstance(v, bool) or not isinstance(v, int | float) for v in values):
+        raise MorphevoError(f"{name} must be numbers, not {list(values)!r}")
+    return check_gains(values)
+
+
 @dataclass(frozen=True)
 class SteeringSettings:
     """The steering runs (docs/steering-study.md): every chosen agent with every gain, s entering hinge
-    ``input_hinge``, for ``duration`` simulated seconds (in the job's physics).
+    ``input_hinge``, for ``duration`` simulated seconds (in the job's physics), in ``replicates``
+    replicates (replicate 0 the paper's unperturbed run; r >= 1 from a perturbed CPG start).
 
     The gains must hold 0, a negative and a positive gain: the analysis compares the steered runs with
-    the run without input, on both sides.
+    the run without input, on both sides. With replicates the statistical verdict judges the runs, so
+    they must be long enough for its measure, the course turning rate (``calibrate.MIN_DURATION``).
     """
 
     gains: tuple[float, ...] = DEFAULT_GAINS
     input_hinge: int = 0
     duration: float = DEFAULT_DURATION
+    replicates: int = 1
 
     def __post_init__(self) -> None:
-        if isinstance(self.gains, str) or not isinstance(self.gains, list | tuple):
-            raise MorphevoError(f"steering gains must be a list of numbers, not {self.gains!r}")
-        if any(isinstance(g, bool) or not isinstance(g, int | float) for g in self.gains):
-            raise MorphevoError(f"steering gains must be numbers, not {list(self.gains)!r}")
-        check_at_most("steering gains: count", len(self.gains), MAX_GAINS)
-        gains = check_gains(self.gains)
+        if not isinstance(self.gains, str) and isinstance(self.gains, list | tuple):
+            check_at_most("steering gains: count", len(self.gains), MAX_GAINS)
+        gains = _numbers("steering gains", self.gains)
         if 0.0 not in gains or min(gains) >= 0 or max(gains) <= 0:
             raise MorphevoError(
                 f"steering gains {list(gains)} need 0, a negative and a positive gain (the paper's: "
@@ -130,10 +155,46 @@ class SteeringSettings:
         check_duration(self.duration, "steering duration")
         setup = SteeringSetup(self.input_hinge, "paper", self.duration)
         object.__setattr__(self, "duration", setup.duration)
+        check_count("steering replicates", self.replicates, MAX_REPLICATES)
+        if self.replicates > 1:
+            check_measurable(self.duration, f"for the statistical verdict of {self.replicates} replicates")
 
     def setup(self, physics: str) -> SteeringSetup:
         """The steering setup in the physics preset ``physics`` (the job's)."""
         return SteeringSetup(self.input_hinge, physics, self.duration)
+
+
+@dataclass(frozen=True)
+class CalibrationSettings:
+    """The calibration stage (docs/steering-study.md, calibrate): per chosen agent every hinge as the
+    input and both signs of every gain of ``magnitudes`` on replicates 0..``calibration_replicates``-1,
+    the choice and the paper's protocol judged on the next ``held_out_replicates``; ``duration``
+    simulated seconds per run (in the job's physics, at least ``calibrate.MIN_DURATION``)."""
+
+    magnitudes: tuple[float, ...] = DEFAULT_MAGNITUDES
+    calibration_replicates: int = DEFAULT_CALIBRATION_REPLICATES
+    held_out_replicates: int = DEFAULT_HELD_OUT_REPLICATES
+    duration: float = DEFAULT_DURATION
+
+    def __post_init__(self) -> None:
+        try:
+            magnitudes = _numbers("magnitudes", self.magnitudes)
+            design = Design(magnitudes, self.calibration_replicates, self.held_out_replicates)
+            check_duration(self.duration)
+            duration = SteeringSetup(0, "paper", self.duration).duration
+            check_measurable(duration)
+        except MorphevoError as exc:
+            raise MorphevoError(f"calibration: {exc}") from None
+        object.__setattr__(self, "magnitudes", design.magnitudes)
+        object.__setattr__(self, "duration", duration)
+
+    @property
+    def design(self) -> Design:
+        """What ``run_calibration`` tries and judges on."""
+        return Design(self.magnitudes, self.calibration_replicates, self.held_out_replicates)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self) | {"magnitudes": list(self.magnitudes)}
 
 
 def experiment_seed(job_seed: int, index: int) -> int:
@@ -206,7 +267,7 @@ def _table(cls: type, where: str, data: Any) -> Any:
 @dataclass(frozen=True)
 class JobSettings:
     """A whole study: ``experiments`` evolved, agents chosen by ``selection``, steered by ``steering``,
-    all in the one physics preset ``physics``.
+    calibrated by ``calibration`` (None: not calibrated), all in the one physics preset ``physics``.
 
     ``timing_sample`` random genomes are evaluated and timed before the work starts, for an estimate
     of its time (0: none).
@@ -219,6 +280,7 @@ class JobSettings:
     selection: SelectionSettings = field(default_factory=SelectionSettings)
     steering: SteeringSettings = field(default_factory=SteeringSettings)
     timing_sample: int = 0
+    calibration: CalibrationSettings | None = None
 
     def __post_init__(self) -> None:
         _name("job name", self.name)
@@ -250,7 +312,7 @@ class JobSettings:
             "experiments": [e.to_dict() for e in self.experiments],
             "selection": dataclasses.asdict(self.selection),
             "steering": dataclasses.asdict(self.steering) | {"gains": list(self.steering.gains)},
-        }
+        } | ({"calibration": self.calibration.to_dict()} if self.calibration else {})
 
     @property
     def steering_setup(self) -> SteeringSetup:
@@ -276,7 +338,7 @@ class JobSettings:
                 "job",
                 data,
                 required={"name", "seed", "experiments"},
-                optional={"physics", "timing_sample", "selection", "steering"},
+                optional={"physics", "timing_sample", "selection", "steering", "calibration"},
             )
             data, physics = _one_physics(data)
             name = _name("job name", data["name"])
@@ -297,6 +359,11 @@ class JobSettings:
                 selection=_table(SelectionSettings, "selection", data.get("selection", {})),
                 steering=_table(SteeringSettings, "steering", data.get("steering", {})),
                 timing_sample=data.get("timing_sample", 0),
+                calibration=(
+                    _table(CalibrationSettings, "calibration", data["calibration"])
+                    if "calibration" in data
+                    else None
+                ),
             )
         except MorphevoError as exc:
             raise MorphevoError(f"{source}: {exc}") from None

@@ -75,6 +75,8 @@ MIN_KEPT = 0.5
 PAPER_HINGE, PAPER_GAIN = 0, 0.05
 #: Most magnitudes of one calibration (each costs 2 n Kc runs per agent of n hinges).
 MAX_MAGNITUDES = 10
+#: Shortest run the course turning rate measures: two windows and one 5-Hz sample more (s).
+MIN_DURATION = 2 * COURSE_WINDOW_S + 0.2
 
 
 @dataclass(frozen=True)
@@ -336,12 +338,8 @@ def choose(found: Sequence[Candidate]) -> Candidate | None:
     return max(steering, key=lambda c: c.score) if steering else None
 
 
-def _choice(
-    store: Store, agent: Agent, setup: SteeringSetup, design: Design, runs: _Runs, notes: list[str]
-) -> Calibration:
-    """The agent's stored choice, or the one its calibration runs give (then stored; candidates left
-    out are noted in ``notes``)."""
-    individual = agent.chosen.individual_id
+def _stored_choice(store: Store, individual: int, setup: SteeringSetup, design: Design) -> Calibration | None:
+    """The agent's choice stored under ``setup``'s dynamics, physics and duration and ``design``."""
     where = (
         (Calibration.individual_id == individual)
         & (Calibration.dynamics == setup.dynamics)
@@ -350,7 +348,16 @@ def _choice(
         & (Calibration.design == design.key())
     )
     with store.session() as session:
-        stored = session.scalar(select(Calibration).where(where))
+        return session.scalar(select(Calibration).where(where))
+
+
+def _choice(
+    store: Store, agent: Agent, setup: SteeringSetup, design: Design, runs: _Runs, notes: list[str]
+) -> Calibration:
+    """The agent's stored choice, or the one its calibration runs give (then stored; candidates left
+    out are noted in ``notes``)."""
+    individual = agent.chosen.individual_id
+    stored = _stored_choice(store, individual, setup, design)
     if stored is not None:
         return stored
     assert agent.body is not None
@@ -429,7 +436,7 @@ def run_calibration(
     with store.session() as session:
         found = find_experiment(session, experiment)
         setup = new_runs_setup(found, PAPER_HINGE, physics, duration, dynamics)
-        _check(setup)
+        check_measurable(setup.duration)
         steerable, notes = steerable_agents(session, found, setup)
     result = CalibrationResult(found.name, setup, design, notes=notes)
     runs: dict[int, _Runs] = {}
@@ -452,14 +459,28 @@ def run_calibration(
         except MorphevoError as exc:
             result.notes.append(f"individual {individual} left out: {exc}")
             continue
-        held = [
-            (hinge, gain, r)
-            for hinge, left in ((PAPER_HINGE, PAPER_GAIN), (choice.input_hinge, choice.gain))
-            for gain in (0.0, left, -left)
-            for r in design.held_out_replicates
-        ]
+        held = held_out_keys(choice.input_hinge, choice.gain, design.held_out_replicates)
         runs[individual] = _simulate(store, agent, setup, held, found.seed, threads, result, progress)
         result.agents.append(AgentCalibration(individual, hinges, choice))
+    return _judge_all(result, runs)
+
+
+def held_out_keys(input_hinge: int, gain: float, replicates: range) -> list[tuple[int, float, int]]:
+    """Where the held-out runs of a choice (``input_hinge``, left ``gain``) are stored, as (input hinge,
+    gain, replicate): the zero-gain runs, the paper's protocol and the choice, over ``replicates``."""
+    return list(
+        dict.fromkeys(
+            _key(hinge, g, r)
+            for hinge, left in ((PAPER_HINGE, PAPER_GAIN), (input_hinge, gain))
+            for g in (0.0, left, -left)
+            for r in replicates
+        )
+    )
+
+
+def _judge_all(result: CalibrationResult, runs: Mapping[int, _Runs]) -> CalibrationResult:
+    """Both held-out judgements of every agent of ``result`` (each protocol Holm-corrected across them)."""
+    design = result.design
     calibrated = _judge(result.agents, runs, design, lambda a: (a.choice.input_hinge, a.choice.gain))
     paper = _judge(result.agents, runs, design, lambda a: (PAPER_HINGE, PAPER_GAIN))
     for agent, mine, theirs in zip(result.agents, calibrated, paper, strict=True):
@@ -467,11 +488,46 @@ def run_calibration(
     return result
 
 
-def _check(setup: SteeringSetup) -> None:
-    """Refuse a setup no calibration can measure: runs too short for the course turning rate."""
-    shortest = 2 * COURSE_WINDOW_S + 0.2
-    if setup.duration < shortest:
+def stored_calibration(
+    store: Store,
+    experiment: int | str,
+    design: Design,
+    *,
+    dynamics: str | None = None,
+    physics: str | None = None,
+    duration: float = DEFAULT_DURATION,
+) -> CalibrationResult:
+    """What ``run_calibration`` answers for what is stored, simulating and writing nothing (for the
+    report): every chosen agent with a choice stored under ``design`` and all its held-out runs, judged
+    as there; the others are noted (not calibrated, or held-out runs missing)."""
+    with store.session() as session:
+        found = find_experiment(session, experiment)
+        setup = new_runs_setup(found, PAPER_HINGE, physics, duration, dynamics)
+        steerable, notes = steerable_agents(session, found, setup)
+    result = CalibrationResult(found.name, setup, design, notes=notes)
+    runs: dict[int, _Runs] = {}
+    for agent in steerable:
+        individual = agent.chosen.individual_id
+        choice = None if agent.body is None else _stored_choice(store, individual, setup, design)
+        if agent.body is None or choice is None:
+            result.notes.append(f"individual {individual}: no calibration stored")
+            continue
+        own = _stored(store, individual, setup, len(agent.body.hinges))
+        held = held_out_keys(choice.input_hinge, choice.gain, design.held_out_replicates)
+        missing = [key for key in held if key not in own]
+        if missing:
+            result.notes.append(f"individual {individual}: {len(missing)} held-out runs not stored")
+            continue
+        runs[individual] = own
+        result.agents.append(AgentCalibration(individual, len(agent.body.hinges), choice))
+    return _judge_all(result, runs)
+
+
+def check_measurable(duration: float, purpose: str = "to calibrate") -> None:
+    """Refuse runs too short for the course turning rate (two windows and a sample): ``MorphevoError``
+    saying what they were too short for (``purpose``)."""
+    if duration < MIN_DURATION:
         raise MorphevoError(
-            f"duration {setup.duration:g} s is too short to calibrate: the course turning rate needs "
-            f"at least {shortest:g} s (two {COURSE_WINDOW_S:g}-s windows and a sample)"
+            f"duration {duration:g} s is too short {purpose}: the course turning rate needs "
+            f"at least {MIN_DURATION:g} s (two {COURSE_WINDOW_S:g}-s windows and a sample)"
         )

@@ -12,6 +12,7 @@ so. The PNGs stay next to the page, in one folder per experiment.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -32,11 +33,13 @@ from morphevo.store.db import experiments as all_experiments
 from morphevo.store.schema import ChosenAgent, Experiment, Generation, Repetition, RunLog, SteeringRun
 from morphevo.study.choose import chosen_agents
 from morphevo.study.html import Figure, Section, Table, write_page
+from morphevo.study.report_calibration import calibration_sections
+from morphevo.study.report_replicates import dose_section, significance_section
 from morphevo.study.report_steering import SetupDigest, analyse_setup
 from morphevo.study.report_summary import ExperimentDigest, summary_sections
 from morphevo.study.report_terms import describe_physics, describe_setup, setting_rows
-from morphevo.study.steer import SteeringSetup, export_runs, stored_runs
-from morphevo.study.trajectories import FILE_SUFFIX, read_steering_folder
+from morphevo.study.steer import Export, SteeringSetup, export_runs, stored_runs
+from morphevo.study.trajectories import FILE_SUFFIX, SteeringData, read_steering_folder
 
 
 def _settings_section(experiment: Experiment) -> Section:
@@ -162,24 +165,77 @@ def _chosen_section(experiment: Experiment, chosen: Sequence[ChosenAgent], folde
     return section
 
 
-def _setups(session: Session, individual_ids: Sequence[int]) -> dict[SteeringSetup, tuple[float, ...]]:
-    """Every steering setup run on these individuals, with its gains (ascending)."""
-    query = (
-        select(
-            SteeringRun.input_hinge,
-            SteeringRun.physics,
-            SteeringRun.duration,
-            SteeringRun.dynamics,
-            SteeringRun.gain,
-        )
-        .where(SteeringRun.individual_id.in_(individual_ids))
-        .distinct()
-    )
-    setups: dict[SteeringSetup, set[float]] = {}
-    for hinge, physics, duration, dynamics, gain in session.execute(query):
-        setups.setdefault(SteeringSetup(hinge, physics, duration, dynamics), set()).add(gain + 0.0)
-    order = sorted(setups, key=lambda s: (s.input_hinge, s.dynamics, s.physics, s.duration))
-    return {setup: tuple(sorted(setups[setup])) for setup in order}
+#: Per gain, the replicates 0..k-1 every robot of a setup has (k).
+Counts = dict[float, int]
+
+
+def _setups(session: Session, individual_ids: Sequence[int]) -> dict[SteeringSetup, Counts]:
+    """Every steering setup run on these individuals, with, per gain (ascending), the replicates
+    0..k-1 stored (successful or failed) for every individual with runs in the setup."""
+    query = select(
+        SteeringRun.input_hinge,
+        SteeringRun.physics,
+        SteeringRun.duration,
+        SteeringRun.dynamics,
+        SteeringRun.individual_id,
+        SteeringRun.gain,
+        SteeringRun.replicate,
+    ).where(SteeringRun.individual_id.in_(individual_ids))
+    stored: dict[SteeringSetup, dict[float, dict[int, set[int]]]] = {}
+    for hinge, physics, duration, dynamics, individual, gain, replicate in session.execute(query):
+        setup = SteeringSetup(hinge, physics, duration, dynamics)
+        stored.setdefault(setup, {}).setdefault(gain + 0.0, {}).setdefault(individual, set()).add(replicate)
+    order = sorted(stored, key=lambda s: (s.input_hinge, s.dynamics, s.physics, s.duration))
+    setups = {}
+    for setup in order:
+        robots = {individual for by_robot in stored[setup].values() for individual in by_robot}
+        setups[setup] = {
+            gain: min(_leading(stored[setup][gain].get(robot, set())) for robot in robots)
+            for gain in sorted(stored[setup])
+        }
+    return setups
+
+
+def _leading(replicates: set[int]) -> int:
+    """k such that 0..k-1 are all in ``replicates`` and k is not."""
+    k = 0
+    while k in replicates:
+        k += 1
+    return k
+
+
+def _bounded(gains: Sequence[float]) -> bool:
+    """The gains hold 0, a negative and a positive gain (what the analysis needs)."""
+    return 0.0 in gains and min(gains) < 0 < max(gains)
+
+
+def analysed_runs(
+    setup: SteeringSetup, counts: Counts, job: Mapping[str, Any] | None
+) -> tuple[tuple[float, ...], int]:
+    """The gains and replicates a setup's analysis uses: the job's steering where the setup is the
+    job's (its input hinge, physics and duration), else the complete replicates that give the most runs
+    (ties: more replicates) over gains holding 0 and both signs."""
+    steering = (job or {}).get("steering") or {}
+    if (
+        steering
+        and setup.input_hinge == steering.get("input_hinge")
+        and setup.physics == (job or {}).get("physics")
+        and setup.duration == steering.get("duration")
+    ):
+        return tuple(sorted(steering["gains"])), int(steering.get("replicates", 1))
+    best: tuple[int, int, tuple[float, ...]] | None = None
+    for k in sorted({n for n in counts.values() if n >= 1}):
+        gains = tuple(g for g, n in counts.items() if n >= k)
+        if _bounded(gains) and (best is None or len(gains) * k >= best[0]):
+            best = (len(gains) * k, k, gains)
+    return (best[2], best[1]) if best else (tuple(counts), 1)
+
+
+def dose_runs(counts: Counts) -> tuple[tuple[float, ...], int] | None:
+    """Every gain with replicates (2 or more) and the replicates all of them have, if they can be
+    analysed."""
+    gains = tuple(g for g, n in counts.items() if n >= 2)
+    return (gains, min(counts[g] for g in gains)) if gains and _bounded(gains) else None
 
 
 def _runs_table(
@@ -202,6 +258,32 @@ def _runs_table(
     return Table(header, rows, caption)
 
 
+def _export(
+    session: Session,
+    experiment: Experiment,
+    setup: SteeringSetup,
+    gains: Sequence[float],
+    replicates: int,
+    folder: Path,
+) -> Export:
+    """The setup's runs of ``gains`` x ``replicates`` exported to ``folder`` (emptied of earlier ones)."""
+    for stale in folder.glob(f"*{FILE_SUFFIX}"):
+        stale.unlink()
+    return export_runs(session, experiment.id, setup, gains, folder, replicates)
+
+
+def _calibration_only(setups: Mapping[SteeringSetup, Counts]) -> list[SteeringSetup]:
+    """Setups at an input hinge other than 0 without zero-gain runs, beside a hinge-0 setup with them:
+    a calibration's candidates, whose zero-gain runs are stored once, under hinge 0."""
+    return [
+        setup
+        for setup, counts in setups.items()
+        if setup.input_hinge != 0
+        and 0.0 not in counts
+        and 0.0 in setups.get(dataclasses.replace(setup, input_hinge=0), {})
+    ]
+
+
 def _steering_sections(
     session: Session,
     experiment: Experiment,
@@ -209,6 +291,7 @@ def _steering_sections(
     out: Path,
     seed: int,
     digest: ExperimentDigest,
+    job: Mapping[str, Any] | None,
 ) -> list[Section]:
     setups = _setups(session, [agent.individual_id for agent in chosen])
     if not setups:
@@ -219,28 +302,40 @@ def _steering_sections(
             )
         ]
     sections = []
-    for setup, gains in setups.items():
+    candidates = _calibration_only(setups)
+    for setup, counts in setups.items():
+        if setup in candidates:
+            continue
+        gains, replicates = analysed_runs(setup, counts, job)
         listed = ", ".join(f"{g:g}" for g in gains)
-        setup_digest = SetupDigest(describe_setup(setup), gains, len(chosen))
+        setup_digest = SetupDigest(describe_setup(setup), gains, len(chosen), replicates=replicates)
         digest.setups.append(setup_digest)
         name = f"hinge{setup.input_hinge}-{setup.dynamics}-{setup.physics}-{setup.duration:g}s"
         where = out / experiment.name / f"steering-{name}"
         trajectories = where / "trajectories"
-        for stale in trajectories.glob(f"*{FILE_SUFFIX}"):
-            stale.unlink()
-        export = export_runs(session, experiment.id, setup, gains, trajectories)
+        export = _export(session, experiment, setup, gains, replicates, trajectories)
+        each = f"with each sensory gain ({listed})" + (
+            f" in {replicates} replicates (0-{replicates - 1})" if replicates > 1 else ""
+        )
+        others = [f"{g:g} ({n})" for g, n in counts.items() if g not in gains or n > replicates]
         intro = Section(
             f"{experiment.name}: steering, {describe_setup(setup)}",
             [
                 f"Every chosen agent re-simulated for {setup.duration:g} s in physics "
-                f"{describe_physics(setup.physics)} with each sensory gain ({listed}), s of Eq. 3 entering "
-                f"the oscillator of hinge {setup.input_hinge}. {len(export.robots)} of "
-                f"{len(chosen)} chosen agents have a successful run for every gain; their trajectories are "
-                f"in {trajectories.relative_to(out).as_posix()}/ (the published data's layout).",
+                f"{describe_physics(setup.physics)} {each}, s of Eq. 3 entering the oscillator of hinge "
+                f"{setup.input_hinge}. {len(export.robots)} of {len(chosen)} chosen agents have a "
+                f"successful run for every gain{' and replicate' if replicates > 1 else ''}; their "
+                f"trajectories are in {trajectories.relative_to(out).as_posix()}/ (the published data's "
+                "layout).",
                 *export.notes,
             ],
             [_runs_table(session, chosen, setup, gains)],
         )
+        if others:
+            intro.paragraphs.append(
+                "More runs of this setup are stored (gain, with the replicates every agent has): "
+                f"{', '.join(others)}; e.g. a calibration's. The dose-response below uses every gain."
+            )
         sections.append(intro)
         try:
             data = read_steering_folder(trajectories)
@@ -249,11 +344,65 @@ def _steering_sections(
             setup_digest.missing = f"no analysis: {exc}"
             continue
         sections += analyse_setup(data, where, seed, setup_digest)
+        sections += _replicate_sections(session, experiment, setup, counts, data, where, setup_digest)
+    if candidates:
+        hinges = ", ".join(str(s.input_hinge) for s in candidates)
+        sections.append(
+            Section(
+                f"{experiment.name}: runs at other input hinges",
+                [
+                    f"Runs with s entering hinge(s) {hinges} have no zero-gain runs of their own: they are "
+                    "a calibration's candidates, compared with the zero-gain runs stored under hinge 0 (at "
+                    "gain 0 the input hinge makes no difference). The calibration below judges them."
+                ],
+            )
+        )
+    return sections
+
+
+def _replicate_sections(
+    session: Session,
+    experiment: Experiment,
+    setup: SteeringSetup,
+    counts: Counts,
+    data: SteeringData,
+    where: Path,
+    digest: SetupDigest,
+) -> list[Section]:
+    """With replicates: the statistical verdict of ``data`` and the dose-response over every gain with
+    replicates (with one run per gain: nothing)."""
+    sections = []
+    if data.replicates > 1:
+        section, digest.significance = significance_section(data)
+        sections.append(section)
+    dose = dose_runs(counts)
+    if dose is None:
+        return sections
+    gains, replicates = dose
+    if (gains, replicates) == (data.gains, data.replicates):
+        dose_data, note = data, ""
+    else:
+        folder = where / "dose-trajectories"
+        export = _export(session, experiment, setup, gains, replicates, folder)
+        try:
+            dose_data = read_steering_folder(folder)
+        except MorphevoError as exc:
+            return [*sections, Section("dose-response", [f"No dose-response: {exc}"], level=3)]
+        note = (
+            f"These are every gain stored for this setup with the replicates all agents have (exported to "
+            f"{folder.name}/ beside the trajectories). {' '.join(export.notes)}"
+        )
+    sections.append(dose_section(dose_data, where / "dose-response.png", note))
     return sections
 
 
 def _experiment_sections(
-    session: Session, experiment: Experiment, out: Path, seed: int
+    store: Store,
+    session: Session,
+    experiment: Experiment,
+    out: Path,
+    seed: int,
+    job: Mapping[str, Any] | None,
 ) -> tuple[list[Section], ExperimentDigest]:
     chosen = chosen_agents(session, experiment.id)
     digest = ExperimentDigest(
@@ -270,7 +419,9 @@ def _experiment_sections(
         _chosen_section(experiment, chosen, folder),
     ]
     if chosen:
-        sections += _steering_sections(session, experiment, chosen, out, seed, digest)
+        sections += _steering_sections(session, experiment, chosen, out, seed, digest, job)
+        calibration, digest.calibrations = calibration_sections(store, experiment, chosen, job)
+        sections += calibration
     return sections, digest
 
 
@@ -304,7 +455,7 @@ def write_report(
         body: list[Section] = []
         digests = []
         for experiment in tqdm(wanted, unit="experiment", desc="report", disable=not progress):
-            sections, digest = _experiment_sections(session, experiment, out, seed)
+            sections, digest = _experiment_sections(store, session, experiment, out, seed, job)
             body += sections
             digests.append(digest)
     meta = {

@@ -2,8 +2,8 @@
 
 Each part is a level-3 section with a caption that explains its figure; ``analyse_setup`` also returns
 a ``SetupDigest`` (verdict counts per criterion, the strongest correlations of Table I) for the summary
-at the top of the report. A further analysis (e.g. statistical verdicts over replicates, dose-response,
-calibration) adds its sections to the list and its counts to the digest's ``verdicts``.
+at the top of the report. With replicates, all of this is replicate 0's (the paper's protocol view);
+``study.report_replicates`` adds the statistical verdict and dose-response after it.
 """
 
 from __future__ import annotations
@@ -59,14 +59,18 @@ class Headline:
 
 @dataclass
 class SetupDigest:
-    """What one steering setup gave, for the summary: robots analysed, verdict counts by criterion
-    (word -> count), Table I's strongest cells; ``missing`` says why there is no analysis."""
+    """What one steering setup gave, for the summary: the replicates analysed, robots analysed, the
+    single-run verdict counts by criterion (word -> count), the statistical verdict's counts (word ->
+    count; empty with one run per gain), Table I's strongest cells; ``missing`` says why there is no
+    analysis."""
 
     description: str
     gains: tuple[float, ...]
     n_chosen: int
+    replicates: int = 1
     n_robots: int = 0
     verdicts: dict[str, dict[str, int]] = field(default_factory=dict)
+    significance: dict[str, int] = field(default_factory=dict)
     headlines: list[Headline] = field(default_factory=list)
     missing: str = ""
 
@@ -195,6 +199,12 @@ def _verdicts_section(data: SteeringData) -> tuple[Section, dict[str, dict[str, 
             "core 1e-9 m at the start changes a 30-s fitness by 5.5 % in the median, docs/physics.md), so "
             "these words alone do not show that the input steers: with no effect at all, two independent "
             "fair signs give “as intended” and “swapped” a quarter of the time each."
+            + (
+                f" Here replicate 0 of {data.replicates} (the paper's protocol: its unperturbed runs); the "
+                "verdicts over replicates below judge them all."
+                if data.replicates > 1
+                else ""
+            )
         ],
         level=3,
     )

@@ -13,14 +13,19 @@ from typing import Any
 
 from morphevo.study.figures import MIN_ROBOTS_FOR_INTERVAL
 from morphevo.study.html import Section, Table
+from morphevo.study.report_calibration import HELD_OUT_WORDS, CalibrationDigest, rates_sentence
 from morphevo.study.report_steering import SetupDigest
 from morphevo.study.report_terms import (
+    HELD_OUT,
     PRIMARY_CRITERION,
+    SINGLE_RUN,
+    STATISTICAL,
     criterion_definitions,
     describe_physics,
     interval_note,
     verdict_definitions,
 )
+from morphevo.study.significance import SteeringVerdict
 from morphevo.study.statistics import METRIC_LABELS
 from morphevo.study.verdicts import Verdict
 
@@ -28,7 +33,8 @@ from morphevo.study.verdicts import Verdict
 @dataclass
 class ExperimentDigest:
     """One experiment for the summary: its settings as stored, its evaluation time (s, from the run log),
-    the best fitness of its final populations (m), the agents chosen and its steering setups."""
+    the best fitness of its final populations (m), the agents chosen, its steering setups and its
+    calibrations."""
 
     name: str
     settings: Mapping[str, Any]
@@ -36,6 +42,7 @@ class ExperimentDigest:
     best_fitness: float
     n_chosen: int
     setups: list[SetupDigest] = field(default_factory=list)
+    calibrations: list[CalibrationDigest] = field(default_factory=list)
 
 
 def _job_lines(
@@ -115,29 +122,82 @@ def _ran_table(digests: Sequence[ExperimentDigest], presets: Mapping[str, str]) 
     )
 
 
-def _steering_table(digests: Sequence[ExperimentDigest]) -> tuple[Table, list[str]]:
-    words = [str(v) for v in Verdict]
-    header = ["experiment", "steering setup", "gains", "robots analysed", *words]
+def _steering_table(digests: Sequence[ExperimentDigest]) -> Table:
+    single = [str(v) for v in Verdict]
+    statistical = [str(v) for v in SteeringVerdict]
+    header = [
+        "experiment",
+        "steering setup",
+        "gains",
+        "replicates",
+        "robots analysed",
+        *(f"one run: {w}" for w in single),
+        *(f"replicates: {w}" for w in statistical),
+    ]
     rows: list[list[object]] = []
     for d in digests:
         for setup in d.setups:
             counts = setup.verdicts.get(PRIMARY_CRITERION, {})
+            judged = setup.significance
             rows.append(
                 [
                     d.name,
                     setup.description,
                     ", ".join(f"{g:g}" for g in setup.gains),
+                    setup.replicates,
                     f"{setup.n_robots} of {setup.n_chosen}",
-                    *(counts.get(w, "n/a") for w in words),
+                    *(counts.get(w, "n/a") for w in single),
+                    *(judged.get(w, "n/a" if setup.replicates > 1 else "-") for w in statistical),
                 ]
             )
         if not d.setups:
-            rows.append([d.name, "not steered yet", "", "", *([""] * len(words))])
+            rows.append([d.name, "not steered yet", *([""] * (len(header) - 2))])
     caption = (
-        f"Steering: the verdict counts by the primary criterion, {PRIMARY_CRITERION} (defined above), over "
-        "the robots with a successful run at every gain (n/a: no analysis, the setup's section says why)."
+        "Steering: per setup the verdict counts over the robots with a successful run at every gain and "
+        "replicate. One run: the single-run verdict of replicate 0 (the paper's protocol) by the primary "
+        f"criterion, {PRIMARY_CRITERION}; replicates: the statistical verdict over all replicates (-: one "
+        "run per gain; n/a: no analysis, the setup's section says why). The words are defined above."
     )
-    return Table(header, rows, caption), words
+    return Table(header, rows, caption)
+
+
+def _calibration_table(digests: Sequence[ExperimentDigest]) -> Table:
+    word = str(SteeringVerdict.AS_INTENDED)
+    rows = []
+    for d in digests:
+        for c in d.calibrations:
+
+            def share(count: int, n: int = c.agents) -> str:
+                return f"{count} of {n} ({count / n:.0%})" if n else "0 of 0"
+
+            rows.append(
+                [
+                    d.name,
+                    c.description,
+                    c.agents,
+                    c.qualified,
+                    share(c.paper[word]),
+                    share(c.calibrated[word]),
+                    ", ".join(f"{n} {w}" for w, n in c.paper.items() if w != word),
+                    ", ".join(f"{n} {w}" for w, n in c.calibrated.items() if w != word),
+                ]
+            )
+    return Table(
+        [
+            "experiment",
+            "calibration",
+            "agents",
+            "choices qualified",
+            f"{word}: paper protocol",
+            f"{word}: calibrated",
+            "others: paper protocol",
+            "others: calibrated",
+        ],
+        rows,
+        "Calibration: the rates “as intended” (held out) on the held-out replicates, under the paper's "
+        "protocol (hinge 0, ±0.05) and with each agent's calibrated input hinge and gain, of the agents "
+        "judged; qualified: choices that steered on the calibration replicates (else the paper's protocol).",
+    )
 
 
 def _headline_table(digests: Sequence[ExperimentDigest]) -> Table:
@@ -167,19 +227,27 @@ def _headline_table(digests: Sequence[ExperimentDigest]) -> Table:
 
 
 def _job_table(job: Mapping[str, Any]) -> Table:
-    rows = []
-    for key in ("selection", "steering"):
+    rows = [
+        [
+            "physics (every evolution, steering and calibration run)",
+            describe_physics(job.get("physics", "paper")),
+        ]
+    ]
+    for key in ("selection", "steering", "calibration"):
         for name, value in (job.get(key) or {}).items():
             if name == "duration":
                 value = f"{value:g} s per run"
-            elif name == "physics" and value is not None:
-                value = describe_physics(value)
             elif isinstance(value, list):
                 value = ", ".join(f"{v:g}" if isinstance(v, float) else str(v) for v in value)
-            rows.append([f"{key} {name}", value if value is not None else "each experiment's own"])
-    if "physics" not in (job.get("steering") or {}):
-        rows.append(["steering physics", "each experiment's own"])
-    return Table(["job setting", "value"], rows, "The job's choice of agents and steering runs (job.json).")
+            rows.append([f"{key} {name}", value])
+    if "calibration" not in job:
+        rows.append(["calibration", "none"])
+    return Table(
+        ["job setting", "value"],
+        rows,
+        "The job's physics, its choice of agents, its steering runs and its calibration (job.json); "
+        "replicates: runs per agent and gain (replicate 0 unperturbed).",
+    )
 
 
 def summary_sections(
@@ -201,17 +269,36 @@ def summary_sections(
         ],
         [_ran_table(digests, _presets(job))],
     )
-    table, words = _steering_table(digests)
-    sections = [
-        ran,
-        Section(
-            "Steering and verdicts",
-            ["Verdict words and the criterion counted:"],
-            [table],
-            definitions=[*verdict_definitions(words), *criterion_definitions([PRIMARY_CRITERION])],
-            level=3,
-        ),
+    definitions = [
+        *verdict_definitions((str(v) for v in Verdict), SINGLE_RUN, labelled=True),
+        *criterion_definitions([PRIMARY_CRITERION]),
     ]
+    if any(s.replicates > 1 for d in digests for s in d.setups):
+        definitions += verdict_definitions((str(v) for v in SteeringVerdict), STATISTICAL, labelled=True)
+    steering = Section(
+        "Steering and verdicts",
+        ["Verdict words and the criterion counted:"],
+        [_steering_table(digests)],
+        definitions=definitions,
+        level=3,
+    )
+    sections = [ran, steering]
+    if any(d.calibrations for d in digests):
+        steering.paragraphs.append(
+            " ".join(f"{d.name}: {rates_sentence(c)}" for d in digests for c in d.calibrations)
+        )
+        sections.append(
+            Section(
+                "Calibration",
+                [
+                    "Each agent's own input hinge and gain against the paper's protocol, both judged on "
+                    "replicates the choice was not made on. The held-out verdict words:"
+                ],
+                [_calibration_table(digests)],
+                definitions=verdict_definitions(HELD_OUT_WORDS, HELD_OUT),
+                level=3,
+            )
+        )
     analysed = [s.n_robots for d in digests for s in d.setups if s.headlines]
     if analysed:
         headline = Section("Headline correlations", tables=[_headline_table(digests)], level=3)

@@ -1,9 +1,12 @@
 """The words of the report, defined once: verdicts, criteria, settings with their units, physics.
 
-Every verdict word the report prints is defined here and shown beside the table that uses it. A verdict
-family (the single-run verdicts of ``study.verdicts``; later ones, e.g. a statistical verdict over
-replicates, add theirs to ``VERDICT_MEANINGS``) names its criteria in ``CRITERION_MEANINGS``; the
-``PRIMARY_CRITERION`` is the one the summary counts.
+Every verdict word the report prints is defined here and shown beside the table that uses it. Verdicts
+come in families, each with its own words (``VERDICT_MEANINGS``: family -> word -> meaning): the
+single-run verdicts of ``study.verdicts`` (the paper's protocol, one run per gain), the statistical
+verdict over replicates of ``study.significance``, and the held-out verdict of a calibration
+(``study.calibrate``). A word two families share ("as intended") is defined by each in its own terms.
+The single-run family names its criteria in ``CRITERION_MEANINGS``; the ``PRIMARY_CRITERION`` is the
+one the summary counts.
 """
 
 from __future__ import annotations
@@ -13,20 +16,63 @@ from typing import Any
 
 from morphevo.errors import MorphevoError
 from morphevo.physics import CONTROL_RATE, physics_settings
+from morphevo.study.calibrate import MIN_KEPT, PAPER_GAIN, PAPER_HINGE
 from morphevo.study.figures import MIN_ROBOTS_FOR_INTERVAL, two_robot_share
+from morphevo.study.significance import ALPHA, MIN_EFFECT, SteeringVerdict
 from morphevo.study.steer import SteeringSetup
 from morphevo.study.verdicts import COURSE_WINDOW_S, Verdict
 
-#: What each verdict word means (the single-run verdicts: one run per gain, paper section IV-A).
-VERDICT_MEANINGS: dict[str, str] = {
-    Verdict.AS_INTENDED: "every positive gain ended left of the zero-gain run (deviation > 0) and every "
-    "negative gain right of it (< 0): the zero-gain path lies between them, positive input steering left, "
-    "as the paper intends",
-    Verdict.SWAPPED: "the reverse: every positive gain ended right and every negative gain left; the zero-"
-    "gain path lies between them, but the sides are exchanged",
-    Verdict.NOT_BOUNDED: "neither pattern holds for every steered run (e.g. both signs of gain end on the "
-    "same side), or a deviation is 0 or undefined (a zero-gain run that ends where it started)",
+#: The verdict families, by what they judge.
+SINGLE_RUN = "one run per gain"
+STATISTICAL = "over replicates"
+HELD_OUT = "held out"
+#: A held-out verdict where a run of the agent failed.
+FAILED = "failed"
+_SIGNIFICANT = (
+    f"significantly (Welch's test against the zero-gain replicates, the agent's largest p Holm-corrected "
+    f"across the agents judged together, below alpha = {ALPHA:g}) and by at least the minimum effect of "
+    f"{MIN_EFFECT:g} deg/s"
+)
+#: What each verdict word of each family means.
+VERDICT_MEANINGS: dict[str, dict[str, str]] = {
+    SINGLE_RUN: {
+        Verdict.AS_INTENDED: "every positive gain ended left of the zero-gain run (deviation > 0) and every "
+        "negative gain right of it (< 0): the zero-gain path lies between them, positive input steering "
+        "left, as the paper intends",
+        Verdict.SWAPPED: "the reverse: every positive gain ended right and every negative gain left; the "
+        "zero-gain path lies between them, but the sides are exchanged",
+        Verdict.NOT_BOUNDED: "neither pattern holds for every steered run (e.g. both signs of gain end on "
+        "the same side), or a deviation is 0 or undefined (a zero-gain run that ends where it started)",
+    },
+    STATISTICAL: {
+        SteeringVerdict.AS_INTENDED: "every positive gain turned the course left (an effect on the course "
+        f"turning rate > 0) and every negative gain right, each {_SIGNIFICANT}: the input steers, as the "
+        "paper intends",
+        SteeringVerdict.SWAPPED: f"every steered gain changed the course {_SIGNIFICANT}, but with the sides "
+        "exchanged: positive gains turned right, negative gains left",
+        SteeringVerdict.NO_EFFECT: "not every steered gain changed the course significantly and by the "
+        "minimum effect, or gains of opposite sign turned it to the same side: these runs show no steering "
+        "(it may exist below what they can detect)",
+    },
+    HELD_OUT: {
+        SteeringVerdict.AS_INTENDED: "on the held-out replicates (other seeds than those the choice was "
+        f"made on) the protocol's left gain (the paper's: +{PAPER_GAIN:g} into hinge {PAPER_HINGE}; the "
+        "calibrated: its gain g into its hinge) turned the course left and the opposite gain right, each "
+        f"{_SIGNIFICANT}",
+        SteeringVerdict.SWAPPED: "the same, significant and large enough, but the left gain turned the "
+        "course right and the opposite gain left",
+        SteeringVerdict.NO_EFFECT: "otherwise: no steering shown on the held-out replicates",
+        FAILED: "a held-out run of the agent failed (e.g. its CPG blew up): counted as not as intended",
+    },
 }
+#: What a calibration's choice needs to qualify (docs/steering-study.md, calibrate).
+QUALIFIED_MEANING = (
+    "on the calibration replicates, both signs of the gain changed the course turning rate significantly "
+    f"(Welch, p < {ALPHA:g} each, not corrected: the held-out test is the one that counts), in opposite "
+    f"directions, each by at least {MIN_EFFECT:g} deg/s, and both kept at least {MIN_KEPT:.0%} of the "
+    "zero-gain displacement; the largest smaller effect of the two signs wins. Not qualified: no "
+    f"candidate did, and the choice is the paper's protocol (hinge {PAPER_HINGE}, +{PAPER_GAIN:g})"
+)
 #: The criterion the summary counts: the paper's (which side of the zero-gain path a run ends on).
 PRIMARY_CRITERION = "lateral"
 #: What each criterion measures, with its unit.
@@ -55,12 +101,17 @@ SETTING_LABELS: dict[str, tuple[str, str]] = {
 }
 
 
-def verdict_definitions(words: Iterable[str]) -> list[tuple[str, str]]:
-    """(word, meaning) for each verdict word, in the order given; unknown words raise."""
+def verdict_definitions(
+    words: Iterable[str], family: str = SINGLE_RUN, labelled: bool = False
+) -> list[tuple[str, str]]:
+    """(word, meaning) for each verdict word of ``family``, in the order given (``labelled``: the
+    family named after the word, where several families meet); unknown words raise."""
+    meanings = VERDICT_MEANINGS[family]
+    label = f" ({family})" if labelled else ""
     try:
-        return [(f"“{word}”", VERDICT_MEANINGS[word]) for word in words]
+        return [(f"“{word}”{label}", meanings[word]) for word in words]
     except KeyError as exc:
-        raise MorphevoError(f"the report has no definition of the verdict {exc}") from None
+        raise MorphevoError(f"the report has no definition of the verdict {exc} ({family})") from None
 
 
 def criterion_definitions(criteria: Iterable[str]) -> list[tuple[str, str]]:

@@ -1,0 +1,304 @@
+"""The report's calibration part: per agent the calibrated choice and both held-out verdicts, and the
+rates "as intended" under the paper's protocol and after calibration (``study.calibrate``).
+
+Everything comes from the store: each stored choice (``calibration`` table) and the held-out runs,
+judged again by ``calibrate.stored_calibration`` (nothing is simulated or written). A choice depends on
+the gain magnitudes and the calibration replicates (its stored design); the held-out replicates are not
+stored with it, so they come from the job's record where it has a calibration of that design, else they
+are every held-out replicate stored for all the agents (the most a ``morphevo calibrate`` of these runs
+could have used).
+"""
+
+from __future__ import annotations
+
+import json
+from collections import Counter
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from sqlalchemy import select
+
+from morphevo.store.db import Store
+from morphevo.store.schema import Calibration, ChosenAgent, Experiment, SteeringRun
+from morphevo.study.calibrate import (
+    PAPER_GAIN,
+    PAPER_HINGE,
+    AgentCalibration,
+    CalibrationResult,
+    Design,
+    Judgement,
+    held_out_keys,
+    stored_calibration,
+)
+from morphevo.study.html import Section, Table
+from morphevo.study.report_replicates import METHOD, effect_cell
+from morphevo.study.report_terms import FAILED, HELD_OUT, QUALIFIED_MEANING, verdict_definitions
+from morphevo.study.significance import SteeringVerdict
+from morphevo.study.steer import SteeringSetup
+
+#: The held-out verdict words, in the order the report counts them.
+HELD_OUT_WORDS: tuple[str, ...] = (*(str(v) for v in SteeringVerdict), FAILED)
+
+
+@dataclass
+class CalibrationDigest:
+    """One calibration for the summary: its setup and design in words, the agents judged, how many
+    choices qualified, and the held-out verdict counts (word -> count) of both protocols."""
+
+    description: str
+    agents: int
+    qualified: int
+    paper: dict[str, int] = field(default_factory=dict)
+    calibrated: dict[str, int] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class _Group:
+    """The stored choices of one calibration: dynamics, physics, duration and design key."""
+
+    dynamics: str
+    physics: str
+    duration: float
+    key: str
+
+    @property
+    def setup(self) -> SteeringSetup:
+        return SteeringSetup(PAPER_HINGE, self.physics, self.duration, self.dynamics)
+
+
+def _groups(store: Store, chosen: Sequence[ChosenAgent]) -> dict[_Group, list[Calibration]]:
+    ids = [agent.individual_id for agent in chosen]
+    with store.session() as session:
+        rows = session.scalars(
+            select(Calibration).where(Calibration.individual_id.in_(ids)).order_by(Calibration.id)
+        ).all()
+    groups: dict[_Group, list[Calibration]] = {}
+    for row in rows:
+        groups.setdefault(_Group(row.dynamics, row.physics, row.duration, row.design), []).append(row)
+    return groups
+
+
+def _stored_held_out(store: Store, group: _Group, rows: Sequence[Calibration], start: int) -> int:
+    """The held-out replicates start, start + 1, ... every choice of ``rows`` has all its runs for."""
+    setup = group.setup
+    condition = (
+        (SteeringRun.dynamics == setup.dynamics)
+        & (SteeringRun.physics == setup.physics)
+        & (SteeringRun.duration == setup.duration)
+    )
+    with store.session() as session:
+        query = select(
+            SteeringRun.individual_id, SteeringRun.input_hinge, SteeringRun.gain, SteeringRun.replicate
+        ).where(SteeringRun.individual_id.in_([r.individual_id for r in rows]), condition)
+        stored = {(i, h, g + 0.0, r) for i, h, g, r in session.execute(query)}
+    counts = []
+    for row in rows:
+        k = 0
+        while all(
+            (row.individual_id, *key) in stored
+            for key in held_out_keys(row.input_hinge, row.gain, range(start + k, start + k + 1))
+        ):
+            k += 1
+        counts.append(k)
+    return min(counts)
+
+
+def _design(
+    store: Store, group: _Group, rows: Sequence[Calibration], job: Mapping[str, Any] | None
+) -> Design | str:
+    """The calibration's design, or why it cannot be judged."""
+    key = json.loads(group.key)
+    magnitudes, calibration = tuple(key["magnitudes"]), int(key["calibration_replicates"])
+    settings = (job or {}).get("calibration")
+    if (
+        settings
+        and (job or {}).get("physics") == group.physics
+        and float(settings["duration"]) == group.duration
+        and tuple(settings["magnitudes"]) == magnitudes
+        and settings["calibration_replicates"] == calibration
+    ):
+        return Design(magnitudes, calibration, settings["held_out_replicates"])
+    held_out = _stored_held_out(store, group, rows, calibration)
+    if held_out < 2:
+        return (
+            f"fewer than 2 held-out replicates (from replicate {calibration} on) are stored for every agent: "
+            "run `morphevo calibrate` with these settings to judge the choices"
+        )
+    return Design(magnitudes, calibration, held_out)
+
+
+def _gain(gain: float) -> str:
+    return f"{gain:+g}"
+
+
+def _candidate(agent: AgentCalibration) -> str:
+    """The chosen candidate's calibration effects at +|g| and -|g| (deg/s), or '-' (not qualified)."""
+    choice = agent.choice
+    if not choice.qualified:
+        return "-"
+    for c in choice.candidates:
+        if c["input_hinge"] == choice.input_hinge and c["magnitude"] == abs(choice.gain):
+            return f"{c['effect_plus']:+.2f} / {c['effect_minus']:+.2f} (kept {c['kept']:.2f})"
+    return "-"
+
+
+def _judgement_cells(judgement: Judgement) -> list[object]:
+    """Verdict, Holm-corrected p and the left and opposite gains' effects [CI] of one protocol."""
+    by_gain = {e.gain: e for e in judgement.effects}
+    left, right = judgement.gains
+    effects = [effect_cell(by_gain[g]) if g in by_gain else "n/a" for g in (left, right)]
+    return [judgement.verdict, "n/a" if judgement.p_adjusted is None else judgement.p_adjusted, *effects]
+
+
+def _counts(agents: Sequence[AgentCalibration], protocol: str) -> dict[str, int]:
+    found = Counter(getattr(a, protocol).verdict for a in agents)
+    return {word: found[word] for word in HELD_OUT_WORDS}
+
+
+def rates_sentence(digest: CalibrationDigest) -> str:
+    """The rates \"as intended\" of both protocols on the held-out replicates, with counts."""
+    word = str(SteeringVerdict.AS_INTENDED)
+    n = digest.agents
+
+    def share(count: int) -> str:
+        return f"{count} of {n} ({count / n:.0%})" if n else "0 of 0"
+
+    return (
+        f"As intended on the held-out replicates: paper protocol {share(digest.paper[word])}, calibrated "
+        f"{share(digest.calibrated[word])}."
+    )
+
+
+def _section(result: CalibrationResult, description: str) -> tuple[Section, CalibrationDigest]:
+    design = result.design
+    agents = result.agents
+    digest = CalibrationDigest(
+        description,
+        len(agents),
+        sum(a.choice.qualified for a in agents),
+        _counts(agents, "paper"),
+        _counts(agents, "calibrated"),
+    )
+    calibration, held = design.calibration_replicates, design.held_out_replicates
+    magnitudes = ", ".join(f"{m:g}" for m in design.magnitudes)
+    section = Section(
+        f"calibration, {description}",
+        [
+            f"Per agent, every hinge as the input and the gains ±{magnitudes} on calibration replicates "
+            f"{calibration.start}-{calibration.stop - 1}; the choice is the candidate that steers most "
+            f"(qualified: {QUALIFIED_MEANING}). Then the choice (its gain g, left, and -g) and the paper's "
+            f"protocol (hinge {PAPER_HINGE}, +{PAPER_GAIN:g} and -{PAPER_GAIN:g}) are judged on held-out "
+            f"replicates {held.start}-{held.stop - 1} (other seeds), each protocol Holm-corrected across the "
+            f"{len(agents)} agents. {METHOD}",
+            f"{rates_sentence(digest)} Choices qualified: {digest.qualified} of {len(agents)}. "
+            f"Held-out verdicts, paper protocol: {_shown(digest.paper)}; calibrated: "
+            f"{_shown(digest.calibrated)}. The held-out verdict words:",
+        ],
+        definitions=verdict_definitions(HELD_OUT_WORDS, HELD_OUT),
+        notes=list(result.notes),
+        level=3,
+    )
+    choices = [
+        [
+            a.robot,
+            a.hinges,
+            len(a.choice.candidates),
+            a.choice.input_hinge,
+            _gain(a.choice.gain),
+            "yes" if a.choice.qualified else "no (paper's protocol)",
+            _candidate(a),
+        ]
+        for a in agents
+    ]
+    section.tables.append(
+        Table(
+            [
+                "robot",
+                "hinges",
+                "candidates",
+                "input hinge",
+                "gain g (left)",
+                "qualified",
+                "calibration effect at +|g| / -|g| (deg/s)",
+            ],
+            choices,
+            "The calibrated choice per agent: candidates tried (hinge x magnitude, both signs), the "
+            "input hinge and the gain chosen, signed so that it turns the robot left, whether it "
+            "qualified, and its effects on the calibration replicates with the displacement kept (the "
+            "smaller of the two signs').",
+        )
+    )
+    held_rows = []
+    for a in agents:
+        assert a.paper is not None and a.calibrated is not None
+        held_rows.append([a.robot, *_judgement_cells(a.paper), *_judgement_cells(a.calibrated)])
+    section.tables.append(
+        Table(
+            [
+                "robot",
+                "paper protocol",
+                "p, Holm",
+                f"+{PAPER_GAIN:g}: effect (deg/s) [95% CI]",
+                f"-{PAPER_GAIN:g}: effect [95% CI]",
+                "calibrated",
+                "p, Holm",
+                "g: effect (deg/s) [95% CI]",
+                "-g: effect [95% CI]",
+            ],
+            held_rows,
+            f"Held-out replicates {held.start}-{held.stop - 1}: per agent the verdict of the paper's "
+            "protocol and of the calibrated choice, the Holm-corrected p and the effects on the course "
+            "turning rate (deg/s, left positive) of the left gain and its opposite, with Welch's 95% "
+            "intervals.",
+        )
+    )
+    return section, digest
+
+
+def _shown(counts: Mapping[str, int]) -> str:
+    return ", ".join(f"{n} {word}" for word, n in counts.items())
+
+
+def calibration_sections(
+    store: Store,
+    experiment: Experiment,
+    chosen: Sequence[ChosenAgent],
+    job: Mapping[str, Any] | None = None,
+) -> tuple[list[Section], list[CalibrationDigest]]:
+    """The experiment's calibration part, a section per calibration stored for its chosen agents (no
+    calibration: no part), and their digests for the summary."""
+    sections = [
+        Section(
+            f"{experiment.name}: calibration",
+            [
+                "Beyond the paper: which input hinge and gain steer each agent, chosen on some replicates "
+                "and judged on others (docs/steering-study.md, calibrate), beside the paper's protocol "
+                "judged on the same held-out replicates."
+            ],
+        )
+    ]
+    digests = []
+    for group, rows in _groups(store, chosen).items():
+        key = json.loads(group.key)
+        description = (
+            f"dynamics {group.dynamics}, physics {group.physics}, {group.duration:g} s per run, magnitudes "
+            f"{', '.join(f'{m:g}' for m in key['magnitudes'])}, {key['calibration_replicates']} "
+            "calibration replicates"
+        )
+        design = _design(store, group, rows, job)
+        if isinstance(design, str):
+            sections.append(Section(f"calibration, {description}", [f"Not judged: {design}."], level=3))
+            continue
+        result = stored_calibration(
+            store,
+            experiment.id,
+            design,
+            dynamics=group.dynamics,
+            physics=group.physics,
+            duration=group.duration,
+        )
+        section, digest = _section(result, description)
+        sections.append(section)
+        digests.append(digest)
+    return (sections if len(sections) > 1 else []), digests
