@@ -71,12 +71,18 @@ def json_text(data: dict[str, Any]) -> str:
     return "{\n" + ",\n".join(lines) + "\n}\n"
 
 
+def _not_empty(path: str | Path, kind: str) -> None:
+    if not str(path):
+        raise MorphevoError(f"the {kind} to write is an empty path")
+
+
 def check_output(
     path: str | Path, kind: str, suffixes: Sequence[str] = (), make_folders: bool = False
 ) -> Path:
     """``path`` as a file that can be written: not a folder, its folder existing and writable (with
     ``make_folders``, for a writer that makes it: the nearest existing one), its suffix one of
     ``suffixes`` (any when empty); else ``MorphevoError`` naming ``kind`` ("body file")."""
+    _not_empty(path, kind)
     path = Path(path)
     if suffixes and path.suffix.lower() not in suffixes:
         raise MorphevoError(f"{path}: a {kind} must end in {' or '.join(suffixes)}")
@@ -100,6 +106,7 @@ def check_output(
 def check_output_folder(path: str | Path, kind: str) -> Path:
     """``path`` as a folder to write in: an existing folder we can write in, or a path whose nearest
     existing parent is one (the folder is made later); else ``MorphevoError`` naming ``kind``."""
+    _not_empty(path, kind)
     path = existing = Path(path)
     try:
         while not existing.exists() and existing.parent != existing:

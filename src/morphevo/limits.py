@@ -19,8 +19,9 @@ MAX_DURATION = 3600.0
 MAX_VIDEO_DURATION = 600.0
 #: Steps of the single-oscillator demo (``cpg-demo``: duration / dt): three float64 arrays, 240 MB.
 MAX_OSCILLATOR_STEPS = 10_000_000
-#: Points of the oscillator sweep (``cpg-sweep --points``).
+#: Points of the oscillator sweep (``cpg-sweep --points``), and its RK4 steps, which grow with s-max.
 MAX_SWEEP_POINTS = 100_000
+MAX_SWEEP_STEPS = 1_000_000
 
 #: Evolution: mu, lambda, generations after the first, repetitions, tournament size.
 MAX_POPULATION_SIZE = 10_000

@@ -25,6 +25,7 @@ from matplotlib.figure import Figure
 from morphevo.brain.cpg import PAPER_CODE_AMPLITUDE, PAPER_CODE_OMEGA, PAPER_CODE_START, check_dynamics
 from morphevo.brain.hopf import hopf_jacobian, hopf_unit_step, integrate, oscillator_parameters
 from morphevo.errors import MorphevoError
+from morphevo.limits import MAX_SWEEP_STEPS, check_at_most
 
 #: The paper's Fig. 1 oscillator: omega, A, x = y at the start.
 PAPER_OMEGA = 0.122
@@ -172,6 +173,7 @@ def limit_cycle_amplitude(
     period, relaxation = 2 * math.pi / omega, 1 / (2 * amplitude**2)
     dt = min(period / 100, relaxation / 100, 0.1 / (4 * r2_max))
     settle, measure = round(30 * max(period, relaxation) / dt), round(3 * period / dt)
+    check_at_most("RK4 steps of the sweep (from s-max)", settle + measure, MAX_SWEEP_STEPS)
     start = amplitude / math.sqrt(2)
     x, y = np.full(s_values.shape, start), np.full(s_values.shape, start)
     params = (omega, amplitude, None, s_values * lam)

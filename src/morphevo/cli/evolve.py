@@ -48,7 +48,7 @@ def continue_command(argv: list[str]) -> str:
 
 def settings_from_args(args: argparse.Namespace) -> EvolutionSettings:
     """The preset or config file, with the command line's overrides applied (validated)."""
-    settings = preset(args.preset) if args.preset else load_settings(args.config)
+    settings = preset(args.preset) if args.preset is not None else load_settings(args.config)
     overrides = {key: getattr(args, key) for key in ("name", "repetitions", "generations")}
     return settings.replace(**{key: value for key, value in overrides.items() if value is not None})
 

@@ -50,7 +50,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def job_from_args(args: argparse.Namespace) -> JobSettings:
     """The preset or job file with the command line's seed and physics applied (validated)."""
-    job = load_job(args.config) if args.config else job_preset(args.preset or DEFAULT_PRESET)
+    if args.config is not None:
+        job = load_job(args.config)
+    else:
+        job = job_preset(DEFAULT_PRESET if args.preset is None else args.preset)
     if args.seed is not None:
         job = job.with_seed(args.seed)
     if args.physics is not None:

@@ -272,7 +272,8 @@ def experiments(session: Session) -> list[Experiment]:
 def find_experiment(session: Session, id_or_name: int | str) -> Experiment:
     """The experiment with this id (a number) or name; ``MorphevoError`` listing the known ones if none."""
     text = str(id_or_name)
-    where = Experiment.id == int(text) if text.isdigit() else Experiment.name == text
+    is_id = text.isdigit() and len(text) <= 18  # an id the database can hold; anything else is a name
+    where = Experiment.id == int(text) if is_id else Experiment.name == text
     experiment = session.scalar(select(Experiment).where(where))
     if experiment is None:
         known = ", ".join(f"{e.id} ({e.name})" for e in experiments(session)) or "none"
