@@ -13,7 +13,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "measures",
         help="print the morphological measures of a body or genome as JSON",
-        description="Print the morphological measures (paper-notes section 7) keyed by name.",
+        description="Print the morphological measures (docs/measures.md) keyed by name.",
     )
     parser.add_argument(
         "body", metavar="BODY_OR_GENOME", help="a body file, a standard body name or a genome file"

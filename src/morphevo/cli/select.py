@@ -16,7 +16,7 @@ from morphevo.study.select import SCALINGS
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "select",
-        help="choose diverse agents of an experiment's final generation (paper-notes section 8)",
+        help="choose diverse agents of an experiment's final generation (docs/steering-study.md)",
         description="From the final generation of every repetition: the most diverse agents by their "
         "morphological measures (mean distance to all others), none closer than --min-distance to one "
         "kept. The choice is recorded in the database for `morphevo steer`.",

@@ -2,7 +2,7 @@
 
 A settings file is flat TOML whose keys are the fields of ``EvolutionSettings``; only ``name``,
 ``population_size``, ``offspring_size``, ``generations`` and ``repetitions`` are required. The presets
-live in ``morphevo/evolve/presets/<name>.toml`` (paper-notes section 6 for the paper's values).
+live in ``morphevo/evolve/presets/<name>.toml`` (docs/evolution.md for the paper's values).
 """
 
 from __future__ import annotations
@@ -54,7 +54,7 @@ _MAXIMA = {
 
 @dataclass(frozen=True)
 class EvolutionSettings:
-    """Everything that decides an evolutionary experiment, except its seed (paper-notes section 6).
+    """Everything that decides an evolutionary experiment, except its seed (docs/evolution.md).
 
     ``population_size`` is mu, ``offspring_size`` lambda of the steady-state (mu + lambda) algorithm.
     ``generations`` counts the offspring generations after the initial population (generation 0), so a

@@ -5,7 +5,7 @@ constant 1) and one output with the signed sine activation, so every weight lies
 nodes start as tanh. Nodes and links carry innovation numbers from one counter per genome (a lineage's
 history: the brain is never crossed over, so no shared innovation database is needed). Mutation follows
 MultiNEAT's roulette: one operator per call, drawn with the weights in ``MUTATION_WEIGHTS`` among those
-that apply. Every draw comes from the ``numpy.random.Generator`` passed in (paper-notes section 3).
+that apply. Every draw comes from the ``numpy.random.Generator`` passed in (docs/genotypes.md).
 """
 
 from __future__ import annotations
@@ -41,7 +41,7 @@ ACTIVATIONS: dict[str, Callable[[np.ndarray], np.ndarray]] = {
 }
 HIDDEN_ACTIVATION = "tanh"
 
-#: Relative weights of the mutation operators (paper-notes section 3; ``activation`` is ours).
+#: Relative weights of the mutation operators (docs/genotypes.md; ``activation`` is ours).
 MUTATION_WEIGHTS = {
     "add_link": 0.5,
     "remove_link": 0.5,

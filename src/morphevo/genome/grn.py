@@ -1,4 +1,4 @@
-"""The body genotype: a gene regulatory network grown into a body (paper-notes section 2).
+"""The body genotype: a gene regulatory network grown into a body (docs/genotypes.md).
 
 After Bongard's artificial ontogeny as adapted by Miras. The genome is a list of floats in [0, 1];
 ``g[0]`` is the concentration threshold for placing a module, the rest is read left to right: a value

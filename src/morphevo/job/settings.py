@@ -79,7 +79,7 @@ def _name(key: str, value: Any) -> str:
 
 @dataclass(frozen=True)
 class SelectionSettings:
-    """How the agents of the steering tests are chosen (paper-notes section 8): up to ``n`` of the
+    """How the agents of the steering tests are chosen (docs/steering-study.md): up to ``n`` of the
     ``top`` most diverse final individuals, none within ``min_distance`` of one kept, by the paper's
     nine measures, ``scaling`` raw or standardised."""
 
