@@ -230,11 +230,13 @@ def _check(cases: list[bytes], folder: Path, argv: Callable[[Path, Path], list[s
     assert not problems, f"{len(problems)} of {len(cases)} cases (seed {SEED}):\n" + "\n".join(problems[:5])
 
 
-def test_mutated_body_files_are_measured_or_refused(tmp_path):
+def test_mutated_body_files_are_measured_or_refused(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
     _check(_body_cases(), tmp_path, lambda path, out: ["measures", str(path)])
 
 
-def test_mutated_genome_and_phenotype_files_are_read_or_refused(tmp_path):
+def test_mutated_genome_and_phenotype_files_are_read_or_refused(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
     def argv(path: Path, out: Path) -> list[str]:
         k = int(path.stem.removeprefix("case"))
         if k % 3 == 0:
@@ -423,8 +425,9 @@ def _argv_cases(values: dict[str, tuple[list[str], list[str]]], rng: np.random.G
     return cases
 
 
-def test_command_lines_with_good_and_bad_values_never_end_in_a_traceback(inputs):
+def test_command_lines_with_good_and_bad_values_never_end_in_a_traceback(inputs, monkeypatch):
     out = Path(inputs["out"][0][0]).parent
+    monkeypatch.chdir(out)  # a relative output lands where the check sees it
     problems = []
     for argv in _argv_cases(inputs, np.random.default_rng(SEED + 2)):
         before = sorted(out.rglob("*"))
