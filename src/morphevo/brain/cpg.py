@@ -240,10 +240,15 @@ class CpgBrain:
 
 
 class CpgController:
-    """The running state of one CpgBrain in one simulation."""
+    """The running state of one CpgBrain in one simulation.
+
+    ``sensory_gain`` (settable) is the gain of Eq. 3 from the next tick on; it starts at the brain's.
+    A feedback controller sets it per tick (``morphevo.study.goto``).
+    """
 
     def __init__(self, brain: CpgBrain) -> None:
         self._brain = brain
+        self.sensory_gain = brain.sensory_gain
         self._n = brain.num_hinges
         self._z = np.concatenate(brain.start_state())
         self._input = np.arange(self._n) == brain.input_hinge
@@ -273,7 +278,7 @@ class CpgController:
         if not dt > 0:
             raise MorphevoError(f"control period must be > 0 s, not {dt!r}")
         fx, fy = float(sensors.accelerometer[0]), float(sensors.accelerometer[1])
-        s = sensory_signal(fx, fy, brain.sensory_gain)
+        s = sensory_signal(fx, fy, self.sensory_gain)
         if not math.isfinite(s):
             raise EvaluationError(f"sensory signal not finite at t = {sensors.t:.3f} s (IMU {fx}, {fy})")
         self._s = s

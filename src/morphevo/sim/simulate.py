@@ -49,7 +49,7 @@ def _yaw(quaternion: np.ndarray) -> float:
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
-def _ticks(duration: float) -> int:
+def control_ticks(duration: float) -> int:
     """Control ticks in ``duration`` seconds, which must be a positive multiple of the sample period."""
     periods = duration * SAMPLE_RATE
     if not (math.isfinite(periods) and periods >= 1 - 1e-9 and abs(periods - round(periods)) < 1e-6):
@@ -83,7 +83,7 @@ class Simulator:
         n_hinges = len(self.body.hinges)
         if brain.num_hinges != n_hinges:
             raise MorphevoError(f"the brain drives {brain.num_hinges} hinges, the body has {n_hinges}")
-        n_ticks = _ticks(duration)
+        n_ticks = control_ticks(duration)
         model, data = self.model, self.data
         nstep, dt, half_step = self.physics.steps_per_tick, 1.0 / CONTROL_RATE, self.physics.timestep / 2
         imu, (accelerometer, gyro, orientation) = self._imu
