@@ -3,7 +3,8 @@
 Evolution fills ``experiment``, ``repetition``, ``generation``, ``individual`` and
 ``population_member`` (the results, identical for a run and the same run interrupted and resumed) and
 ``run_log`` (wall-clock timings, which differ from run to run and are left out of any comparison). The
-steering study fills ``chosen_agent`` and ``steering_run``.
+steering study fills ``chosen_agent`` and ``steering_run``; the goto evaluation ``goto_evaluation``,
+``goto_agent`` and ``goto_run``.
 
 Trajectories of evolution's evaluations are not stored: the genome and the deterministic simulator
 reproduce any of them, and the behaviour summary (final x, y, heading, displacement) is kept.
@@ -202,6 +203,68 @@ class SteeringRun(Base):
 
     chosen_agent: Mapped[ChosenAgent | None] = relationship()
     individual: Mapped[Individual] = relationship()
+
+
+class GotoEvaluation(Base):
+    """One design of the goto evaluation of an experiment's agents (``study.goto.evaluate``).
+
+    ``design`` is the design as canonical JSON text (duration, arrival radius, distance rule, fixed
+    gains, feedback law, dynamics, physics); the number of replicates is not part of it, so more
+    replicates extend an evaluation.
+    """
+
+    __tablename__ = "goto_evaluation"
+    __table_args__ = (UniqueConstraint("experiment_id", "design"),)
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    experiment_id: Mapped[int] = mapped_column(ForeignKey("experiment.id"), index=True)
+    design: Mapped[str] = mapped_column(String(2000))
+
+    experiment: Mapped[Experiment] = relationship()
+
+
+class GotoAgent(Base):
+    """An individual in a goto evaluation with its steering choice: the input hinge, the signed gain that
+    turns it left and where they come from (``source``). ``distance`` is D, its 30-s zero-gain
+    displacement capped by the design (NULL until measured); ``failure`` why D could not be measured.
+    """
+
+    __tablename__ = "goto_agent"
+    __table_args__ = (UniqueConstraint("evaluation_id", "individual_id", "input_hinge", "left_gain"),)
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    evaluation_id: Mapped[int] = mapped_column(ForeignKey("goto_evaluation.id"), index=True)
+    individual_id: Mapped[int] = mapped_column(ForeignKey("individual.id"), index=True)
+    input_hinge: Mapped[int] = mapped_column(Integer)
+    left_gain: Mapped[float] = mapped_column(Double)
+    source: Mapped[str] = mapped_column(String(100))
+    distance: Mapped[float | None] = mapped_column(Double)
+    failure: Mapped[str | None] = mapped_column(Text)
+
+    evaluation: Mapped[GotoEvaluation] = relationship()
+    individual: Mapped[Individual] = relationship()
+
+
+class GotoRun(Base):
+    """One run of a goto evaluation: feedback to target ``direction`` (0..7), or a fixed ``gain`` with
+    ``direction`` -1 (such a run does not depend on the target, so one serves all eight). For feedback
+    runs ``gain`` is the turning gain. ``t, x, y`` the core's path at 5 Hz; ``failure`` why a run failed.
+    """
+
+    __tablename__ = "goto_run"
+    __table_args__ = (UniqueConstraint("agent_id", "direction", "gain", "replicate"),)
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    agent_id: Mapped[int] = mapped_column(ForeignKey("goto_agent.id"), index=True)
+    direction: Mapped[int] = mapped_column(Integer)
+    gain: Mapped[float] = mapped_column(Double)
+    replicate: Mapped[int] = mapped_column(Integer)
+    t: Mapped[np.ndarray | None] = mapped_column(Float64Array)
+    x: Mapped[np.ndarray | None] = mapped_column(Float64Array)
+    y: Mapped[np.ndarray | None] = mapped_column(Float64Array)
+    failure: Mapped[str | None] = mapped_column(Text)
+
+    agent: Mapped[GotoAgent] = relationship()
 
 
 #: The tables whose rows are results (everything but ``run_log``).

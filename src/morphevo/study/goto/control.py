@@ -47,7 +47,8 @@ class FeedbackLaw:
     def __post_init__(self) -> None:
         _check_positive("window", self.window, 60.0)
         _check_positive("turn_on", self.turn_on, 180.0)
-        _check_positive("turn_off", self.turn_off, 180.0)
+        if not (math.isfinite(float(self.turn_off)) and self.turn_off >= 0):
+            raise MorphevoError(f"turn_off must be a number >= 0, not {self.turn_off!r}")
         _check_positive("magnitude", self.magnitude, 1000.0)
         _check_positive("min_motion", self.min_motion, 10.0)
         if self.turn_off >= self.turn_on:

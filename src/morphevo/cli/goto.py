@@ -1,0 +1,180 @@
+"""``morphevo goto``: steer an agent to a target point by feedback; write its paths (CSV) and a picture."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+from morphevo.brain.cpg import DYNAMICS
+from morphevo.cli._common import finite_float, positive_int, seed
+from morphevo.cli._phenotype import load_phenotype
+from morphevo.errors import EvaluationError, MorphevoError
+from morphevo.limits import MAX_REPLICATES, MAX_VIDEO_DURATION, check_at_most, check_duration
+from morphevo.physics import PHYSICS_PRESETS
+from morphevo.sim.simulate import control_ticks
+from morphevo.study.goto.agent import (
+    Choice,
+    SteeredAgent,
+    load_stored_agent,
+    phenotype_agent,
+    split_agent_spec,
+)
+from morphevo.study.goto.control import DEFAULT_LAW, FeedbackLaw
+from morphevo.study.goto.path import RunSpec, plot_paths, reach_summary, run_agent, run_brain, write_paths
+
+#: Default arrival radius, as a fraction of the start's distance from the target.
+DEFAULT_RADIUS = 0.25
+
+
+def add_choice_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--input-joint K --left-gain G``: the steering choice instead of the agent's calibration."""
+    parser.add_argument(
+        "--input-joint",
+        type=int,
+        metavar="K",
+        help="hinge (depth-first index) that gets s (default: calibrated)",
+    )
+    parser.add_argument(
+        "--left-gain",
+        type=finite_float,
+        metavar="G",
+        help="the signed gain that turns the agent left (default: calibrated; needed for a file)",
+    )
+
+
+def add_law_arguments(parser: argparse.ArgumentParser) -> None:
+    """The feedback law's constants (docs/goto.md), defaulting to the tuned ones."""
+    law = parser.add_argument_group("feedback law (docs/goto.md)")
+    for name, unit in (("window", "s"), ("turn_on", "deg"), ("turn_off", "deg"), ("magnitude", "x gain")):
+        flag = "--" + name.replace("_", "-")
+        default = getattr(DEFAULT_LAW, name)
+        law.add_argument(flag, type=finite_float, default=default, help=f"{unit} (default {default:g})")
+
+
+def law_from_args(args: argparse.Namespace) -> FeedbackLaw:
+    """The law of ``add_law_arguments``' options."""
+    return FeedbackLaw(args.window, args.turn_on, args.turn_off, args.magnitude, DEFAULT_LAW.min_motion)
+
+
+def choice_from_args(args: argparse.Namespace, stored: bool) -> Choice | None:
+    """The given choice; None (take the calibration) when neither option is given for a stored agent.
+
+    A stored agent takes both options or neither; a file needs ``--left-gain`` (input joint default 0).
+    """
+    if args.left_gain is None and args.input_joint is None:
+        return None
+    if args.left_gain is None:
+        raise MorphevoError("--input-joint needs --left-gain (the signed gain that turns the agent left)")
+    if args.input_joint is None and stored:
+        raise MorphevoError(
+            "--left-gain needs --input-joint for a stored agent (or give neither: calibration)"
+        )
+    return Choice(0 if args.input_joint is None else args.input_joint, args.left_gain, "given")
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "goto",
+        help="steer an agent to a target point by feedback on its course (docs/goto.md)",
+        description="Simulate an agent whose sensory gain is chosen at every control tick from the bearing "
+        "error between its recent course and the direction to the target. AGENT is DB_URL:EXPERIMENT:ROBOT "
+        "(ROBOT an individual id; its calibration gives the input hinge and gain) or a genome or phenotype "
+        "file (give --left-gain). Writes the paths of every replicate (CSV) and a picture (PATH.png).",
+    )
+    parser.add_argument(
+        "agent", metavar="AGENT", help="DB_URL:EXPERIMENT:ROBOT, or a genome or phenotype file"
+    )
+    parser.add_argument(
+        "--target", nargs=2, type=finite_float, required=True, metavar=("X", "Y"), help="target point, m"
+    )
+    parser.add_argument("--duration", type=finite_float, default=60.0, help="simulated seconds (default 60)")
+    parser.add_argument("--replicates", type=positive_int, default=1, help="replicates (default 1)")
+    parser.add_argument("--out", required=True, metavar="PATH.csv", help="the paths to write (CSV)")
+    parser.add_argument(
+        "--video", nargs="?", const="", metavar="PATH.mp4", help="also render replicate 0 (default PATH.mp4)"
+    )
+    parser.add_argument(
+        "--radius", type=finite_float, help="arrival radius, m (default 0.25 x the target's distance)"
+    )
+    add_choice_arguments(parser)
+    parser.add_argument("--dynamics", choices=DYNAMICS, default="continuous", help="a file's CPG dynamics")
+    parser.add_argument("--physics", choices=list(PHYSICS_PRESETS), default="paper", help="a file's physics")
+    parser.add_argument("--seed", type=seed, default=0, help="seed of a file's replicates (default 0)")
+    parser.add_argument("--threads", type=positive_int, help="runs at once (default: one per core)")
+    add_law_arguments(parser)
+    parser.set_defaults(func=run)
+
+
+def _agent(args: argparse.Namespace) -> SteeredAgent:
+    parts = split_agent_spec(args.agent)
+    if parts is not None:
+        return load_stored_agent(*parts, choice_from_args(args, stored=True))
+    body, brain = load_phenotype(args.agent)
+    choice = choice_from_args(args, stored=False)
+    name = Path(args.agent).stem
+    return phenotype_agent(
+        name, body, brain, choice, dynamics=args.dynamics, physics=args.physics, seed=args.seed
+    )
+
+
+def _outputs(args: argparse.Namespace) -> tuple[Path, Path, Path | None]:
+    """The CSV, the picture and the video (or None), checked before any work."""
+    out = Path(args.out)
+    if out.suffix.lower() != ".csv":
+        raise MorphevoError(f"{out}: the paths file must end in .csv")
+    if not out.parent.is_dir():
+        raise MorphevoError(f"{out}: the folder {out.parent} does not exist")
+    video = None if args.video is None else Path(args.video or out.with_suffix(".mp4"))
+    if video is not None:
+        from morphevo.render import VIDEO_SUFFIXES  # rendering is imported only when asked for
+
+        if video.suffix.lower() not in VIDEO_SUFFIXES:
+            raise MorphevoError(f"{video}: a video must end in {' or '.join(VIDEO_SUFFIXES)}")
+    return out, out.with_suffix(".png"), video
+
+
+def run(args: argparse.Namespace) -> int:
+    target = tuple(args.target)
+    duration = check_duration(args.duration)
+    control_ticks(duration)
+    check_at_most("replicates", args.replicates, MAX_REPLICATES)
+    law = law_from_args(args)
+    distance = math.hypot(*target)
+    radius = DEFAULT_RADIUS * distance if args.radius is None else args.radius
+    if not radius > 0:
+        raise MorphevoError(f"the arrival radius must be > 0 m, not {radius:g} (is the target the start?)")
+    out, picture, video = _outputs(args)
+    if video is not None:
+        check_duration(duration, "video duration", MAX_VIDEO_DURATION)
+    agent = _agent(args)
+    specs = [RunSpec(r, target) for r in range(args.replicates)]
+    outcomes = run_agent(agent, specs, duration, law, args.threads)
+    paths = [(r, o) for r, o in enumerate(outcomes) if not isinstance(o, EvaluationError)]
+    for replicate, outcome in enumerate(outcomes):
+        if isinstance(outcome, EvaluationError):
+            print(f"replicate {replicate}: failed: {outcome}")
+            continue
+        reach = reach_summary(outcome, target, radius)
+        arrived = "not reached" if reach["arrival_t"] is None else f"reached at {reach['arrival_t']:g} s"
+        print(
+            f"replicate {replicate}: {arrived}; closest {reach['closest']:.3f} m at {reach['closest_t']:g} s,"
+            f" final {reach['final']:.3f} m, travelled {reach['travelled']:.2f} m"
+        )
+    if not paths:
+        print("error: every replicate failed", file=sys.stderr)
+        return 1
+    if video is not None and paths[0][0] != 0:
+        print("no video: replicate 0 failed", file=sys.stderr)
+        video = None
+    if video is not None:
+        from morphevo.render import record_video
+
+        record_video(agent.body, run_brain(agent, specs[0], law), video, duration, physics=agent.physics)
+    write_paths(out, paths, target)
+    choice = agent.choice
+    title = f"{agent.name}: hinge {choice.input_hinge}, left gain {choice.left_gain:g} ({choice.source})"
+    plot_paths(picture, paths, target, radius, title)
+    print(f"wrote {out}, {picture}" + ("" if video is None else f", {video}"))
+    return 0

@@ -1,0 +1,176 @@
+"""The agent a goto run steers: its body and CPG, where the input enters, the gain that turns it left,
+and the seeds of its replicates.
+
+An agent comes from a store as ``DB_URL:EXPERIMENT:ROBOT`` (split at the last two ':', since URLs hold
+':'; ROBOT is the individual's id, as in the trajectory folders) or from a genome or phenotype file.
+A stored agent runs in its experiment's dynamics and physics and takes its calibrated input hinge and
+gain (``morphevo calibrate``) unless both are given; a file carries no calibration, so its gain must be
+given.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+
+from morphevo.body.body import Body
+from morphevo.brain.cpg import CpgBrain, check_dynamics
+from morphevo.brain.perturb import replicate_brain
+from morphevo.errors import MorphevoError
+from morphevo.genome.genome import develop
+from morphevo.genome.serialize import genome_from_dict
+from morphevo.physics import physics_settings
+from morphevo.store.db import Store, find_experiment, open_store
+from morphevo.store.schema import Calibration, Experiment, Individual, Repetition
+
+
+@dataclass(frozen=True)
+class Choice:
+    """Where s enters (``input_hinge``) and the signed gain that turns the agent left (``left_gain``);
+    ``source`` says where they come from ("calibrated", "given" or "paper protocol")."""
+
+    input_hinge: int
+    left_gain: float
+    source: str
+
+    def __post_init__(self) -> None:
+        hinge = self.input_hinge
+        if isinstance(hinge, bool) or not isinstance(hinge, int) or hinge < 0:
+            raise MorphevoError(f"input hinge must be a hinge index >= 0, not {hinge!r}")
+        gain = float(self.left_gain)
+        if not math.isfinite(gain) or gain == 0:
+            raise MorphevoError(f"the left gain must be a finite number other than 0, not {self.left_gain!r}")
+        object.__setattr__(self, "left_gain", gain)
+
+
+@dataclass(frozen=True)
+class SteeredAgent:
+    """A body and its CPG (in the dynamics to run), the steering choice, and the replicate seeds.
+
+    ``name`` labels it in output; ``individual_id`` and ``seed`` seed its replicates
+    (``brain.perturb``: replicate 0 is the unperturbed CPG).
+    """
+
+    name: str
+    body: Body
+    cpg: CpgBrain
+    choice: Choice
+    physics: str
+    seed: int
+    individual_id: int
+
+    def __post_init__(self) -> None:
+        hinges = len(self.body.hinges)
+        if hinges == 0:
+            raise MorphevoError(f"{self.name}: the body has no hinge, nothing can receive the sensory input")
+        if self.choice.input_hinge >= hinges:
+            raise MorphevoError(
+                f"{self.name}: input hinge {self.choice.input_hinge} does not exist (the body has "
+                f"{hinges} hinge{'s' if hinges > 1 else ''}, numbered from 0 in depth-first order)"
+            )
+        physics_settings(self.physics)
+
+    def replicate(self, replicate: int) -> CpgBrain:
+        """The CPG of one replicate, its input at the chosen hinge and no gain of its own."""
+        brain = dataclasses.replace(self.cpg, input_hinge=self.choice.input_hinge, sensory_gain=0.0)
+        return replicate_brain(brain, self.seed, self.individual_id, replicate)
+
+
+def split_agent_spec(spec: str) -> tuple[str, str, str] | None:
+    """(URL, experiment, robot) of ``DB_URL:EXPERIMENT:ROBOT``, or None when ``spec`` names a file or has
+    fewer than two ':'."""
+    if Path(spec).exists() or spec.count(":") < 2:
+        return None
+    url, experiment, robot = spec.rsplit(":", 2)
+    if not url or not experiment or not robot:
+        raise MorphevoError(f"agent {spec!r}: expected DB_URL:EXPERIMENT:ROBOT, with none of the three empty")
+    return url, experiment, robot
+
+
+def calibrated_choice(session: Session, individual_id: int, dynamics: str, physics: str) -> Choice | None:
+    """The latest qualified calibration of this individual in this dynamics and physics, else None."""
+    query = (
+        select(Calibration)
+        .where(
+            Calibration.individual_id == individual_id,
+            Calibration.dynamics == dynamics,
+            Calibration.physics == physics,
+            Calibration.qualified.is_(True),
+        )
+        .order_by(Calibration.id.desc())
+    )
+    found = session.scalars(query).first()
+    return None if found is None else Choice(found.input_hinge, found.gain, "calibrated")
+
+
+def experiment_individual(session: Session, experiment: Experiment, robot: int | str) -> Individual:
+    """Individual ``robot`` (its id) of ``experiment``, else ``MorphevoError``."""
+    text = str(robot)
+    if not text.isdigit():
+        raise MorphevoError(f"robot {text!r} is not an individual id (a whole number)")
+    individual = session.get(Individual, int(text))
+    repetition = None if individual is None else session.get(Repetition, individual.repetition_id)
+    if repetition is None or repetition.experiment_id != experiment.id:
+        raise MorphevoError(f"experiment {experiment.name!r} has no individual {text}")
+    return individual
+
+
+def stored_agent(
+    session: Session, experiment: Experiment, individual: Individual, choice: Choice | None
+) -> SteeredAgent:
+    """The agent of a stored individual, in its experiment's dynamics and physics; ``choice`` None takes
+    its calibration (``MorphevoError`` when it has none)."""
+    dynamics = check_dynamics(experiment.settings.get("dynamics", "continuous"))
+    physics = experiment.settings.get("physics", "paper")
+    if choice is None:
+        choice = calibrated_choice(session, individual.id, dynamics, physics)
+    if choice is None:
+        raise MorphevoError(
+            f"robot {individual.id} of experiment {experiment.name!r} has no qualified calibration in "
+            f"dynamics {dynamics!r}, physics {physics!r}: run `morphevo calibrate --experiment "
+            f"{experiment.name}` first, or give both the input hinge and the left gain"
+        )
+    try:
+        body, cpg = develop(genome_from_dict(individual.genome), dynamics=dynamics)
+    except MorphevoError as exc:
+        raise MorphevoError(f"robot {individual.id}: cannot develop its genome: {exc}") from None
+    name = f"{experiment.name}:{individual.id}"
+    return SteeredAgent(name, body, cpg, choice, physics, int(experiment.seed), int(individual.id))
+
+
+def load_stored_agent(url: str, experiment: str, robot: str, choice: Choice | None) -> SteeredAgent:
+    """The agent ``robot`` of ``experiment`` in the store at ``url`` (opened read-only in intent)."""
+    store: Store = open_store(url, create=False)
+    try:
+        with store.session() as session:
+            found = find_experiment(session, experiment)
+            return stored_agent(session, found, experiment_individual(session, found, robot), choice)
+    finally:
+        store.close()
+
+
+def phenotype_agent(
+    name: str,
+    body: Body,
+    brain: object,
+    choice: Choice | None,
+    *,
+    dynamics: str = "continuous",
+    physics: str = "paper",
+    seed: int = 0,
+) -> SteeredAgent:
+    """The agent of a genome or phenotype file's body and brain; its replicates are seeded by ``seed``
+    (individual id 0). ``MorphevoError`` without a choice (a file carries no calibration) or a CPG."""
+    if choice is None:
+        raise MorphevoError(f"{name}: a genome or phenotype file carries no calibration: give the left gain")
+    if not isinstance(brain, CpgBrain):
+        raise MorphevoError(
+            f"{name}: a goto run needs a CPG brain: give a genome or phenotype file, not a body"
+        )
+    cpg = dataclasses.replace(brain, dynamics=check_dynamics(dynamics))
+    return SteeredAgent(name, body, cpg, choice, physics, seed, 0)
