@@ -60,8 +60,12 @@ def _walk_straight(brain: FeedbackBrain, seconds: float, heading: float = 0.0, s
 
 
 def test_bearing_error_is_positive_for_a_target_on_the_left():
-    assert bearing_error(np.zeros(2), np.array([1.0, 0.0]), np.array([1.0, 5.0])) == pytest.approx(math.pi / 2)
-    assert bearing_error(np.zeros(2), np.array([1.0, 0.0]), np.array([1.0, -5.0])) == pytest.approx(-math.pi / 2)
+    assert bearing_error(np.zeros(2), np.array([1.0, 0.0]), np.array([1.0, 5.0])) == pytest.approx(
+        math.pi / 2
+    )
+    assert bearing_error(np.zeros(2), np.array([1.0, 0.0]), np.array([1.0, -5.0])) == pytest.approx(
+        -math.pi / 2
+    )
     assert bearing_error(np.zeros(2), np.array([1.0, 0.0]), np.array([9.0, 0.0])) == pytest.approx(0.0)
 
 

@@ -27,6 +27,7 @@ from tqdm import tqdm
 
 from morphevo.errors import EvaluationError, MorphevoError
 from morphevo.limits import MAX_CHOSEN, MAX_REPLICATES, check_count, check_duration
+from morphevo.sim.batch import check_threads
 from morphevo.sim.simulate import Simulator, control_ticks
 from morphevo.sim.trajectory import Trajectory
 from morphevo.store.db import Store, find_experiment
@@ -34,7 +35,7 @@ from morphevo.store.schema import Experiment, GotoAgent, GotoEvaluation, GotoRun
 from morphevo.study.choose import chosen_agents
 from morphevo.study.goto.agent import Choice, SteeredAgent, experiment_individual, stored_agent
 from morphevo.study.goto.control import DEFAULT_LAW, FeedbackLaw
-from morphevo.study.goto.path import RunSpec, reaches, run_agent, targets_around
+from morphevo.study.goto.path import RunSpec, iter_agent, reaches, run_agent, targets_around
 
 #: Target directions, 45 deg apart from +x.
 DIRECTIONS = 8
@@ -335,20 +336,22 @@ def run_goto_eval(
     threads: int | None = None,
     progress: bool = False,
 ) -> GotoSummary:
-    """Evaluate every chosen agent (or ``robots``) of ``experiment``, skipping runs already stored.
+    """Evaluate every chosen agent (or ``robots``) of ``experiment``, skipping runs already stored; the
+    summary's results are those agents'.
 
     ``choice`` None takes each agent's calibration (``MorphevoError`` naming every agent without one);
     else it is used for every agent. All input is checked before the first write.
     """
     replicates = check_count("replicates", replicates, MAX_REPLICATES)
+    check_threads(threads)
     with store.session() as session:
         found = find_experiment(session, experiment)
         agents = _agents(session, found, robots, choice)
     dynamics, physics = agents[0].cpg.dynamics, agents[0].physics
     for table in TABLES:
         table.create(store.engine, checkfirst=True)
-    key = design.key(dynamics, physics)
-    summary = GotoSummary(found.name, _evaluation(store, found, key), key, replicates)
+    design_key = design.key(dynamics, physics)
+    summary = GotoSummary(found.name, _evaluation(store, found, design_key), design_key, replicates)
     rows = [_agent_row(store, summary.evaluation_id, agent) for agent in agents]
     total = len(agents) * design.runs_per_agent(replicates)
     with tqdm(total=total, unit="run", desc=f"goto-eval {found.name}", disable=not progress) as bar:
@@ -366,18 +369,15 @@ def run_goto_eval(
             summary.already_stored += len(planned) - len(todo)
             bar.update(len(planned) - len(todo))
             targets = targets_around(row.distance, DIRECTIONS)
-            chunk = max(1, threads or 2)
-            for start in range(0, len(todo), chunk):
-                keys = todo[start : start + chunk]
-                outcomes = run_agent(
-                    agent, [_spec(k, targets) for k in keys], design.duration, design.law, threads, model
-                )
+            specs = [_spec(key, targets) for key in todo]
+            outcomes = iter_agent(agent, specs, design.duration, design.law, threads, model)
+            for key, outcome in zip(todo, outcomes, strict=True):
                 with store.session() as session, session.begin():
-                    session.add_all(_row(row.id, k, o) for k, o in zip(keys, outcomes, strict=True))
-                summary.ran += len(keys)
-                bar.update(len(keys))
+                    session.add(_row(row.id, key, outcome))
+                summary.ran += 1
+                bar.update()
     with store.session() as session:
-        summary.results = goto_results(session, summary.evaluation_id, design, replicates)
+        summary.results = [agent_result(session, row, design, replicates) for row in rows]
     return summary
 
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -19,8 +19,8 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
-from morphevo.errors import EvaluationError, MorphevoError
-from morphevo.sim.batch import run_batch
+from morphevo.errors import MorphevoError
+from morphevo.sim.batch import Outcome, iter_batch
 from morphevo.sim.controller import Brain
 from morphevo.sim.simulate import Simulator
 from morphevo.sim.trajectory import Trajectory
@@ -45,6 +45,21 @@ def run_brain(agent: SteeredAgent, spec: RunSpec, law: FeedbackLaw) -> Brain:
     return FeedbackBrain(cpg, spec.target, agent.choice.left_gain, law)
 
 
+def iter_agent(
+    agent: SteeredAgent,
+    specs: Sequence[RunSpec],
+    duration: float,
+    law: FeedbackLaw = DEFAULT_LAW,
+    threads: int | None = None,
+    simulator: Simulator | None = None,
+) -> Iterator[Outcome]:
+    """Simulate the runs of ``specs`` for ``duration`` s, ``threads`` at a time; yield each run's trajectory
+    or the error that ended it, in order, as soon as it is done (``sim.batch.iter_batch``)."""
+    simulator = simulator or Simulator(agent.body, agent.physics)
+    brains = [run_brain(agent, spec, law) for spec in specs]
+    return iter_batch(simulator, brains, duration, threads)
+
+
 def run_agent(
     agent: SteeredAgent,
     specs: Sequence[RunSpec],
@@ -52,11 +67,9 @@ def run_agent(
     law: FeedbackLaw = DEFAULT_LAW,
     threads: int | None = None,
     simulator: Simulator | None = None,
-) -> list[Trajectory | EvaluationError]:
-    """Simulate the runs of ``specs`` for ``duration`` s: each run's trajectory or the error that ended it."""
-    simulator = simulator or Simulator(agent.body, agent.physics)
-    brains = [run_brain(agent, spec, law) for spec in specs]
-    return run_batch(simulator, brains, duration, threads)
+) -> list[Outcome]:
+    """Every outcome of ``iter_agent`` (same arguments), in order."""
+    return list(iter_agent(agent, specs, duration, law, threads, simulator))
 
 
 def distances(x: np.ndarray, y: np.ndarray, target: Sequence[float]) -> np.ndarray:
