@@ -16,6 +16,7 @@ import pytest
 
 from morphevo.cli import main
 from morphevo.store.db import open_store
+from morphevo.store.schema import Calibration
 from morphevo.study.goto.agent import Choice
 from morphevo.study.goto.evaluate import DIRECTIONS, GotoDesign, run_goto_eval
 from morphevo.study.goto.report import evaluations, goto_section
@@ -24,14 +25,23 @@ from tests.conftest import EXPERIMENT, chosen_store, copy_store, digest
 #: Short runs: D over 1 s, 1-s runs, every agent counted however little it moves.
 SHORT = ["--duration", "1", "--distance-duration", "1", "--min-distance", "0", "--window", "0.5"]
 GIVEN = ["--input-joint", "0", "--left-gain", "0.1"]
-#: Two of the tiny experiment's chosen agents (individual ids), and one.
-TWO = ["--robot", "5", "--robot", "14"]
-ONE = ["--robot", "14", "--fixed", "1"]
 
 
 @pytest.fixture(scope="module")
 def chosen(tmp_path_factory):
     return chosen_store(tmp_path_factory)
+
+
+@pytest.fixture(scope="module")
+def ids(chosen) -> list[int]:
+    """The chosen agents' individual ids, by rank."""
+    with sqlite3.connect(chosen) as connection:
+        return [row[0] for row in connection.execute("SELECT individual_id FROM chosen_agent ORDER BY rank")]
+
+
+def _one(ids) -> list[str]:
+    """One agent, and one fixed gain: the fewest runs."""
+    return ["--robot", str(ids[0]), "--fixed", "1"]
 
 
 def _eval(db, *options, capsys=None) -> dict:
@@ -62,11 +72,12 @@ def _agents(db) -> dict[int, float]:
         return dict(connection.execute("SELECT individual_id, distance FROM goto_agent").fetchall())
 
 
-def test_goto_eval_stores_every_run_and_its_counts_follow_from_the_paths(chosen, tmp_path, capsys):
+def test_goto_eval_stores_every_run_and_its_counts_follow_from_the_paths(chosen, ids, tmp_path, capsys):
     db = copy_store(chosen, tmp_path)
-    result = _eval(db, *TWO, "--replicates", "2", "--format", "json", capsys=capsys)
+    two = ["--robot", str(ids[0]), "--robot", str(ids[1])]
+    result = _eval(db, *two, "--replicates", "2", "--format", "json", capsys=capsys)
     agents = result["agents"]
-    assert [a["robot"] for a in agents] == [5, 14]
+    assert [a["robot"] for a in agents] == ids[:2]
     assert {"robot", "successes", "baseline_successes"} <= set(agents[0])
     assert result["cost"] == {"runs_per_agent": (8 + 1 + 2) * 2 + 1, "simulated_s_per_agent": 23.0}
     runs = _runs(db)
@@ -101,14 +112,16 @@ def test_goto_eval_stores_every_run_and_its_counts_follow_from_the_paths(chosen,
     assert result["share_6_of_8"] == pytest.approx(sum(shares) / len(agents))
 
 
-def test_more_replicates_extend_and_an_interrupted_eval_resumes_to_the_same_rows(chosen, tmp_path, capsys):
+def test_more_replicates_extend_and_an_interrupted_eval_resumes_to_the_same_rows(
+    chosen, ids, tmp_path, capsys
+):
     whole = copy_store(chosen, tmp_path / "whole")
-    _eval(whole, *ONE, "--replicates", "2", "--format", "json", capsys=capsys)
+    _eval(whole, *_one(ids), "--replicates", "2", "--format", "json", capsys=capsys)
     expected = _runs(whole)
     # One replicate first, then two: the second call runs only replicate 1.
     grown = copy_store(chosen, tmp_path / "grown")
-    first = _eval(grown, *ONE, "--replicates", "1", "--format", "json", capsys=capsys)
-    second = _eval(grown, *ONE, "--replicates", "2", "--format", "json", capsys=capsys)
+    first = _eval(grown, *_one(ids), "--replicates", "1", "--format", "json", capsys=capsys)
+    second = _eval(grown, *_one(ids), "--replicates", "2", "--format", "json", capsys=capsys)
     assert (second["ran"], second["already_stored"]) == (first["ran"], first["ran"])
     assert _runs(grown) == expected
     # A process killed midway keeps whole runs; the same command finishes the rest.
@@ -122,7 +135,7 @@ def test_more_replicates_extend_and_an_interrupted_eval_resumes_to_the_same_rows
         EXPERIMENT,
         *SHORT,
         *GIVEN,
-        *ONE,
+        *_one(ids),
         "--replicates",
         "2",
     ]
@@ -138,7 +151,7 @@ def test_more_replicates_extend_and_an_interrupted_eval_resumes_to_the_same_rows
     process.kill()
     process.wait()
     assert 0 < len(_runs(killed)) < len(expected)
-    again = _eval(killed, *ONE, "--replicates", "2", "--format", "json", capsys=capsys)
+    again = _eval(killed, *_one(ids), "--replicates", "2", "--format", "json", capsys=capsys)
     assert again["already_stored"] > 0
     assert _runs(killed) == expected
 
@@ -165,7 +178,51 @@ def test_bad_input_is_refused_and_nothing_is_stored(chosen, tmp_path, capsys):
     assert digest(db) == before
 
 
-def test_the_report_section_is_made_from_the_store(chosen, tmp_path, capsys):
+def test_the_calibrated_choice_is_used_and_uncalibrated_agents_are_left_out(chosen, ids, tmp_path, capsys):
+    db = copy_store(chosen, tmp_path)
+    store = open_store(db, create=False)
+    try:
+        with store.session() as session, session.begin():
+            for qualified, robot in ((True, ids[0]), (False, ids[1])):
+                session.add(
+                    Calibration(
+                        individual_id=robot,
+                        dynamics="continuous",
+                        physics="paper",
+                        duration=30.0,
+                        design="{}",
+                        input_hinge=1,
+                        gain=-0.2,
+                        qualified=qualified,
+                        candidates=[],
+                    )
+                )
+    finally:
+        store.close()
+    base = ["goto-eval", "--db", str(db), "--experiment", EXPERIMENT, *SHORT, *_one(ids), "--quiet"]
+    assert main([*base, "--format", "json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    (agent,) = result["agents"]
+    assert (agent["robot"], agent["input_hinge"], agent["left_gain"], agent["source"]) == (
+        ids[0],
+        1,
+        -0.2,
+        "calibrated",
+    )
+    assert (
+        main(
+            ["goto-eval", "--db", str(db), "--experiment", EXPERIMENT, *SHORT, "--quiet", "--format", "json"]
+        )
+        == 0
+    )
+    assert sorted(json.loads(capsys.readouterr().out)["uncalibrated"]) == sorted(ids[1:])
+    before = digest(db)
+    assert main([*base, "--robot", str(ids[1])]) == 2  # named, but only the paper's fallback is stored
+    assert "no qualified calibration" in capsys.readouterr().err
+    assert digest(db) == before
+
+
+def test_the_report_section_is_made_from_the_store(chosen, ids, tmp_path):
     db = copy_store(chosen, tmp_path)
     store = open_store(db, create=False)
     try:

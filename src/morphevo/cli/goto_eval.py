@@ -82,6 +82,8 @@ def _print(summary: GotoSummary) -> None:
             f"{agent['successes']:>6}/8  {agent['baseline_successes']:>7}/8  {best}"
             + (f"  ({agent['note']})" if agent["note"] else "")
         )
+    if summary.uncalibrated:
+        print(f"left out (no qualified calibration): robot(s) {', '.join(map(str, summary.uncalibrated))}")
     print(
         f"share with >= 6 of 8: feedback {data['share_6_of_8']}, open loop {data['baseline_share_6_of_8']}, "
         f"best fixed gain {data['best_fixed_share_6_of_8']}"

@@ -27,6 +27,7 @@ from morphevo.genome.serialize import genome_from_dict
 from morphevo.physics import physics_settings
 from morphevo.store.db import Store, find_experiment, open_store
 from morphevo.store.schema import Calibration, Experiment, Individual, Repetition
+from morphevo.study.steer import experiment_dynamics
 
 
 @dataclass(frozen=True)
@@ -120,21 +121,30 @@ def experiment_individual(session: Session, experiment: Experiment, robot: int |
     return individual
 
 
+def experiment_setup(experiment: Experiment) -> tuple[str, str]:
+    """The CPG dynamics and the physics preset an experiment's agents run in."""
+    return check_dynamics(experiment_dynamics(experiment)), experiment.settings.get("physics", "paper")
+
+
+def no_calibration(experiment: Experiment, robots: list[int]) -> MorphevoError:
+    """The error for stored agents without a qualified calibration."""
+    dynamics, physics = experiment_setup(experiment)
+    return MorphevoError(
+        f"robot(s) {', '.join(map(str, robots))} of experiment {experiment.name!r} have no qualified "
+        f"calibration in dynamics {dynamics!r}, physics {physics!r}: run `morphevo calibrate --experiment "
+        f"{experiment.name}` first, or give both the input hinge and the left gain"
+    )
+
+
 def stored_agent(
     session: Session, experiment: Experiment, individual: Individual, choice: Choice | None
 ) -> SteeredAgent:
-    """The agent of a stored individual, in its experiment's dynamics and physics; ``choice`` None takes
+    """The agent of a stored individual in its experiment's dynamics and physics; ``choice`` None takes
     its calibration (``MorphevoError`` when it has none)."""
-    dynamics = check_dynamics(experiment.settings.get("dynamics", "continuous"))
-    physics = experiment.settings.get("physics", "paper")
+    dynamics, physics = experiment_setup(experiment)
+    choice = choice or calibrated_choice(session, individual.id, dynamics, physics)
     if choice is None:
-        choice = calibrated_choice(session, individual.id, dynamics, physics)
-    if choice is None:
-        raise MorphevoError(
-            f"robot {individual.id} of experiment {experiment.name!r} has no qualified calibration in "
-            f"dynamics {dynamics!r}, physics {physics!r}: run `morphevo calibrate --experiment "
-            f"{experiment.name}` first, or give both the input hinge and the left gain"
-        )
+        raise no_calibration(experiment, [individual.id])
     try:
         body, cpg = develop(genome_from_dict(individual.genome), dynamics=dynamics)
     except MorphevoError as exc:

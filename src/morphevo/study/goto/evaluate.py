@@ -33,7 +33,15 @@ from morphevo.sim.trajectory import Trajectory
 from morphevo.store.db import Store, find_experiment
 from morphevo.store.schema import Experiment, GotoAgent, GotoEvaluation, GotoRun
 from morphevo.study.choose import chosen_agents
-from morphevo.study.goto.agent import Choice, SteeredAgent, experiment_individual, stored_agent
+from morphevo.study.goto.agent import (
+    Choice,
+    SteeredAgent,
+    calibrated_choice,
+    experiment_individual,
+    experiment_setup,
+    no_calibration,
+    stored_agent,
+)
 from morphevo.study.goto.control import DEFAULT_LAW, FeedbackLaw
 from morphevo.study.goto.path import RunSpec, iter_agent, reaches, run_agent, targets_around
 
@@ -156,12 +164,13 @@ class AgentResult:
 
 @dataclass
 class GotoSummary:
-    """What ``run_goto_eval`` did and found."""
+    """What ``run_goto_eval`` did and found; ``uncalibrated``: chosen agents left out (no calibration)."""
 
     experiment: str
     evaluation_id: int
     key: str
     replicates: int
+    uncalibrated: list[int] = field(default_factory=list)
     ran: int = 0
     already_stored: int = 0
     results: list[AgentResult] = field(default_factory=list)
@@ -193,6 +202,7 @@ class GotoSummary:
             "ran": self.ran,
             "already_stored": self.already_stored,
             "agents": agents,
+            "uncalibrated": self.uncalibrated,
             "share_6_of_8": self.share(lambda r: r.successes(r.feedback)),
             "baseline_share_6_of_8": self.share(lambda r: r.successes(r.open_loop)),
             "best_fixed_share_6_of_8": self.share(best),
@@ -214,8 +224,12 @@ def _reason(exc: BaseException) -> str:
 
 def _agents(
     session: Session, experiment: Experiment, robots: Sequence[int] | None, choice: Choice | None
-) -> list[SteeredAgent]:
-    """The agents to evaluate: ``robots`` (individual ids) or the chosen agents; all checked first."""
+) -> tuple[list[SteeredAgent], list[int]]:
+    """The agents to evaluate and the chosen agents left out for want of a qualified calibration.
+
+    ``robots`` (individual ids) must all be calibrated (or ``choice`` given); of the chosen agents those
+    without a calibration are left out, unless none has one. Everything is checked before any run.
+    """
     if robots is None:
         individuals = [c.individual for c in chosen_agents(session, experiment.id)]
         if not individuals:
@@ -226,15 +240,22 @@ def _agents(
     else:
         check_count("robots", len(robots), MAX_CHOSEN)
         individuals = [experiment_individual(session, experiment, r) for r in dict.fromkeys(robots)]
-    agents, problems = [], []
+    dynamics, physics = experiment_setup(experiment)
+    agents, uncalibrated, problems = [], [], []
     for individual in individuals:
+        own = choice or calibrated_choice(session, individual.id, dynamics, physics)
+        if own is None:
+            uncalibrated.append(individual.id)
+            continue
         try:
-            agents.append(stored_agent(session, experiment, individual, choice))
+            agents.append(stored_agent(session, experiment, individual, own))
         except MorphevoError as exc:
             problems.append(str(exc))
     if problems:
         raise MorphevoError("; ".join(problems))
-    return agents
+    if uncalibrated and (robots is not None or not agents):
+        raise no_calibration(experiment, uncalibrated)
+    return agents, uncalibrated
 
 
 def _evaluation(store: Store, experiment: Experiment, key: str) -> int:
@@ -339,19 +360,22 @@ def run_goto_eval(
     """Evaluate every chosen agent (or ``robots``) of ``experiment``, skipping runs already stored; the
     summary's results are those agents'.
 
-    ``choice`` None takes each agent's calibration (``MorphevoError`` naming every agent without one);
-    else it is used for every agent. All input is checked before the first write.
+    ``choice`` None takes each agent's qualified calibration: chosen agents without one are left out
+    (``uncalibrated``), named ``robots`` without one are an error, as is no calibrated agent at all.
+    A ``choice`` is used for every agent. All input is checked before the first write.
     """
     replicates = check_count("replicates", replicates, MAX_REPLICATES)
     check_threads(threads)
     with store.session() as session:
         found = find_experiment(session, experiment)
-        agents = _agents(session, found, robots, choice)
-    dynamics, physics = agents[0].cpg.dynamics, agents[0].physics
+        agents, uncalibrated = _agents(session, found, robots, choice)
+    dynamics, physics = experiment_setup(found)
     for table in TABLES:
         table.create(store.engine, checkfirst=True)
     design_key = design.key(dynamics, physics)
-    summary = GotoSummary(found.name, _evaluation(store, found, design_key), design_key, replicates)
+    summary = GotoSummary(
+        found.name, _evaluation(store, found, design_key), design_key, replicates, uncalibrated
+    )
     rows = [_agent_row(store, summary.evaluation_id, agent) for agent in agents]
     total = len(agents) * design.runs_per_agent(replicates)
     with tqdm(total=total, unit="run", desc=f"goto-eval {found.name}", disable=not progress) as bar:
