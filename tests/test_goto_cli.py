@@ -117,7 +117,7 @@ def test_goto_a_stored_agent_named_by_an_url_with_colons(chosen, tmp_path):
         (["--target", "1", "1", "--duration", "3600.2"], "above the limit"),
         (["--target", "1", "1", "--duration", "0.3"], "multiple"),
         (["--target", "1", "1", "--replicates", "1001"], "above the limit"),
-        (["--target", "1", "1", "--turn-on", "5", "--turn-off", "9"], "turn_off"),
+        (["--target", "1", "1", "--aligned", "0"], "aligned must be in"),
     ],
 )
 def test_bad_numbers_are_refused_and_nothing_is_written(genome_file, tmp_path, capsys, options, message):

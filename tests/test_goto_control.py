@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import given
 from hypothesis import strategies as st
 
 from morphevo.body.io import standard_body
@@ -21,7 +21,8 @@ from morphevo.study.goto.control import (
     FeedbackBrain,
     FeedbackLaw,
     bearing_error,
-    turn_choice,
+    choose_command,
+    time_to_align,
     wrap_angle,
 )
 
@@ -77,23 +78,30 @@ def test_wrap_angle_lands_in_minus_pi_to_pi(angle):
     assert math.isclose(math.sin(wrapped), math.sin(angle), abs_tol=1e-9)
 
 
-def test_turn_choice_has_hysteresis():
-    law = FeedbackLaw(turn_on=30.0, turn_off=10.0)
-    assert turn_choice(20.0, 0, law) == 0  # within turn_on: keep walking
-    assert turn_choice(40.0, 0, law) == 1  # beyond: turn left
-    assert turn_choice(-40.0, 0, law) == -1
-    assert turn_choice(20.0, 1, law) == 1  # a turn goes on until within turn_off
-    assert turn_choice(5.0, 1, law) == 0
-    assert turn_choice(-60.0, 1, law) == -1  # overshot far: turn back
-    assert turn_choice(-170.0, 1, law) == 1  # target behind: no flip-flop at +-180
+def test_time_to_align_goes_the_short_way_or_round():
+    assert time_to_align(90.0, 10.0) == pytest.approx(9.0)
+    assert time_to_align(-90.0, -10.0) == pytest.approx(9.0)
+    assert time_to_align(-90.0, 10.0) == pytest.approx(27.0)  # turning left, target on the right
+    assert time_to_align(90.0, 0.1) == math.inf
 
 
-@given(st.floats(-180.0, 180.0), st.sampled_from([-1, 0, 1]))
-def test_turn_choice_never_turns_away_from_a_target_ahead(error, current):
-    turn = turn_choice(error, current, DEFAULT_LAW)
-    assert turn in (-1, 0, 1)
-    if abs(error) < 180.0 - DEFAULT_LAW.turn_on and turn != 0:
-        assert turn == (1 if error > 0 else -1)
+def test_choose_command_with_the_promised_rates_and_with_a_learned_drift():
+    law = FeedbackLaw()
+    promised = np.array([-5.0, 0.0, 5.0])
+    assert choose_command(90.0, promised, law) == 1
+    assert choose_command(-90.0, promised, law) == -1
+    assert choose_command(4.0, promised, law) == 0  # nearly on target: the straightest command
+    drifting = np.array([5.0, 15.0, 25.0])  # every command turns left
+    assert choose_command(-90.0, drifting, law) == 1  # the long way, at the fastest rate
+    assert choose_command(10.0, drifting, law) == -1  # on target: the least turning
+
+
+@given(st.floats(-179.0, 179.0), st.floats(0.5, 100.0))
+def test_with_symmetric_rates_a_command_turns_toward_the_target(error, authority):
+    law = FeedbackLaw()
+    command = choose_command(error, np.array([-authority, 0.0, authority]), law)
+    if abs(error) > law.aligned:
+        assert command == (1 if error > 0 else -1)
 
 
 @pytest.mark.parametrize(("target", "expected"), [((0.0, 5.0), 1), ((0.0, -5.0), -1), ((9.0, 0.1), 0)])
@@ -103,7 +111,7 @@ def test_the_controller_sets_the_gain_of_eq3_toward_the_target(target, expected)
     left_gain = 0.05
     brain = _brain(target, left_gain, FeedbackLaw(magnitude=2.0))
     gains, s = _walk_straight(brain, seconds=4.0)
-    settled = round(DEFAULT_LAW.window * CONTROL_RATE) + 1
+    settled = round(DEFAULT_LAW.dwell * CONTROL_RATE)
     assert gains[settled:] == pytest.approx(expected * 2.0 * left_gain)
     assert s[settled:] == pytest.approx(expected * 2.0 * left_gain * UNIT_S)
     assert gains[0] == 0.0  # no course yet: open loop
@@ -122,39 +130,53 @@ def test_a_core_that_does_not_move_keeps_the_last_choice():
     assert controller.gain == 0.0
 
 
-def _unicycle(target, turn_rate: float = math.radians(20.0), speed: float = 0.05, seconds: float = 60.0):
-    """A synthetic robot that walks at ``speed`` and turns left at ``turn_rate`` per unit of the controller's
-    gain / left gain, with a gait wobble; returns its closest approach to ``target``."""
-    brain = _brain(target, left_gain=0.05)
-    controller = brain.controller()
+def _unicycle(target, drift: float, authority: float, law=DEFAULT_LAW, speed: float = 0.05, seconds=60.0):
+    """A synthetic robot walking at ``speed`` whose course turns at ``drift`` + ``authority`` x the command
+    (deg/s, left positive), with a gait wobble; its closest approach to ``target`` and its controller."""
+    controller = _brain(target, left_gain=0.05, law=law).controller()
     x = y = heading = 0.0
     closest = math.hypot(*target)
     for tick in range(round(seconds * CONTROL_RATE)):
         t = tick * DT
         wobble = 0.01 * math.sin(2 * math.pi * t)
-        controller.control(_sensors(t, x + wobble * -math.sin(heading), y + wobble * math.cos(heading)), DT)
-        heading += turn_rate * controller.gain / 0.05 * DT
+        controller.control(_sensors(t, x - wobble * math.sin(heading), y + wobble * math.cos(heading)), DT)
+        command = controller.gain / 0.05
+        heading += math.radians(drift + authority * command) * DT
         x, y = x + speed * math.cos(heading) * DT, y + speed * math.sin(heading) * DT
         closest = min(closest, math.hypot(target[0] - x, target[1] - y))
-    return closest
+    return closest, controller
 
 
-@settings(max_examples=12, deadline=None)
-@given(st.integers(0, 7))
-def test_a_robot_that_turns_with_the_gain_reaches_targets_in_every_direction(direction):
-    """The law closes the loop: a robot whose turning follows the gain gets within 0.25 D of a target at
-    D = 1.5 m in any of 8 directions within 60 s (open loop it walks along +x and reaches only one)."""
-    angle = direction * math.pi / 4
-    target = (1.5 * math.cos(angle), 1.5 * math.sin(angle))
-    assert _unicycle(target) <= 0.25 * 1.5
-    assert (_unicycle(target, turn_rate=0.0) <= 0.25 * 1.5) == (direction == 0)
+TARGETS = [(1.5 * math.cos(k * math.pi / 4), 1.5 * math.sin(k * math.pi / 4)) for k in range(8)]
+
+
+def _reached(drift: float, authority: float, law=DEFAULT_LAW) -> int:
+    return sum(_unicycle(target, drift, authority, law)[0] <= 0.25 * 1.5 for target in TARGETS)
+
+
+def test_a_robot_that_turns_with_the_gain_reaches_targets_in_every_direction():
+    """The law closes the loop: a robot whose course follows the command (20 deg/s) gets within 0.25 D
+    of a target at D = 1.5 m in all 8 directions within 60 s; open loop it walks along +x."""
+    assert _reached(0.0, 20.0) == 8
+    assert _reached(0.0, 0.0) == 1
+
+
+def test_the_law_learns_a_drift_the_calibration_did_not_promise():
+    """A gait that drifts left as fast as the gain can turn it (every command turns left or not at all):
+    learning each command's rate reaches more targets than trusting the promise (tau = 600 s)."""
+    _, controller = _unicycle(TARGETS[4], drift=10.0, authority=10.0)
+    assert controller.rates[2] == pytest.approx(20.0, abs=4.0)  # the left command, as learned
+    learning, trusting = _reached(10.0, 10.0), _reached(10.0, 10.0, FeedbackLaw(tau=600.0))
+    assert learning >= 6 and learning > trusting
 
 
 def test_bad_laws_and_targets_are_refused():
-    with pytest.raises(MorphevoError, match="turn_off"):
-        FeedbackLaw(turn_on=10.0, turn_off=20.0)
     with pytest.raises(MorphevoError, match="window"):
         FeedbackLaw(window=0.0)
+    with pytest.raises(MorphevoError, match="aligned"):
+        FeedbackLaw(aligned=200.0)
+    with pytest.raises(MorphevoError, match="tau"):
+        FeedbackLaw(tau=math.nan)
     with pytest.raises(MorphevoError, match="target"):
         _brain((0.0, math.nan))
     with pytest.raises(MorphevoError, match="left gain"):

@@ -21,7 +21,7 @@ from morphevo.study.goto.agent import (
     phenotype_agent,
     split_agent_spec,
 )
-from morphevo.study.goto.control import DEFAULT_LAW, FeedbackLaw
+from morphevo.study.goto.control import DEFAULT_LAW, LAW_UNITS, FeedbackLaw
 from morphevo.study.goto.path import RunSpec, plot_paths, reach_summary, run_agent, run_brain, write_paths
 
 #: Default arrival radius, as a fraction of the start's distance from the target.
@@ -47,15 +47,17 @@ def add_choice_arguments(parser: argparse.ArgumentParser) -> None:
 def add_law_arguments(parser: argparse.ArgumentParser) -> None:
     """The feedback law's constants (docs/goto.md), defaulting to the tuned ones."""
     law = parser.add_argument_group("feedback law (docs/goto.md)")
-    for name, unit in (("window", "s"), ("turn_on", "deg"), ("turn_off", "deg"), ("magnitude", "x gain")):
-        flag = "--" + name.replace("_", "-")
+    for name, unit in LAW_UNITS.items():
         default = getattr(DEFAULT_LAW, name)
-        law.add_argument(flag, type=finite_float, default=default, help=f"{unit} (default {default:g})")
+        flag = "--" + name.replace("_", "-")
+        law.add_argument(
+            flag, type=finite_float, default=default, metavar="X", help=f"{unit} (default {default:g})"
+        )
 
 
 def law_from_args(args: argparse.Namespace) -> FeedbackLaw:
     """The law of ``add_law_arguments``' options."""
-    return FeedbackLaw(args.window, args.turn_on, args.turn_off, args.magnitude, DEFAULT_LAW.min_motion)
+    return FeedbackLaw(**{name: getattr(args, name) for name in LAW_UNITS})
 
 
 def choice_from_args(args: argparse.Namespace, stored: bool) -> Choice | None:

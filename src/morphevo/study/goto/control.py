@@ -1,11 +1,15 @@
 """Steering to a target by feedback (docs/goto.md): the feedback law and the Brain / Controller pair.
 
 The paper's Eq. 3 signal s = atan2(Fy, Fx) (Fx + Fy) g stays the carrier into the input hinge's
-oscillator (Eq. 2); at every control tick the feedback only chooses the gain g from the bearing error
-e = wrap(bearing to the target - course), where the course is the direction of the core's
-displacement over the last ``window`` seconds. With hysteresis it turns left (g = +``left_gain``
-x ``magnitude``) once e > ``turn_on``, right (g = -``left_gain`` x ``magnitude``) once e < -``turn_on``,
-and walks open loop (g = 0) again once |e| < ``turn_off``.
+oscillator (Eq. 2); at every control tick the feedback only chooses the gain g = u x ``magnitude`` x
+the agent's left gain, with the turn command u in {-1, 0, +1}. From the core's positions it measures
+the course (the direction of the displacement over the last ``window`` seconds) and the bearing error
+e = wrap(bearing to the target - course), left positive. It learns the course turning rate r_u each
+command gives (an exponential average over ``tau`` seconds, starting from the calibration's promise
+r_u = u x ``prior``), and after at least ``dwell`` seconds under one command chooses the next: with
+the target outside +-``aligned`` deg, the command that brings the course onto it soonest (the short
+way round or, when that command turns the other way, the long way); within, the command whose rate is
+closest to e / ``align_time``.
 """
 
 from __future__ import annotations
@@ -21,55 +25,71 @@ from morphevo.physics import CONTROL_RATE
 from morphevo.sim.controller import Sensors
 
 
-def _check_positive(name: str, value: float, maximum: float) -> float:
-    number = float(value)
-    if not (math.isfinite(number) and 0 < number <= maximum):
-        raise MorphevoError(f"{name} must be a number in (0, {maximum:g}], not {value!r}")
-    return number
-
-
 @dataclass(frozen=True)
 class FeedbackLaw:
     """The tuned constants of the feedback (docs/goto.md gives the numbers behind them).
 
-    ``window``: seconds of core positions the course is measured over. ``turn_on``, ``turn_off``:
-    bearing errors in degrees where a turn starts and ends (``turn_off`` < ``turn_on``: hysteresis).
-    ``magnitude``: the turning gain as a multiple of the agent's calibrated gain. ``min_motion``: the
-    least displacement over the window, m, for the course to count as measured (else the choice holds).
+    ``window``: seconds of core positions the course is measured over. ``aligned``: half-width of the
+    band of bearing errors (deg) within which the course counts as on target. ``dwell``: the least
+    seconds between two changes of command. ``tau``: seconds of the average of each command's turning
+    rate. ``prior``: the turning rate (deg/s) each command is assumed to give before it was measured,
+    left for +1. ``align_time``: seconds in which the course should close an error within the band.
+    ``magnitude``: the turning gain as a multiple of the agent's left gain. ``min_motion``: the least
+    displacement over the window, m, for the course to count as measured (else nothing changes).
     """
 
-    window: float = 2.0
-    turn_on: float = 30.0
-    turn_off: float = 10.0
+    window: float = 1.0
+    aligned: float = 30.0
+    dwell: float = 1.5
+    tau: float = 3.0
+    prior: float = 5.0
+    align_time: float = 2.0
     magnitude: float = 1.0
     min_motion: float = 0.01
 
     def __post_init__(self) -> None:
-        _check_positive("window", self.window, 60.0)
-        _check_positive("turn_on", self.turn_on, 180.0)
-        if not (math.isfinite(float(self.turn_off)) and self.turn_off >= 0):
-            raise MorphevoError(f"turn_off must be a number >= 0, not {self.turn_off!r}")
-        _check_positive("magnitude", self.magnitude, 1000.0)
-        _check_positive("min_motion", self.min_motion, 10.0)
-        if self.turn_off >= self.turn_on:
-            raise MorphevoError(
-                f"turn_off ({self.turn_off:g} deg) must be below turn_on ({self.turn_on:g} deg)"
-            )
+        for name, maximum in _LIMITS.items():
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise MorphevoError(f"{name} must be a number, not {value!r}")
+            if not (math.isfinite(value) and 0 < value <= maximum):
+                raise MorphevoError(f"{name} must be in (0, {maximum:g}], not {value!r}")
+            object.__setattr__(self, name, float(value))
 
-    @property
-    def window_ticks(self) -> int:
-        """Control ticks in ``window``."""
-        return max(1, round(self.window * CONTROL_RATE))
+    def ticks(self, seconds: float) -> int:
+        """Control ticks in ``seconds`` (at least 1)."""
+        return max(1, round(seconds * CONTROL_RATE))
 
     def as_dict(self) -> dict[str, float]:
         """The constants by name (stored with an evaluation)."""
-        return {
-            "window": self.window,
-            "turn_on": self.turn_on,
-            "turn_off": self.turn_off,
-            "magnitude": self.magnitude,
-            "min_motion": self.min_motion,
-        }
+        return {name: getattr(self, name) for name in _LIMITS}
+
+
+#: The largest value of each constant of the law (all must be > 0), and its unit.
+LAW_UNITS = {
+    "window": "s",
+    "aligned": "deg",
+    "dwell": "s",
+    "tau": "s",
+    "prior": "deg/s",
+    "align_time": "s",
+    "magnitude": "x the left gain",
+    "min_motion": "m",
+}
+_LIMITS = {
+    "window": 60.0,
+    "aligned": 180.0,
+    "dwell": 60.0,
+    "tau": 600.0,
+    "prior": 360.0,
+    "align_time": 60.0,
+    "magnitude": 1000.0,
+    "min_motion": 10.0,
+}
+#: Turning rates (deg/s) below this do not turn the course at all for choosing a command.
+MIN_RATE = 0.5
+#: The turn commands: right, none, left.
+COMMANDS = (-1, 0, 1)
 
 
 #: The tuned law (docs/goto.md).
@@ -91,22 +111,25 @@ def bearing_error(past: np.ndarray, now: np.ndarray, target: np.ndarray) -> floa
     return wrap_angle(bearing - course)
 
 
-def turn_choice(error_deg: float, current: int, law: FeedbackLaw) -> int:
-    """The turn for a bearing error (deg, left positive) given the current one: +1 left, -1 right, 0 none.
+def time_to_align(error_deg: float, rate: float) -> float:
+    """Seconds a course turning at ``rate`` deg/s takes to close a bearing error of ``error_deg`` (left
+    positive): the short way when it turns toward the error, else the long way round; infinite when it
+    hardly turns (|rate| < ``MIN_RATE``)."""
+    if abs(rate) < MIN_RATE:
+        return math.inf
+    if error_deg * rate > 0:
+        return error_deg / rate
+    return (360.0 - abs(error_deg)) / abs(rate)
 
-    A turn starts beyond ``turn_on`` and ends within ``turn_off``. A turn against the error's sign
-    goes on while the target lies behind (|error| > 180 - ``turn_on``), so an error near +-180 deg
-    does not flip the turn from tick to tick.
-    """
-    magnitude = abs(error_deg)
-    side = 1 if error_deg > 0 else -1
-    if current == 0:
-        return side if magnitude > law.turn_on else 0
-    if magnitude < law.turn_off:
-        return 0
-    if side != current and magnitude < 180.0 - law.turn_on:
-        return side
-    return current
+
+def choose_command(error_deg: float, rates: np.ndarray, law: FeedbackLaw) -> int:
+    """The command (-1, 0, +1) for a bearing error (deg) given each command's turning rate ``rates``
+    (deg/s, indexed by command + 1): outside the aligned band the one that closes the error soonest,
+    within it the one whose rate is closest to error / ``align_time``."""
+    if abs(error_deg) > law.aligned:
+        return min(COMMANDS, key=lambda u: time_to_align(error_deg, rates[u + 1]))
+    wanted = error_deg / law.align_time
+    return min(COMMANDS, key=lambda u: abs(rates[u + 1] - wanted))
 
 
 @dataclass(frozen=True)
@@ -144,16 +167,23 @@ class FeedbackBrain:
 
 
 class FeedbackController:
-    """The running feedback: past core positions, the current turn, and the CPG's controller."""
+    """The running feedback: past core positions, each command's learned turning rate, the current
+    command, and the CPG's controller."""
 
     def __init__(self, brain: FeedbackBrain) -> None:
-        self._law = brain.law
+        law = brain.law
+        self._law = law
         self._target = np.array(brain.target)
-        self._turn_gain = brain.left_gain * brain.law.magnitude
+        self._turn_gain = brain.left_gain * law.magnitude
         self._cpg: CpgController = brain.cpg.controller()
         self._cpg.sensory_gain = 0.0
-        self._positions = np.empty((brain.law.window_ticks + 1, 2))
+        self._window = law.ticks(law.window)
+        self._dwell = law.ticks(law.dwell)
+        self._positions = np.empty((self._window + 1, 2))
         self._ticks = 0
+        self._held = 0
+        self._course: float | None = None
+        self.rates = np.array([u * law.prior for u in COMMANDS])
         self.turn = 0
 
     @property
@@ -167,14 +197,29 @@ class FeedbackController:
         return self._cpg.sensory_gain
 
     def control(self, sensors: Sensors, dt: float) -> np.ndarray:
-        """Choose the turn from the course over the window, set the CPG's gain, advance the CPG."""
+        """Measure the course, learn the current command's rate, choose the command, set the CPG's gain
+        and advance the CPG."""
         slots = len(self._positions)
         now = np.asarray(sensors.position[:2], dtype=float)
         self._positions[self._ticks % slots] = now
-        past = self._positions[max(0, self._ticks - slots + 1) % slots]
+        past = self._positions[max(0, self._ticks - self._window) % slots]
         self._ticks += 1
+        self._held += 1
         if math.hypot(*(now - past)) >= self._law.min_motion:
-            error = math.degrees(bearing_error(past, now, self._target))
-            self.turn = turn_choice(error, self.turn, self._law)
+            self._steer(past, now, dt)
+        else:
+            self._course = None
         self._cpg.sensory_gain = self.turn * self._turn_gain
         return self._cpg.control(sensors, dt)
+
+    def _steer(self, past: np.ndarray, now: np.ndarray, dt: float) -> None:
+        course = math.atan2(now[1] - past[1], now[0] - past[0])
+        if self._course is not None and self._held > self._window + 1:  # the window saw one command only
+            rate = math.degrees(wrap_angle(course - self._course)) / dt
+            self.rates[self.turn + 1] += dt / self._law.tau * (rate - self.rates[self.turn + 1])
+        self._course = course
+        if self._held >= self._dwell:
+            error = math.degrees(bearing_error(past, now, self._target))
+            command = choose_command(error, self.rates, self._law)
+            if command != self.turn:
+                self.turn, self._held = command, 0
