@@ -22,7 +22,7 @@ from morphevo.study.goto.agent import (
     split_agent_spec,
 )
 from morphevo.study.goto.control import DEFAULT_LAW, LAW_UNITS, FeedbackLaw
-from morphevo.study.goto.path import RunSpec, plot_paths, reach_summary, run_agent, run_brain, write_paths
+from morphevo.study.goto.path import RunSpec, iter_agent, plot_paths, reach_summary, run_brain, write_paths
 
 #: Default arrival radius, as a fraction of the start's distance from the target.
 DEFAULT_RADIUS = 0.25
@@ -152,7 +152,7 @@ def run(args: argparse.Namespace) -> int:
         check_duration(duration, "video duration", MAX_VIDEO_DURATION)
     agent = _agent(args)
     specs = [RunSpec(r, target) for r in range(args.replicates)]
-    outcomes = run_agent(agent, specs, duration, law, args.threads)
+    outcomes = list(iter_agent(agent, specs, duration, law, args.threads))
     paths = [(r, o) for r, o in enumerate(outcomes) if not isinstance(o, EvaluationError)]
     for replicate, outcome in enumerate(outcomes):
         if isinstance(outcome, EvaluationError):

@@ -43,7 +43,7 @@ from morphevo.study.goto.agent import (
     stored_agent,
 )
 from morphevo.study.goto.control import DEFAULT_LAW, FeedbackLaw
-from morphevo.study.goto.path import RunSpec, iter_agent, reaches, run_agent, targets_around
+from morphevo.study.goto.path import RunSpec, iter_agent, reaches, targets_around
 
 #: Target directions, 45 deg apart from +x.
 DIRECTIONS = 8
@@ -301,7 +301,7 @@ def _measure_distance(
     store: Store, row: GotoAgent, agent: SteeredAgent, design: GotoDesign, model: Simulator
 ) -> None:
     """D of the agent (its unperturbed zero-gain displacement after ``distance_duration``), stored."""
-    (outcome,) = run_agent(agent, [RunSpec(0)], design.distance_duration, simulator=model)
+    (outcome,) = iter_agent(agent, [RunSpec(0)], design.distance_duration, simulator=model)
     with store.session() as session, session.begin():
         stored = session.get(GotoAgent, row.id)
         assert stored is not None

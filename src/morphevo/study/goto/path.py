@@ -1,7 +1,7 @@
 """Goto runs of one agent: feedback to a target, or a fixed gain; how close a path comes to a target;
 the path as CSV and as a picture.
 
-Every run of an agent goes through ``sim.batch.run_batch`` on one model (threads; each trajectory is
+Every run of an agent goes through ``sim.batch.iter_batch`` on one model (threads; each trajectory is
 bit for bit the one a run alone gives). Replicate r is the agent's CPG under ``brain.perturb``.
 """
 
@@ -58,18 +58,6 @@ def iter_agent(
     simulator = simulator or Simulator(agent.body, agent.physics)
     brains = [run_brain(agent, spec, law) for spec in specs]
     return iter_batch(simulator, brains, duration, threads)
-
-
-def run_agent(
-    agent: SteeredAgent,
-    specs: Sequence[RunSpec],
-    duration: float,
-    law: FeedbackLaw = DEFAULT_LAW,
-    threads: int | None = None,
-    simulator: Simulator | None = None,
-) -> list[Outcome]:
-    """Every outcome of ``iter_agent`` (same arguments), in order."""
-    return list(iter_agent(agent, specs, duration, law, threads, simulator))
 
 
 def distances(x: np.ndarray, y: np.ndarray, target: Sequence[float]) -> np.ndarray:
