@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from sqlalchemy import create_engine, select
+from sqlalchemy import create_engine, inspect, select
 
 from morphevo.errors import MorphevoError
 from morphevo.store.db import find_experiment, open_store
@@ -146,7 +146,9 @@ def test_an_old_postgresql_store_is_migrated_keeping_every_row(postgres_url, tmp
     source, target = create_engine(f"sqlite:///{old}"), create_engine(postgres_url)
     added = {"replicate", "dynamics"}
     with target.begin() as connection, source.connect() as reading:
-        new_tables = ("schema_version", "calibration")
+        old_tables = set(inspect(reading).get_table_names())
+        new_tables = [t.name for t in reversed(Base.metadata.sorted_tables) if t.name not in old_tables]
+        assert {"schema_version", "calibration"} <= set(new_tables)
         for name in new_tables:
             connection.exec_driver_sql(f"DROP TABLE {name}")
         connection.exec_driver_sql("DROP INDEX steering_run_key")
