@@ -18,7 +18,7 @@ from morphevo.cli import main
 from morphevo.store.db import open_store
 from morphevo.store.schema import Calibration
 from morphevo.study.goto.agent import Choice
-from morphevo.study.goto.evaluate import DIRECTIONS, GotoDesign, run_goto_eval
+from morphevo.study.goto.evaluate import DIRECTIONS, GotoDesign, compare, run_goto_eval
 from morphevo.study.goto.report import evaluations, goto_section
 from tests.conftest import EXPERIMENT, chosen_store, copy_store, digest
 
@@ -108,8 +108,34 @@ def test_goto_eval_stores_every_run_and_its_counts_follow_from_the_paths(chosen,
         ]
         assert agent["successes"] == sum(rate >= 0.5 for rate in rates)
         assert {r[2] for r in own if r[1] == -1} == {0.0, -0.1, 0.1}
+        # The paired comparison counts the (target, replicate) pairs only one controller reached.
+        radius = 0.25 * distance
+        pairs = [
+            (_reached(f[5], f[6], targets[f[1]], radius), _reached(o[5], o[6], targets[f[1]], radius))
+            for f in feedback
+            for o in open_loop
+            if o[3] == f[3]
+        ]
+        versus = agent["versus_open_loop"]
+        assert versus["feedback_only"] == sum(a and not b for a, b in pairs)
+        assert versus["open_loop_only"] == sum(b and not a for a, b in pairs)
     shares = [a["successes"] >= 6 for a in agents]
     assert result["share_6_of_8"] == pytest.approx(sum(shares) / len(agents))
+
+
+def test_the_paired_comparison_against_the_open_loop():
+    everything, nothing = np.ones((8, 2), dtype=bool), np.zeros((8, 2), dtype=bool)
+    all_better = compare(everything, nothing)
+    assert (all_better.difference, all_better.feedback_only, all_better.open_loop_only) == (1.0, 16, 0)
+    assert all_better.p == pytest.approx(2 * 0.5**16)
+    assert all_better.as_dict()["significant"]
+    same = compare(everything, everything)
+    assert (same.difference, same.p, same.low, same.high) == (0.0, 1.0, 0.0, 0.0)
+    mixed = everything.copy()
+    mixed[:3, 0] = False  # 3 pairs only the open loop reached
+    worse = compare(mixed, everything)
+    assert worse.difference == pytest.approx(-3 / 16) and worse.low < worse.difference < worse.high
+    assert not worse.as_dict()["significant"]
 
 
 def test_more_replicates_extend_and_an_interrupted_eval_resumes_to_the_same_rows(

@@ -21,6 +21,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.stats import binomtest
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 from tqdm import tqdm
@@ -51,6 +52,10 @@ DIRECTIONS = 8
 ANY_DIRECTION = -1
 #: An agent reaching at least this many of the 8 directions counts toward ``share_6_of_8``.
 GOAL_DIRECTIONS = 6
+#: Level of the paired test of feedback against the open loop, and the least difference of the shares of
+#: runs reaching their target that counts (2 of 8 directions).
+ALPHA = 0.05
+MIN_EFFECT = 0.25
 #: Longest failure reason kept.
 MAX_REASON = 1000
 #: The tables of the goto evaluation (created in a store that predates them).
@@ -116,8 +121,47 @@ class GotoDesign:
 
 
 @dataclass(frozen=True)
+class Comparison:
+    """Feedback against the open loop on the same 8 x K (target, replicate) pairs: the difference of the
+    shares of runs reaching their target with its 95 % confidence interval (paired, Wald), and the
+    exact McNemar test (two-sided binomial on the discordant pairs: ``feedback_only``, ``open_loop_only``)."""
+
+    difference: float
+    low: float
+    high: float
+    p: float
+    feedback_only: int
+    open_loop_only: int
+
+    def as_dict(self) -> dict[str, object]:
+        return {
+            "difference": self.difference,
+            "ci95": [self.low, self.high],
+            "p": self.p,
+            "feedback_only": self.feedback_only,
+            "open_loop_only": self.open_loop_only,
+            "min_effect": MIN_EFFECT,
+            "significant": bool(self.p < ALPHA and self.low > 0 and self.difference >= MIN_EFFECT),
+        }
+
+
+def compare(feedback: np.ndarray, open_loop: np.ndarray) -> Comparison:
+    """The paired comparison of two (8, K) arrays of reached (bool) on the same targets and replicates."""
+    n = feedback.size
+    only_feedback = int((feedback & ~open_loop).sum())
+    only_open = int((open_loop & ~feedback).sum())
+    difference = (only_feedback - only_open) / n
+    spread = math.sqrt(max(only_feedback + only_open - n * difference**2, 0.0)) / n
+    discordant = only_feedback + only_open
+    p = 1.0 if discordant == 0 else float(binomtest(only_feedback, discordant).pvalue)
+    return Comparison(
+        difference, difference - 1.96 * spread, difference + 1.96 * spread, p, only_feedback, only_open
+    )
+
+
+@dataclass(frozen=True)
 class AgentResult:
-    """One agent's outcome: per direction the share of replicates reaching it, per controller."""
+    """One agent's outcome: per controller an (8, K) array, True where replicate k reached target d."""
 
     robot: int
     choice: Choice
@@ -129,13 +173,13 @@ class AgentResult:
     note: str | None = None
 
     @staticmethod
-    def successes(rates: np.ndarray) -> int:
+    def successes(reached: np.ndarray) -> int:
         """Directions reached by at least half of the replicates."""
-        return int((rates >= 0.5).sum())
+        return int((reached.mean(axis=1) >= 0.5).sum())
 
     @property
     def best_fixed_gain(self) -> float | None:
-        """The fixed gain reaching most directions (then the highest mean rate; then the first)."""
+        """The fixed gain reaching most directions (then the highest share of runs; then the first)."""
         if not self.fixed:
             return None
         return max(self.fixed, key=lambda g: (self.successes(self.fixed[g]), float(self.fixed[g].mean())))
@@ -155,8 +199,9 @@ class AgentResult:
             "best_fixed_successes": None if best is None else self.successes(self.fixed[best]),
             "success_rate": float(self.feedback.mean()),
             "baseline_success_rate": float(self.open_loop.mean()),
-            "per_direction": [float(r) for r in self.feedback],
-            "baseline_per_direction": [float(r) for r in self.open_loop],
+            "per_direction": [float(r) for r in self.feedback.mean(axis=1)],
+            "baseline_per_direction": [float(r) for r in self.open_loop.mean(axis=1)],
+            "versus_open_loop": compare(self.feedback, self.open_loop).as_dict(),
             "failed_runs": self.failed_runs,
             "note": self.note,
         }
@@ -405,47 +450,52 @@ def run_goto_eval(
     return summary
 
 
-def _rates(
-    runs: Sequence[GotoRun], feedback: bool, gain: float, targets: list[tuple[float, float]], radius: float
+def _reached(
+    runs: Sequence[GotoRun],
+    feedback: bool,
+    gain: float,
+    targets: list[tuple[float, float]],
+    radius: float,
+    replicates: int,
 ) -> np.ndarray:
-    """(8,) count of the runs of one controller (feedback, or fixed ``gain``) whose path reaches each target
-    (a failed run reaches none)."""
-    reached = np.zeros(len(targets))
+    """(8, K) True where replicate k of one controller (feedback, or fixed ``gain``) reaches target d (a
+    failed or missing run reaches none)."""
+    reached = np.zeros((len(targets), replicates), dtype=bool)
     for run in runs:
         if (run.direction != ANY_DIRECTION) != feedback or run.gain != gain or run.failure is not None:
             continue
         if feedback:
-            reached[run.direction] += reaches(run.x, run.y, targets[run.direction], radius)
+            reached[run.direction, run.replicate] = reaches(run.x, run.y, targets[run.direction], radius)
         else:
-            reached += [reaches(run.x, run.y, target, radius) for target in targets]
+            reached[:, run.replicate] = [reaches(run.x, run.y, target, radius) for target in targets]
     return reached
 
 
 def agent_result(session: Session, row: GotoAgent, design: GotoDesign, replicates: int) -> AgentResult:
-    """One stored agent's success rates over replicates 0..``replicates``-1 (a missing run fails)."""
+    """One stored agent's outcome over replicates 0..``replicates``-1."""
     choice = Choice(row.input_hinge, row.left_gain, row.source)
     turning = row.left_gain * design.law.magnitude
     gains = [m * turning for m in design.fixed]
     if row.distance is None or row.distance < design.min_distance:
-        zero = np.zeros(DIRECTIONS)
+        none = np.zeros((DIRECTIONS, replicates), dtype=bool)
         note = (
             f"D not measured: {row.failure}" if row.distance is None else f"D = {row.distance:.3g} m: no walk"
         )
         return AgentResult(
-            row.individual_id, choice, row.distance, zero, zero, dict.fromkeys(gains, zero), 0, note
+            row.individual_id, choice, row.distance, none, none, dict.fromkeys(gains, none), 0, note
         )
     query = select(GotoRun).where(GotoRun.agent_id == row.id, GotoRun.replicate < replicates)
     runs = list(session.scalars(query))
     targets = targets_around(row.distance, DIRECTIONS)
     radius = design.radius * row.distance
 
-    def rates(feedback: bool, gain: float) -> np.ndarray:
-        return _rates(runs, feedback, gain, targets, radius) / replicates
+    def reached(feedback: bool, gain: float) -> np.ndarray:
+        return _reached(runs, feedback, gain, targets, radius, replicates)
 
-    fixed = {gain: rates(False, gain) for gain in gains}
+    fixed = {gain: reached(False, gain) for gain in gains}
     failed = sum(run.failure is not None for run in runs)
     return AgentResult(
-        row.individual_id, choice, row.distance, rates(True, turning), rates(False, 0.0), fixed, failed
+        row.individual_id, choice, row.distance, reached(True, turning), reached(False, 0.0), fixed, failed
     )
 
 
