@@ -7,7 +7,8 @@ within ``duration`` s. Per direction the feedback runs to that target, K replica
 the open loop (gain 0) and each fixed gain of ``fixed`` (multiples of the turning gain), on the same
 replicates. A fixed-gain run does not depend on the target, so one run per replicate serves all eight
 targets: an agent costs 1 run of ``distance_duration`` plus (8 + 1 + len(fixed)) x K runs of
-``duration``. A direction counts as a success when at least half of its K replicates reach it.
+``duration``. A direction counts as a success when at least half of its K replicates reach it;
+``compare`` tests feedback against the open loop on the same (target, replicate) pairs.
 
 Everything is stored (``goto_evaluation``, ``goto_agent``, ``goto_run``); stored runs are never run
 again, so an interrupted evaluation resumes. All input is checked before anything is written.
