@@ -86,9 +86,9 @@ def test_an_unwritable_output_exits_2(tmp_path, capsys):
 
 @pytest.mark.parametrize("value", ["nan", "inf", "abc"])
 def test_non_numbers_are_refused_by_the_parser_with_exit_2(tmp_path, capsys, value):
-    with pytest.raises(SystemExit) as exit_:
-        main(["cpg-sweep", "--omega", value, "--out-png", str(tmp_path / "f.png")])
-    assert exit_.value.code == 2 and "--omega" in capsys.readouterr().err
+    assert main(["cpg-sweep", "--omega", value, "--out-png", str(tmp_path / "f.png")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: argument --omega") and "cpg-sweep --help" in err
 
 
 def test_a_bad_option_exits_2_without_a_traceback_from_a_subprocess(tmp_path):
@@ -165,11 +165,9 @@ def test_cpg_demo_runs_the_authors_map_with_fig_2s_input_window(tmp_path, capsys
 @pytest.mark.parametrize("command", ["cpg-demo", "simulate"])
 def test_an_unknown_dynamics_exits_2(tmp_path, capsys, command):
     out = ["--out-csv", str(tmp_path / "f.csv")] if command == "cpg-demo" else ["spider", "--out", "t.csv"]
-    with pytest.raises(SystemExit) as exit_:
-        main([command, "--dynamics", "euler", *out])
-    assert exit_.value.code == 2
+    assert main([command, "--dynamics", "euler", *out]) == 2
     err = capsys.readouterr().err
-    assert "--dynamics" in err and "paper-code" in err and "Traceback" not in err
+    assert err.startswith("error: argument --dynamics") and "paper-code" in err and "Traceback" not in err
     assert not (tmp_path / "f.csv").exists()
 
 

@@ -55,8 +55,7 @@ from morphevo.study.steer import (
     PlannedRun,
     SteeringSetup,
     check_gains,
-    check_new_runs,
-    experiment_dynamics,
+    new_runs_setup,
     steer_agent,
     steerable_agents,
     stored_replicates,
@@ -67,7 +66,7 @@ from morphevo.study.steer import (
 DEFAULT_MAGNITUDES: tuple[float, ...] = (0.05, 0.2)
 #: Replicates the choice is made on, and replicates it is judged on (other seeds).
 DEFAULT_CALIBRATION_REPLICATES = 4
-DEFAULT_HELD_OUT_REPLICATES = 4
+DEFAULT_HELD_OUT_REPLICATES = 8
 #: Simulated seconds of every calibration run, as the paper's steering runs.
 DEFAULT_DURATION = 30.0
 #: Smallest share of the zero-gain displacement a steering gain must keep.
@@ -337,8 +336,11 @@ def choose(found: Sequence[Candidate]) -> Candidate | None:
     return max(steering, key=lambda c: c.score) if steering else None
 
 
-def _choice(store: Store, agent: Agent, setup: SteeringSetup, design: Design, runs: _Runs) -> Calibration:
-    """The agent's stored choice, or the one its calibration runs give (then stored)."""
+def _choice(
+    store: Store, agent: Agent, setup: SteeringSetup, design: Design, runs: _Runs, notes: list[str]
+) -> Calibration:
+    """The agent's stored choice, or the one its calibration runs give (then stored; candidates left
+    out are noted in ``notes``)."""
     individual = agent.chosen.individual_id
     where = (
         (Calibration.individual_id == individual)
@@ -352,7 +354,8 @@ def _choice(store: Store, agent: Agent, setup: SteeringSetup, design: Design, ru
     if stored is not None:
         return stored
     assert agent.body is not None
-    found, _ = candidates(runs, len(agent.body.hinges), design)
+    found, left_out = candidates(runs, len(agent.body.hinges), design)
+    notes += [f"individual {individual}, {note}" for note in left_out]
     best = choose(found)
     choice = Calibration(
         individual_id=individual,
@@ -425,13 +428,7 @@ def run_calibration(
     check_threads(threads)
     with store.session() as session:
         found = find_experiment(session, experiment)
-        setup = SteeringSetup(
-            PAPER_HINGE,
-            physics or found.settings.get("physics", "paper"),
-            duration,
-            dynamics or experiment_dynamics(found),
-        )
-        check_new_runs(setup)
+        setup = new_runs_setup(found, PAPER_HINGE, physics, duration, dynamics)
         _check(setup)
         steerable, notes = steerable_agents(session, found, setup)
     result = CalibrationResult(found.name, setup, design, notes=notes)
@@ -451,7 +448,7 @@ def run_calibration(
         ]
         own = _simulate(store, agent, setup, wanted, found.seed, threads, result, progress)
         try:
-            choice = _choice(store, agent, setup, design, own)
+            choice = _choice(store, agent, setup, design, own, result.notes)
         except MorphevoError as exc:
             result.notes.append(f"individual {individual} left out: {exc}")
             continue
