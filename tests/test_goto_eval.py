@@ -188,7 +188,7 @@ def test_bad_input_is_refused_and_nothing_is_stored(chosen, tmp_path, capsys):
     base = ["goto-eval", "--db", str(db), "--experiment", EXPERIMENT, "--quiet"]
     cases = [
         ([], "no qualified calibration"),
-        ([*GIVEN, "--duration", "0"], "duration must be > 0"),
+        ([*GIVEN, "--duration", "0"], "'0' must be > 0"),
         ([*GIVEN, "--duration", "5000"], "above the limit"),
         ([*GIVEN, "--duration", "1.1"], "multiple"),
         ([*GIVEN, "--replicates", "1001"], "above the limit"),

@@ -8,10 +8,11 @@ import sys
 from pathlib import Path
 
 from morphevo.brain.cpg import DYNAMICS
-from morphevo.cli._common import finite_float, positive_int, seed
+from morphevo.cli._common import at_most, finite_float, output_file, positive_int, seconds, seed
 from morphevo.cli._phenotype import load_phenotype
 from morphevo.errors import EvaluationError, MorphevoError
-from morphevo.limits import MAX_REPLICATES, MAX_VIDEO_DURATION, check_at_most, check_duration
+from morphevo.files import check_output
+from morphevo.limits import MAX_REPLICATES, MAX_VIDEO_DURATION, check_duration
 from morphevo.physics import PHYSICS_PRESETS
 from morphevo.sim.simulate import control_ticks
 from morphevo.study.goto.agent import (
@@ -91,9 +92,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--target", nargs=2, type=finite_float, required=True, metavar=("X", "Y"), help="target point, m"
     )
-    parser.add_argument("--duration", type=finite_float, default=60.0, help="simulated seconds (default 60)")
-    parser.add_argument("--replicates", type=positive_int, default=1, help="replicates (default 1)")
-    parser.add_argument("--out", required=True, metavar="PATH.csv", help="the paths to write (CSV)")
+    parser.add_argument("--duration", type=seconds(), default=60.0, help="simulated seconds (default 60)")
+    parser.add_argument(
+        "--replicates", type=at_most(MAX_REPLICATES), default=1, help="replicates (default 1)"
+    )
+    parser.add_argument(
+        "--out",
+        required=True,
+        type=output_file("paths file", (".csv",)),
+        metavar="PATH.csv",
+        help="paths (CSV)",
+    )
     parser.add_argument(
         "--video", nargs="?", const="", metavar="PATH.mp4", help="also render replicate 0 (default PATH.mp4)"
     )
@@ -121,35 +130,28 @@ def _agent(args: argparse.Namespace) -> SteeredAgent:
     )
 
 
-def _outputs(args: argparse.Namespace) -> tuple[Path, Path, Path | None]:
+def _outputs(args: argparse.Namespace, duration: float) -> tuple[Path, Path, Path | None]:
     """The CSV, the picture and the video (or None), checked before any work."""
     out = Path(args.out)
-    if out.suffix.lower() != ".csv":
-        raise MorphevoError(f"{out}: the paths file must end in .csv")
-    if not out.parent.is_dir():
-        raise MorphevoError(f"{out}: the folder {out.parent} does not exist")
-    video = None if args.video is None else Path(args.video or out.with_suffix(".mp4"))
-    if video is not None:
-        from morphevo.render import VIDEO_SUFFIXES  # rendering is imported only when asked for
+    picture = check_output(out.with_suffix(".png"), "picture")
+    if args.video is None:
+        return out, picture, None
+    from morphevo.render import VIDEO_SUFFIXES  # rendering is imported only when asked for
 
-        if video.suffix.lower() not in VIDEO_SUFFIXES:
-            raise MorphevoError(f"{video}: a video must end in {' or '.join(VIDEO_SUFFIXES)}")
-    return out, out.with_suffix(".png"), video
+    check_duration(duration, "video duration", MAX_VIDEO_DURATION)
+    return out, picture, check_output(args.video or out.with_suffix(".mp4"), "video", VIDEO_SUFFIXES)
 
 
 def run(args: argparse.Namespace) -> int:
     target = tuple(args.target)
-    duration = check_duration(args.duration)
+    duration = args.duration
     control_ticks(duration)
-    check_at_most("replicates", args.replicates, MAX_REPLICATES)
     law = law_from_args(args)
     distance = math.hypot(*target)
     radius = DEFAULT_RADIUS * distance if args.radius is None else args.radius
     if not radius > 0:
         raise MorphevoError(f"the arrival radius must be > 0 m, not {radius:g} (is the target the start?)")
-    out, picture, video = _outputs(args)
-    if video is not None:
-        check_duration(duration, "video duration", MAX_VIDEO_DURATION)
+    out, picture, video = _outputs(args, duration)
     agent = _agent(args)
     specs = [RunSpec(r, target) for r in range(args.replicates)]
     outcomes = list(iter_agent(agent, specs, duration, law, args.threads))

@@ -6,8 +6,16 @@ import argparse
 import json
 import sys
 
-from morphevo.cli._common import add_db_argument, add_experiment_argument, finite_float, positive_int
+from morphevo.cli._common import (
+    add_db_argument,
+    add_experiment_argument,
+    at_most,
+    finite_float,
+    positive_int,
+    seconds,
+)
 from morphevo.cli.goto import add_choice_arguments, add_law_arguments, choice_from_args, law_from_args
+from morphevo.limits import MAX_REPLICATES
 from morphevo.store.db import open_store
 from morphevo.study.goto.evaluate import GotoDesign, GotoSummary, run_goto_eval
 
@@ -27,14 +35,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     add_experiment_argument(parser)
     parser.add_argument("--robot", type=int, action="append", metavar="ID", help="an individual (repeatable)")
     parser.add_argument(
-        "--replicates", type=positive_int, default=3, metavar="K", help="replicates (default 3)"
+        "--replicates", type=at_most(MAX_REPLICATES), default=3, metavar="K", help="replicates (default 3)"
     )
     parser.add_argument(
-        "--duration", type=finite_float, default=_DEFAULT.duration, help="seconds per run (default 60)"
+        "--duration", type=seconds(), default=_DEFAULT.duration, help="seconds per run (default 60)"
     )
     parser.add_argument(
         "--distance-duration",
-        type=finite_float,
+        type=seconds(),
         default=_DEFAULT.distance_duration,
         help="seconds of the zero-gain run that measures D (default 30)",
     )
