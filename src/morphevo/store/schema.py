@@ -3,7 +3,9 @@
 Evolution fills ``experiment``, ``repetition``, ``generation``, ``individual`` and
 ``population_member`` (the results, identical for a run and the same run interrupted and resumed) and
 ``run_log`` (wall-clock timings, which differ from run to run and are left out of any comparison). The
-steering study fills ``chosen_agent`` and ``steering_run``.
+steering study fills ``chosen_agent``, ``steering_run`` and ``calibration``; the goto evaluation
+``goto_evaluation``, ``goto_agent`` and ``goto_run``; ``schema_version`` holds the version of this schema
+(``store.migrate`` upgrades older stores).
 
 Trajectories of evolution's evaluations are not stored: the genome and the deterministic simulator
 reproduce any of them, and the behaviour summary (final x, y, heading, displacement) is kept.
@@ -17,17 +19,21 @@ from typing import Any
 
 import numpy as np
 from sqlalchemy import (
+    DDL,
     JSON,
     BigInteger,
+    Boolean,
     DateTime,
     Double,
     ForeignKey,
+    Index,
     Integer,
     LargeBinary,
     String,
     Text,
     TypeDecorator,
     UniqueConstraint,
+    event,
 )
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
 
@@ -176,12 +182,28 @@ class ChosenAgent(Base):
 class SteeringRun(Base):
     """One re-simulation of an individual with a sensory gain (paper-notes section 9) and its trajectory.
 
-    ``input_hinge`` is the index (depth-first order) of the hinge whose oscillator gets s. ``t, x, y, z,
-    heading`` are the 5 Hz samples, ``tick_t, s`` the sensory value per control tick (paper Eq. 3).
-    ``fitness`` is paper Eq. 4 of the trajectory; 0 with ``failure`` set when the run failed.
+    ``input_hinge`` is the index (depth-first order) of the hinge whose oscillator gets s; ``dynamics``
+    the CPG dynamics (``morphevo.brain.cpg.DYNAMICS``, or ``store.migrate.LEGACY_DYNAMICS`` for runs of a
+    migrated store); ``replicate`` the index of the start-state perturbation (``morphevo.brain.perturb``;
+    0 = none). ``t, x, y, z, heading`` are the 5 Hz samples, ``tick_t, s`` the sensory value per control
+    tick (paper Eq. 3). ``fitness`` is paper Eq. 4 of the trajectory; 0 with ``failure`` set when the run
+    failed. One row per (individual, gain, input hinge, dynamics, physics, duration, replicate).
     """
 
     __tablename__ = "steering_run"
+    __table_args__ = (
+        Index(
+            "steering_run_key",
+            "individual_id",
+            "gain",
+            "input_hinge",
+            "dynamics",
+            "physics",
+            "duration",
+            "replicate",
+            unique=True,
+        ),
+    )
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     chosen_agent_id: Mapped[int | None] = mapped_column(ForeignKey("chosen_agent.id"), index=True)
@@ -190,6 +212,8 @@ class SteeringRun(Base):
     input_hinge: Mapped[int] = mapped_column(Integer)
     physics: Mapped[str] = mapped_column(String(100))
     duration: Mapped[float] = mapped_column(Double)
+    replicate: Mapped[int] = mapped_column(Integer)
+    dynamics: Mapped[str] = mapped_column(String(100))
     t: Mapped[np.ndarray | None] = mapped_column(Float64Array)
     x: Mapped[np.ndarray | None] = mapped_column(Float64Array)
     y: Mapped[np.ndarray | None] = mapped_column(Float64Array)
@@ -202,6 +226,113 @@ class SteeringRun(Base):
 
     chosen_agent: Mapped[ChosenAgent | None] = relationship()
     individual: Mapped[Individual] = relationship()
+
+
+class Calibration(Base):
+    """The steering setting chosen for one agent by ``study.calibrate`` on its calibration replicates.
+
+    ``design`` names what the choice depends on besides the agent and the setup (``dynamics``,
+    ``physics``, ``duration``): the gain magnitudes tried and the calibration replicates (JSON text).
+    ``input_hinge`` and ``gain`` are the choice (``gain`` signed so that it turns the robot left),
+    ``qualified`` whether any candidate passed (else the paper's protocol, hinge 0 and gain 0.05), and
+    ``candidates`` every candidate's effects (deg/s), p-values and displacement kept.
+    """
+
+    __tablename__ = "calibration"
+    __table_args__ = (UniqueConstraint("individual_id", "dynamics", "physics", "duration", "design"),)
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    individual_id: Mapped[int] = mapped_column(ForeignKey("individual.id"), index=True)
+    dynamics: Mapped[str] = mapped_column(String(100))
+    physics: Mapped[str] = mapped_column(String(100))
+    duration: Mapped[float] = mapped_column(Double)
+    design: Mapped[str] = mapped_column(String(1000))
+    input_hinge: Mapped[int] = mapped_column(Integer)
+    gain: Mapped[float] = mapped_column(Double)
+    qualified: Mapped[bool] = mapped_column(Boolean)
+    candidates: Mapped[list[dict[str, Any]]] = mapped_column(JSON)
+
+    individual: Mapped[Individual] = relationship()
+
+
+class SchemaVersion(Base):
+    """The version of this schema the store holds (one row; ``store.migrate`` upgrades older ones)."""
+
+    __tablename__ = "schema_version"
+
+    version: Mapped[int] = mapped_column(Integer, primary_key=True)
+
+
+#: The version of the schema above: 1 added ``steering_run.replicate`` and ``.dynamics``, ``calibration``
+#: and ``schema_version``.
+SCHEMA_VERSION = 1
+event.listen(
+    SchemaVersion.__table__,
+    "after_create",
+    DDL(f"INSERT INTO {SchemaVersion.__tablename__} (version) VALUES ({SCHEMA_VERSION})"),
+)
+
+
+class GotoEvaluation(Base):
+    """One design of the goto evaluation of an experiment's agents (``study.goto.evaluate``).
+
+    ``design`` is the design as canonical JSON text (duration, arrival radius, distance rule, fixed
+    gains, feedback law, dynamics, physics); the number of replicates is not part of it, so more
+    replicates extend an evaluation.
+    """
+
+    __tablename__ = "goto_evaluation"
+    __table_args__ = (UniqueConstraint("experiment_id", "design"),)
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    experiment_id: Mapped[int] = mapped_column(ForeignKey("experiment.id"), index=True)
+    design: Mapped[str] = mapped_column(String(2000))
+
+    experiment: Mapped[Experiment] = relationship()
+
+
+class GotoAgent(Base):
+    """An individual in a goto evaluation with its steering choice: the input hinge, the signed gain that
+    turns it left and where they come from (``source``). ``distance`` is D, its 30-s zero-gain
+    displacement capped by the design (NULL until measured); ``failure`` why D could not be measured.
+    """
+
+    __tablename__ = "goto_agent"
+    __table_args__ = (UniqueConstraint("evaluation_id", "individual_id", "input_hinge", "left_gain"),)
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    evaluation_id: Mapped[int] = mapped_column(ForeignKey("goto_evaluation.id"), index=True)
+    individual_id: Mapped[int] = mapped_column(ForeignKey("individual.id"), index=True)
+    input_hinge: Mapped[int] = mapped_column(Integer)
+    left_gain: Mapped[float] = mapped_column(Double)
+    source: Mapped[str] = mapped_column(String(100))
+    distance: Mapped[float | None] = mapped_column(Double)
+    failure: Mapped[str | None] = mapped_column(Text)
+
+    evaluation: Mapped[GotoEvaluation] = relationship()
+    individual: Mapped[Individual] = relationship()
+
+
+class GotoRun(Base):
+    """One run of a goto evaluation: feedback to target ``direction`` (0..7), or a fixed ``gain`` with
+    ``direction`` -1 (such a run does not depend on the target, so one serves all eight). For feedback
+    runs ``gain`` is the turning gain. ``t, x, y`` the core's path at 5 Hz; ``failure`` why a run failed.
+    """
+
+    __tablename__ = "goto_run"
+    __table_args__ = (UniqueConstraint("agent_id", "direction", "gain", "replicate"),)
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    agent_id: Mapped[int] = mapped_column(ForeignKey("goto_agent.id"), index=True)
+    direction: Mapped[int] = mapped_column(Integer)
+    gain: Mapped[float] = mapped_column(Double)
+    replicate: Mapped[int] = mapped_column(Integer)
+    t: Mapped[np.ndarray | None] = mapped_column(Float64Array)
+    x: Mapped[np.ndarray | None] = mapped_column(Float64Array)
+    y: Mapped[np.ndarray | None] = mapped_column(Float64Array)
+    failure: Mapped[str | None] = mapped_column(Text)
+
+    agent: Mapped[GotoAgent] = relationship()
 
 
 class WriterLock(Base):
