@@ -237,6 +237,7 @@ def test_mutated_body_files_are_measured_or_refused(tmp_path, monkeypatch):
 
 def test_mutated_genome_and_phenotype_files_are_read_or_refused(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
+
     def argv(path: Path, out: Path) -> list[str]:
         k = int(path.stem.removeprefix("case"))
         if k % 3 == 0:

@@ -168,6 +168,8 @@ def _headline_table(digests: Sequence[ExperimentDigest]) -> Table:
 
 def _job_table(job: Mapping[str, Any]) -> Table:
     rows = []
+    if job.get("physics") is not None:  # the job's one physics (job.settings.JobSettings.physics)
+        rows.append(["physics (every evolution and steering run)", describe_physics(job["physics"])])
     for key in ("selection", "steering"):
         for name, value in (job.get(key) or {}).items():
             if name == "duration":
@@ -177,7 +179,7 @@ def _job_table(job: Mapping[str, Any]) -> Table:
             elif isinstance(value, list):
                 value = ", ".join(f"{v:g}" if isinstance(v, float) else str(v) for v in value)
             rows.append([f"{key} {name}", value if value is not None else "each experiment's own"])
-    if "physics" not in (job.get("steering") or {}):
+    if job.get("physics") is None and "physics" not in (job.get("steering") or {}):
         rows.append(["steering physics", "each experiment's own"])
     return Table(["job setting", "value"], rows, "The job's choice of agents and steering runs (job.json).")
 
