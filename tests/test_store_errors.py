@@ -113,12 +113,15 @@ def test_a_damaged_store_with_an_intact_header_is_refused_by_every_command(refer
 
 
 def test_a_full_database_keeps_whole_generations_and_the_same_command_continues(reference, tmp_path, capsys):
-    """SQLite's own "database or disk is full" (SQLITE_FULL), made real by a page limit of 40 pages
-    (``PRAGMA max_page_count`` on every connection), then lifted."""
+    """SQLite's own "database or disk is full" (SQLITE_FULL), made real by a page limit 8 pages above
+    the empty store's (``PRAGMA max_page_count`` on every connection), then lifted."""
     path = tmp_path / "full.sqlite"
+    open_store(path).close()
+    with sqlite3.connect(path) as connection:
+        pages = connection.execute("pragma page_count").fetchone()[0]
 
     def page_limit(connection, _record):
-        connection.execute("PRAGMA max_page_count = 40")
+        connection.execute(f"PRAGMA max_page_count = {pages + 8}")
 
     event.listen(sqlalchemy.engine.Engine, "connect", page_limit)
     try:
@@ -136,14 +139,16 @@ def test_a_full_database_keeps_whole_generations_and_the_same_command_continues(
 
 
 def test_a_file_size_limit_mid_run_is_a_clear_error_and_resumes(reference, tmp_path):
-    """A real write failure (EFBIG: the process may not grow a file beyond 180 kB, ``RLIMIT_FSIZE``, as
-    a small disk would refuse), in a process of its own."""
+    """A real write failure (EFBIG: the process may not grow a file 40 kB beyond the empty store,
+    ``RLIMIT_FSIZE``, as a small disk would refuse), in a process of its own."""
+    path = tmp_path / "small.sqlite"
+    open_store(path).close()
+    limit = path.stat().st_size + 40_000
 
     def small_files():
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
-        resource.setrlimit(resource.RLIMIT_FSIZE, (180_000, 180_000))
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
 
-    path = tmp_path / "small.sqlite"
     argv = _argv(path, 20)
     limited = subprocess.run(
         [*_MAIN, *argv], preexec_fn=small_files, capture_output=True, text=True, timeout=300

@@ -8,7 +8,7 @@ from morphevo.body.measures import PAPER_MEASURES
 from morphevo.cli._common import add_db_argument, add_experiment_argument, at_most, finite_float
 from morphevo.limits import MAX_CHOSEN
 from morphevo.store.db import find_experiment, open_store
-from morphevo.store.lock import writing
+from morphevo.store.lock import check_unlocked
 from morphevo.study.choose import Selection, choose_agents
 from morphevo.study.select import SCALINGS
 
@@ -65,17 +65,18 @@ def run(args: argparse.Namespace) -> int:
     try:
         with store.session() as session:
             name = find_experiment(session, args.experiment).name
-        with writing(store, name):
-            selection = choose_agents(
-                store,
-                name,
-                n=args.n,
-                top=args.top,
-                min_distance=args.min_distance,
-                scaling=args.scaling,
-                measures=[m.strip() for m in args.measures.split(",") if m.strip()],
-                replace=args.replace,
-            )
+        # Not while evolve or a job writes it; this only reads, so that every refusal writes nothing.
+        check_unlocked(store, name)
+        selection = choose_agents(
+            store,
+            name,
+            n=args.n,
+            top=args.top,
+            min_distance=args.min_distance,
+            scaling=args.scaling,
+            measures=[m.strip() for m in args.measures.split(",") if m.strip()],
+            replace=args.replace,
+        )
     finally:
         store.close()
     _print(selection)

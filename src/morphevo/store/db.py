@@ -18,7 +18,18 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from sqlalchemy import URL, Engine, ExceptionContext, create_engine, event, func, inspect, make_url, select
+from sqlalchemy import (
+    URL,
+    Engine,
+    ExceptionContext,
+    Table,
+    create_engine,
+    event,
+    func,
+    inspect,
+    make_url,
+    select,
+)
 from sqlalchemy.exc import (
     ArgumentError,
     IntegrityError,
@@ -219,13 +230,14 @@ def _engine(url: URL, shown: str, file: str | None) -> Engine:
     return engine
 
 
-def _create_tables(engine: Engine, tries: int = 3) -> None:
-    """Make the missing tables; when another process makes them at the same moment (SQLite: "already
-    exists", PostgreSQL: a duplicate type or table), look again: they are there then."""
+def create_tables(engine: Engine, tables: Sequence[Table] | None = None, tries: int = 3) -> None:
+    """Make the missing ``tables`` (default: all); when another process makes them at the same moment
+    (SQLite: "already exists", PostgreSQL: a duplicate type or table), look again: they are there then."""
     for attempt in range(tries):
         try:
             with engine.connect() as connection:
-                Base.metadata.create_all(connection.execution_options(**{CONFLICT_EXPECTED: True}))
+                marked = connection.execution_options(**{CONFLICT_EXPECTED: True})
+                Base.metadata.create_all(marked, tables=tables)
                 connection.commit()
             return
         except (OperationalError, IntegrityError, ProgrammingError):
@@ -255,7 +267,7 @@ def open_store(url_or_path: str | Path, create: bool = True) -> Store:
             raise MorphevoError(f"{shown} is not a morphevo store (it has no tables)")
         migrate(engine)
         if create:
-            _create_tables(engine)
+            create_tables(engine)
     except SQLAlchemyError as exc:
         engine.dispose()
         reason = str(getattr(exc, "orig", None) or exc).strip().splitlines()[0]

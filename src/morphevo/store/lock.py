@@ -23,10 +23,10 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 
 from sqlalchemy import delete, insert, inspect, select
-from sqlalchemy.exc import IntegrityError, OperationalError, SQLAlchemyError
+from sqlalchemy.exc import IntegrityError, SQLAlchemyError
 
 from morphevo.errors import MorphevoError
-from morphevo.store.db import CONFLICT_EXPECTED, Store
+from morphevo.store.db import CONFLICT_EXPECTED, Store, create_tables
 from morphevo.store.schema import WriterLock
 
 #: Locks held by this process: (store, experiment) -> how many nested holders.
@@ -59,15 +59,6 @@ class Holder:
         except PermissionError:  # a process of another user has that id: it exists
             return False
         return False
-
-
-def _create_table(store: Store) -> None:
-    """Make the lock table in a store made before locks existed (another process may make it too)."""
-    try:
-        WriterLock.__table__.create(store.engine, checkfirst=True)
-    except OperationalError:  # made by another process between the check and the CREATE
-        if not inspect(store.engine).has_table(WriterLock.__tablename__):
-            raise
 
 
 def _holder(connection, experiment: str) -> tuple[Holder, str] | None:
@@ -104,7 +95,7 @@ def check_unlocked(store: Store, experiment: str) -> None:
 
 def _acquire(store: Store, experiment: str, token: str) -> None:
     """Insert the lock row, taking over a stale one; ``MorphevoError`` when another process holds it."""
-    _create_table(store)
+    create_tables(store.engine, [WriterLock.__table__])  # a store made before locks existed
     row = {
         "experiment": experiment,
         "token": token,
@@ -165,7 +156,7 @@ def clear_lock(store: Store, experiment: str) -> Holder | None:
 
     Refused while the holder runs on this host: stop that process first.
     """
-    _create_table(store)
+    create_tables(store.engine, [WriterLock.__table__])
     with store.engine.begin() as connection:
         held = _holder(connection, experiment)
         if held is None:
