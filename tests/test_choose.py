@@ -139,7 +139,10 @@ def test_cli_prints_the_choice_and_refuses_a_second_without_replace(db, capsys):
         (["--experiment", "7"], "no experiment '7'"),
         (["--experiment", EXPERIMENT, "--measures", "coverage,wingspan"], "unknown measure(s) ['wingspan']"),
         (["--experiment", EXPERIMENT, "--measures", "coverage,coverage"], "given more than once"),
-        (["--experiment", EXPERIMENT, "--min-distance", "nan"], "min_distance must be a finite number"),
+        (
+            ["--experiment", EXPERIMENT, "--min-distance", "nan"],
+            "argument --min-distance: 'nan' is not finite",
+        ),
         (["--experiment", EXPERIMENT, "--min-distance", "-1"], "min_distance must be a finite number"),
     ],
 )

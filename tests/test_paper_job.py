@@ -8,8 +8,10 @@ import dataclasses
 import hashlib
 import os
 import re
+import shlex
 import shutil
 import signal
+import sqlite3
 import subprocess
 import sys
 import time
@@ -157,6 +159,27 @@ def test_a_job_killed_mid_evolution_and_run_again_equals_the_uninterrupted_job(f
     assert result_rows(database) == result_rows(reference)
 
 
+def test_ctrl_c_names_the_command_that_continues_the_job_and_frees_its_experiments(tmp_path):
+    out = tmp_path / "tiny"
+    database = out / "morphevo.sqlite"
+    argv = command(out, "--quiet")
+    process = subprocess.Popen(
+        argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True
+    )
+    deadline = time.monotonic() + 120
+    while committed_generations(database) == 0 and process.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    os.killpg(process.pid, signal.SIGINT)  # Ctrl-C in a terminal: the whole process group
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == 130 and "Traceback" not in stderr, stderr
+    again = shlex.join(["morphevo", *argv[1:]])
+    assert stderr.strip().endswith(
+        f"interrupted: the work committed so far is kept; to continue, run: {again}"
+    )
+    with sqlite3.connect(database) as connection:
+        assert connection.execute("select count(*) from writer_lock").fetchone() == (0,)
+
+
 def test_a_job_on_a_dask_cluster_equals_the_job_on_local_processes(finished, tmp_path, capsys):
     from distributed import LocalCluster
 
@@ -285,7 +308,7 @@ def test_an_unwritable_output_folder_exits_2(tmp_path, capsys):
     notes = tmp_path / "notes.txt"
     notes.write_text("a file\n")
     for out, message in [
-        (notes, f"{notes} is not a folder"),
+        (notes, f"{notes} exists and is not a folder"),
         (notes / "run", f"{notes} is not a folder"),
         (Path("/proc/morphevo-job"), "cannot write in /proc"),
     ]:

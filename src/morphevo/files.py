@@ -111,6 +111,8 @@ def check_output_folder(path: str | Path, kind: str) -> Path:
     try:
         while not existing.exists() and existing.parent != existing:
             existing = existing.parent
+        if not existing.is_dir() and existing == path:
+            raise MorphevoError(f"cannot use {path} as the {kind}: {path} exists and is not a folder")
         if not existing.is_dir():
             raise MorphevoError(f"cannot use {path} as the {kind}: {existing} is not a folder")
         with tempfile.TemporaryFile(dir=existing):

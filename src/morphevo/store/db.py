@@ -138,8 +138,9 @@ def _translate_errors(backend: str, shown: str, file: str | None) -> Callable[[E
         expected = context.connection is not None and context.connection.get_execution_options().get(
             CONFLICT_EXPECTED
         )
+        ddl = context.execution_context is not None and context.execution_context.isddl
         if problem == "conflict" and (
-            expected or not isinstance(context.sqlalchemy_exception, IntegrityError)
+            expected or ddl or not isinstance(context.sqlalchemy_exception, IntegrityError)
         ):
             return
         if problem == "connection" and context.connection is None:  # connecting, not connected
