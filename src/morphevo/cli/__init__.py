@@ -65,7 +65,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser = build_parser(first)
         args = parser.parse_args(argv)
         if not getattr(args, "func", None):
-            raise MorphevoError("name a command (`morphevo --help` lists them)")
+            parser.print_help()
+            raise MorphevoError("name a command (listed above)")
         return int(args.func(args) or 0)
     except MorphevoError as exc:
         continue_with = getattr(args, "continue_with", None)
