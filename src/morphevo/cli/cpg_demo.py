@@ -14,7 +14,8 @@ from morphevo.brain.demo import (
     run_oscillator,
     write_csv,
 )
-from morphevo.cli._common import finite_float
+from morphevo.cli._common import finite_float, output_file, positive_float
+from morphevo.limits import MAX_OSCILLATOR_STEPS, check_at_most
 
 #: Said in the help of an option whose default depends on --dynamics.
 _BY_DYNAMICS = " (default: the paper's Fig. 1 value; with --dynamics paper-code the authors')"
@@ -43,12 +44,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--s", type=finite_float, default=0.0, help="sensory input during the window")
     parser.add_argument("--t-on", type=finite_float, default=6.0, help="input window start, s")
     parser.add_argument("--t-off", type=finite_float, default=14.0, help="input window end, s")
-    parser.add_argument("--duration", type=finite_float, default=30.0, help="length of the run, s")
+    parser.add_argument("--duration", type=positive_float, default=30.0, help="length of the run, s")
     parser.add_argument(
-        "--dt", type=finite_float, help="RK4 step, s (default 0.01); with paper-code the tick (default 0.05)"
+        "--dt",
+        type=positive_float,
+        help=f"RK4 step, s (default 0.01); with paper-code the tick (default 0.05); "
+        f"at most {MAX_OSCILLATOR_STEPS:,} steps",
     )
-    parser.add_argument("--out-csv", required=True, help="CSV file to write (columns t,x,y)")
-    parser.add_argument("--out-png", help="plot to write")
+    parser.add_argument(
+        "--out-csv", required=True, type=output_file("CSV file"), help="CSV file to write (columns t,x,y)"
+    )
+    parser.add_argument("--out-png", type=output_file("picture", (".png",)), help="plot to write")
     parser.set_defaults(func=run)
 
 
@@ -59,6 +65,7 @@ def run(args: argparse.Namespace) -> int:
             setattr(args, name, defaults[default])
     if args.dt is None:
         args.dt = defaults["dt"]
+    check_at_most("steps (duration / dt)", args.duration / args.dt, MAX_OSCILLATOR_STEPS)
     oscillation = run_oscillator(
         args.omega,
         args.amplitude,

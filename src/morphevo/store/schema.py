@@ -3,8 +3,9 @@
 Evolution fills ``experiment``, ``repetition``, ``generation``, ``individual`` and
 ``population_member`` (the results, identical for a run and the same run interrupted and resumed) and
 ``run_log`` (wall-clock timings, which differ from run to run and are left out of any comparison). The
-steering study fills ``chosen_agent``, ``steering_run`` and ``calibration``; ``schema_version`` holds the
-version of this schema (``store.migrate`` upgrades older stores).
+steering study fills ``chosen_agent``, ``steering_run`` and ``calibration``; the goto evaluation
+``goto_evaluation``, ``goto_agent`` and ``goto_run``; ``schema_version`` holds the version of this schema
+(``store.migrate`` upgrades older stores).
 
 Trajectories of evolution's evaluations are not stored: the genome and the deterministic simulator
 reproduce any of them, and the behaviour summary (final x, y, heading, displacement) is kept.
@@ -272,5 +273,82 @@ event.listen(
 )
 
 
-#: The tables whose rows are results (everything but ``run_log``).
-RESULT_TABLES: tuple[str, ...] = tuple(name for name in Base.metadata.tables if name != RunLog.__tablename__)
+class GotoEvaluation(Base):
+    """One design of the goto evaluation of an experiment's agents (``study.goto.evaluate``).
+
+    ``design`` is the design as canonical JSON text (duration, arrival radius, distance rule, fixed
+    gains, feedback law, dynamics, physics); the number of replicates is not part of it, so more
+    replicates extend an evaluation.
+    """
+
+    __tablename__ = "goto_evaluation"
+    __table_args__ = (UniqueConstraint("experiment_id", "design"),)
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    experiment_id: Mapped[int] = mapped_column(ForeignKey("experiment.id"), index=True)
+    design: Mapped[str] = mapped_column(String(2000))
+
+    experiment: Mapped[Experiment] = relationship()
+
+
+class GotoAgent(Base):
+    """An individual in a goto evaluation with its steering choice: the input hinge, the signed gain that
+    turns it left and where they come from (``source``). ``distance`` is D, its 30-s zero-gain
+    displacement capped by the design (NULL until measured); ``failure`` why D could not be measured.
+    """
+
+    __tablename__ = "goto_agent"
+    __table_args__ = (UniqueConstraint("evaluation_id", "individual_id", "input_hinge", "left_gain"),)
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    evaluation_id: Mapped[int] = mapped_column(ForeignKey("goto_evaluation.id"), index=True)
+    individual_id: Mapped[int] = mapped_column(ForeignKey("individual.id"), index=True)
+    input_hinge: Mapped[int] = mapped_column(Integer)
+    left_gain: Mapped[float] = mapped_column(Double)
+    source: Mapped[str] = mapped_column(String(100))
+    distance: Mapped[float | None] = mapped_column(Double)
+    failure: Mapped[str | None] = mapped_column(Text)
+
+    evaluation: Mapped[GotoEvaluation] = relationship()
+    individual: Mapped[Individual] = relationship()
+
+
+class GotoRun(Base):
+    """One run of a goto evaluation: feedback to target ``direction`` (0..7), or a fixed ``gain`` with
+    ``direction`` -1 (such a run does not depend on the target, so one serves all eight). For feedback
+    runs ``gain`` is the turning gain. ``t, x, y`` the core's path at 5 Hz; ``failure`` why a run failed.
+    """
+
+    __tablename__ = "goto_run"
+    __table_args__ = (UniqueConstraint("agent_id", "direction", "gain", "replicate"),)
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    agent_id: Mapped[int] = mapped_column(ForeignKey("goto_agent.id"), index=True)
+    direction: Mapped[int] = mapped_column(Integer)
+    gain: Mapped[float] = mapped_column(Double)
+    replicate: Mapped[int] = mapped_column(Integer)
+    t: Mapped[np.ndarray | None] = mapped_column(Float64Array)
+    x: Mapped[np.ndarray | None] = mapped_column(Float64Array)
+    y: Mapped[np.ndarray | None] = mapped_column(Float64Array)
+    failure: Mapped[str | None] = mapped_column(Text)
+
+    agent: Mapped[GotoAgent] = relationship()
+
+
+class WriterLock(Base):
+    """The process writing one experiment, by name (it may not exist yet): ``morphevo.store.lock``."""
+
+    __tablename__ = "writer_lock"
+
+    experiment: Mapped[str] = mapped_column(String(100), primary_key=True)
+    token: Mapped[str] = mapped_column(String(32))
+    host: Mapped[str] = mapped_column(String(255))
+    pid: Mapped[int] = mapped_column(Integer)
+    command: Mapped[str] = mapped_column(String(500))
+    since: Mapped[datetime.datetime] = mapped_column(DateTime(timezone=True))
+
+
+#: The tables whose rows are results (everything but ``run_log`` and ``writer_lock``).
+RESULT_TABLES: tuple[str, ...] = tuple(
+    name for name in Base.metadata.tables if name not in (RunLog.__tablename__, WriterLock.__tablename__)
+)
