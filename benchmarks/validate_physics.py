@@ -1,259 +1,588 @@
-"""Is a faster physics preset faithful to the paper's (RK4 at 1 ms)? Fitness (paper Eq. 4) of the same
-bodies and brains under each candidate against the paper preset, over full-length runs.
+"""Is a faster physics faithful to the paper's (RK4 at 1 ms)? Two population-level tests of each candidate.
 
-Bodies: ``--bodies`` random genomes (``random_genome`` of generators seeded (seed, i)) and the
-``--evolved`` best distinct individuals of an evolution: those of every experiment in ``--db``, or of a
-short run of the ``quick`` preset into a temporary SQLite file. Each body runs its own CPG brain, s = 0.
+1. Perturbation ensembles. Bodies with brains: ``--random`` random genomes (``random_genome`` of
+   generators seeded (``--seed``, i)) and ``--evolved`` distinct individuals of the paper-physics
+   evolution below (round robin over its repetitions' final populations, fittest first). Replicate r of a
+   body runs its CPG from a perturbed start (the team's replicate noise model: r = 0 unperturbed,
+   r >= 1 adds N(0, (1e-3 A)^2) to every oscillator's x and y, drawn from
+   ``SeedSequence(seed, spawn_key=(key, r))``; key = the body's index for random genomes, the
+   individual's id for evolved ones, seed = ``--seed`` or the experiment's). Paper physics at
+   r = 2..K+1 gives a body's fitness distribution (30-s runs, s = 0, fitness = paper Eq. 4, a failed run
+   counts 0 as in evolution). Its 5th-95th percentile band, widened by the band's own sampling error,
+   is the two-sided normal tolerance interval with 90 % content at 95 % confidence (mean +- k sd, Howe's
+   k; k = 2.84 for K = 10): order-statistic intervals cannot bound a 5th percentile from below with
+   K < 45 samples (P(min <= q05) = 1 - 0.95^K). A candidate is consistent for a body when its run at
+   r = 1 lies inside. The reference (what a perfect candidate scores) is paper physics itself: each of
+   the K + 1 paper replicates r = 1..K+1 left out in turn against the band of the other K. A candidate
+   passes when its share of consistent moving bodies (ensemble median >= ``MOVING`` m) is at most
+   ``MAX_DEFICIT`` below the reference share and its count of consistent bodies is not significantly
+   low (one-sided exact permutation test at ``ALPHA``: were the candidate paper physics, its run would
+   be exchangeable with a body's K + 1 paper runs, which gives each body's probability of consistency,
+   and the count is Poisson-binomial). Also Spearman's rho of the r = 1 fitness against the ensemble
+   medians over all bodies (reference: paper at r = 1).
+2. Evolution outcomes. ``morphevo evolve`` of a pop-10 experiment (10 + 5, 30 generations, the paper's
+   operators, no elitism, ``REPETITIONS`` repetitions, seed ``EVOLUTION_SEED``) into
+   DATA/evolution.sqlite, in paper physics and in each ``--evolve`` candidate. The best individual of
+   every repetition's final population is re-evaluated in paper physics and in its own physics, the mean
+   over replicates r = 1..``--reevaluations`` each. Its share = paper mean / own mean (the physics'
+   transfer; the share of the one recorded run, which the winner's curse lowers even in paper physics,
+   is printed beside). A candidate passes when the median share is >= ``MIN_SHARE`` and the paper-
+   physics means of its bests do not differ from those of the paper evolution's (two-sided
+   Mann-Whitney U, p >= ``ALPHA``).
 
-Per candidate, over the bodies whose paper run succeeded (a failed candidate run counts as fitness 0,
-as in evolution): the median and 90th percentile of |f - f_paper| / f_paper over the bodies that move
-(f_paper >= ``MOVING`` m; the relative error of a body that stands still is noise over nothing),
-Spearman's rank correlation of f over all bodies, and the speed-up: CPU seconds of the paper runs over
-the candidate's. Pass: median <= 2 % and Spearman >= 0.95. The noise floor rows compare the paper
-preset with itself from a disturbed initial state: the core 1e-9 m higher, or the first hinge turned by
-1e-9 rad. A moving body is *regular* when the two disturbances move its fitness by less than 0.1 %
-(else *chaotic*); the medians over each kind are printed beside.
+Every finished run is cached in DATA/runs.sqlite, keyed by its full identity (genome, physics spec,
+duration, perturbation, MuJoCo version), so an interrupted validation resumes where it stopped and a
+rerun prints the tables without simulating. Runs go to one pool of ``--workers`` (at most 2) processes;
+the evolutions run one at a time, resumed when interrupted. ``--screen``: the cheap first pass (16
+random and 8 evolved bodies, K = 8, no candidate evolutions).
 
-Run: ``python benchmarks/validate_physics.py [--bodies 30] [--seed 1] [--evolved 12] [--db run.sqlite]
-[--candidates Euler@1 RK4@2 ...] [--duration 30] [--workers 2] [--csv per-body.csv]``.
+Run: ``nice -n 15 python benchmarks/validate_physics.py --data DIR [--screen] [--candidates SPEC ...]
+[--evolve SPEC ...] [--workers 2]`` (SPEC: ``morphevo.physics`` spec, e.g. ``implicitfast@2ms``).
 """
 
 from __future__ import annotations
 
 import argparse
-import csv
+import dataclasses
+import hashlib
+import json
 import math
 import multiprocessing
-import os
-import tempfile
+import sqlite3
+import subprocess
+import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import mujoco
 import numpy as np
-from scipy.stats import spearmanr
-from sqlalchemy import select
+from scipy.stats import chi2, mannwhitneyu, norm, spearmanr
 
 from morphevo.body.io import body_to_json
-from morphevo.errors import EvaluationError, MorphevoError
-from morphevo.evolve.run import run_experiment
-from morphevo.evolve.settings import preset
+from morphevo.brain.cpg import CpgBrain
+from morphevo.errors import EvaluationError
+from morphevo.evolve.settings import EvolutionSettings
 from morphevo.genome.genome import develop, random_genome
 from morphevo.genome.serialize import genome_from_dict, genome_to_dict
-from morphevo.physics import PHYSICS_PRESETS, PhysicsSettings
+from morphevo.physics import PHYSICS_PRESETS, physics_settings
 from morphevo.sim.simulate import Simulator
-from morphevo.store.db import experiments, open_store
-from morphevo.store.schema import Individual, Repetition
+from morphevo.store.db import final_individuals, open_store
+from morphevo.store.schema import Experiment
 
-#: A body moves when its paper fitness is at least this, m in the run.
+#: A body moves when the median of its paper ensemble is at least this, m in the run.
 MOVING = 0.01
-#: Pass thresholds: median relative error of fitness, Spearman's rho.
-MAX_MEDIAN_ERROR = 0.02
-MIN_SPEARMAN = 0.95
-#: The candidates of the issue, integrator@timestep in ms.
+#: sigma of the CPG start-state perturbation of replicate r >= 1, as a fraction of the amplitude.
+PERTURBATION = 1e-3
+#: The band: content and confidence of the normal tolerance interval.
+CONTENT, CONFIDENCE = 0.90, 0.95
+#: Pass thresholds: the largest deficit of consistent share against the reference (the minimum effect
+#: size), the significance level of both tests, the smallest median share of fitness kept.
+MAX_DEFICIT, ALPHA, MIN_SHARE = 0.10, 0.05, 0.90
+#: The evolutions: pop-10 settings with the physics left out, their seed.
+EVOLUTION = {
+    "population_size": 10,
+    "offspring_size": 5,
+    "generations": 30,
+    "repetitions": 6,
+    "tournament_size": 4,
+    "crossover_probability": 1.0,
+    "mutation_probability": 0.9,
+    "elitism": False,
+    "duration": 30.0,
+}
+EVOLUTION_SEED = 13
+#: The candidates screened: integrator and timestep, and solver caps on the fastest family.
 CANDIDATES = [
-    f"{integrator}@{ms}"
-    for integrator in ("Euler", "implicitfast", "implicit")
-    for ms in ("1", "2", "2.5", "5")
-] + ["RK4@2", "RK4@2.5"]
-#: The initial state's disturbance of the noise floor: m (the core's height) or rad (the first hinge).
-DISTURBANCE = 1e-9
-#: A moving body is regular when the disturbances change its fitness by less than this fraction.
-REGULAR = 1e-3
+    *(f"{integrator}@{ms}ms" for integrator in ("Euler", "implicitfast", "implicit") for ms in ("2", "2.5")),
+    "implicitfast@5ms",
+    "implicit@5ms",
+    "implicitfast@2ms,iterations=2",
+    "implicitfast@2.5ms,iterations=2",
+]
+#: The candidates evolved by default (the screening pass picked them: docs/physics.md).
+EVOLVED = ["implicitfast@2ms", "Euler@2.5ms"]
+PAPER = PHYSICS_PRESETS["paper"].spec
+
+
+def say(line: str) -> None:
+    print(f"[{time.strftime('%H:%M:%S')}] {line}", file=sys.stderr, flush=True)
+
+
+# ---------------------------------------------------------------------------------------------- runs
+@dataclass(frozen=True)
+class Run:
+    """One run of ``duration`` s: a genome (canonical JSON), a physics spec, a replicate of the
+    perturbation seeded by (seed, key)."""
+
+    genome: str
+    physics: str
+    replicate: int
+    seed: int
+    key: int
+    duration: float
+
+    @property
+    def identity(self) -> str:
+        """Everything that decides the run's result, as canonical JSON."""
+        fields = dataclasses.asdict(self) | {
+            "perturbation": PERTURBATION,
+            "dynamics": "continuous",
+            "mujoco": mujoco.__version__,
+        }
+        return json.dumps(fields, sort_keys=True)
+
+    @property
+    def digest(self) -> str:
+        return hashlib.sha256(self.identity.encode()).hexdigest()
 
 
 @dataclass(frozen=True)
-class Config:
-    """One physics to run every body in: a preset's settings, from the initial state or one with
-    ``qpos[disturbed]`` moved by ``DISTURBANCE`` (the noise floor)."""
+class Result:
+    """A run's fitness (0 when it failed, ``failure`` says why) and the CPU seconds of its closed loop."""
 
-    name: str
-    physics: PhysicsSettings
-    disturbed: str | None = None
-
-
-def candidate(text: str) -> Config:
-    """``INTEGRATOR@MS``, e.g. ``implicitfast@2.5`` (argparse type)."""
-    integrator, _, ms = text.partition("@")
-    try:
-        return Config(text, PhysicsSettings(integrator, float(ms) / 1000))
-    except (ValueError, MorphevoError) as exc:
-        raise argparse.ArgumentTypeError(f"{text!r}: not INTEGRATOR@MS ({exc})") from None
+    fitness: float
+    failure: str | None
+    cpu: float
 
 
-def run(genome: dict[str, Any], config: Config, duration: float) -> tuple[float | None, float]:
-    """(fitness or None when the run failed, CPU seconds of the closed loop) of a genome in one physics."""
-    body, brain = develop(genome_from_dict(genome))
-    simulator = Simulator(body, config.physics)
-    if config.disturbed == "core":
-        simulator.model.qpos0[2] += DISTURBANCE
-    elif config.disturbed == "hinge":
-        simulator.model.qpos0[simulator.model.joint(body.hinges[0].path).qposadr[0]] += DISTURBANCE
+def replicate_brain(brain: CpgBrain, seed: int, key: int, replicate: int) -> CpgBrain:
+    """Replicate 0: the brain itself; r >= 1: its start state plus N(0, (PERTURBATION A_i)^2) on x_i, y_i."""
+    if replicate == 0:
+        return brain
+    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(key, replicate)))
+    x, y = brain.start_state()
+    noise = rng.standard_normal((2, brain.num_hinges)) * (PERTURBATION * brain.amplitude)
+    return dataclasses.replace(brain, initial_state=np.stack([x, y]) + noise)
+
+
+def simulate(run: Run) -> Result:
+    """Run it (in a worker)."""
+    body, brain = develop(genome_from_dict(json.loads(run.genome)))
+    simulator = Simulator(body, physics_settings(run.physics))
+    brain = replicate_brain(brain, run.seed, run.key, run.replicate)
     start = time.process_time()
     try:
-        fitness = simulator.run(brain, duration).fitness
-    except EvaluationError:
-        fitness = None
-    return fitness, time.process_time() - start
+        fitness, failure = simulator.run(brain, run.duration).fitness, None
+    except EvaluationError as exc:
+        fitness, failure = 0.0, str(exc)
+    return Result(fitness, failure, time.process_time() - start)
 
 
-def evolved_genomes(db: str | None, count: int, seed: int, workers: int) -> list[dict[str, Any]]:
-    """The ``count`` fittest genomes of distinct phenotypes of every experiment in ``db`` (or of a short
-    evolution)."""
-    if count == 0:
-        return []
-    with tempfile.TemporaryDirectory() as folder:
-        if db is None:
-            db = str(Path(folder) / "evolved.sqlite")
-            settings = preset("quick").replace(name="validate-physics")
-            run_experiment(settings, db, seed=seed, workers=workers, progress=False)
+class Cache:
+    """Finished runs in an SQLite file, keyed by the digest of their identity."""
+
+    def __init__(self, path: Path) -> None:
+        self.connection = sqlite3.connect(path)
+        self.connection.execute(
+            "CREATE TABLE IF NOT EXISTS run (digest TEXT PRIMARY KEY, identity TEXT NOT NULL, "
+            "fitness REAL NOT NULL, failure TEXT, cpu REAL NOT NULL)"
+        )
+
+    def get(self, run: Run) -> Result | None:
+        row = self.connection.execute(
+            "SELECT fitness, failure, cpu FROM run WHERE digest = ?", (run.digest,)
+        ).fetchone()
+        return None if row is None else Result(*row)
+
+    def put(self, run: Run, result: Result) -> None:
+        with self.connection:
+            self.connection.execute(
+                "INSERT OR REPLACE INTO run VALUES (?, ?, ?, ?, ?)",
+                (run.digest, run.identity, result.fitness, result.failure, result.cpu),
+            )
+
+
+def run_all(runs: list[Run], cache: Cache, workers: int, stage: str) -> dict[Run, Result]:
+    """Every run's result: from the cache, or simulated on ``workers`` processes and cached as it ends."""
+    results = {run: cache.get(run) for run in dict.fromkeys(runs)}
+    todo = [run for run, result in results.items() if result is None]
+    if todo:
+        say(f"{stage}: {len(todo)} of {len(results)} runs to simulate on {workers} processes")
+        started = time.perf_counter()
+        context = multiprocessing.get_context("forkserver")
+        with ProcessPoolExecutor(workers, mp_context=context) as pool:
+            futures = {pool.submit(simulate, run): run for run in todo}
+            for done, future in enumerate(as_completed(futures), 1):
+                results[futures[future]] = result = future.result()
+                cache.put(futures[future], result)
+                if done % 20 == 0 or done == len(todo):
+                    rate = (time.perf_counter() - started) / done
+                    left = rate * (len(todo) - done) / 60
+                    say(f"{stage}: {done}/{len(todo)} ({rate:.1f} s per run, {left:.0f} min left)")
+    return results  # type: ignore[return-value]
+
+
+# ------------------------------------------------------------------------------------------ evolution
+def slug(spec: str) -> str:
+    """A spec as a name: ``implicitfast@2ms,iterations=2`` -> ``implicitfast-2ms-iterations2``."""
+    return spec.replace("@", "-").replace(",", "-").replace("=", "")
+
+
+def label(spec: str) -> str:
+    return f"paper ({spec})" if spec == PAPER else spec
+
+
+def experiment_name(spec: str) -> str:
+    return "pop10-paper" if spec == PAPER else f"pop10-{slug(spec)}"
+
+
+def evolve(data: Path, spec: str, workers: int) -> None:
+    """``morphevo evolve`` of the pop-10 experiment in ``spec`` into DATA/evolution.sqlite (resumed)."""
+    name, physics = experiment_name(spec), "paper" if spec == PAPER else spec
+    settings = EvolutionSettings.from_dict(EVOLUTION | {"name": name, "physics": physics})
+    config = data / f"{name}.toml"
+    lines = [f"# Written by benchmarks/validate_physics.py: a pop-10 evolution in physics {physics!r}."]
+    lines += [f"{key} = {json.dumps(value)}" for key, value in settings.to_dict().items()]
+    config.write_text("\n".join(lines) + "\n")
+    db = data / "evolution.sqlite"
+    exists = False
+    if db.exists():
         store = open_store(db, create=False)
         try:
             with store.session() as session:
-                ids = [e.id for e in experiments(session)]
-                query = (
-                    select(Individual.genome)
-                    .join(Repetition)
-                    .where(Repetition.experiment_id.in_(ids), Individual.failure.is_(None))
-                    .order_by(Individual.fitness.desc(), Individual.id)
-                )
-                genomes: dict[str, dict[str, Any]] = {}
-                for genome in session.scalars(query):
-                    body, brain = develop(genome_from_dict(genome))
-                    genomes.setdefault(body_to_json(body) + repr(brain.weights.tolist()), genome)
-                    if len(genomes) == count:
-                        break
+                exists = session.query(Experiment).filter_by(name=name).first() is not None
         finally:
             store.close()
-    return list(genomes.values())
+    command = [
+        str(Path(sys.executable).parent / "morphevo"),
+        "evolve",
+        "--config",
+        str(config),
+        "--db",
+        str(db),
+    ]
+    command += ["--workers", str(workers), "--seed", str(EVOLUTION_SEED), "--quiet"]
+    say(f"evolution {name}: {'resuming' if exists else 'starting'} ({' '.join(command[1:])})")
+    with open(data / f"{name}.log", "a") as log:
+        subprocess.run(command + (["--resume"] if exists else []), check=True, stdout=log, stderr=log)
 
 
-def measure(
-    genomes: list[dict[str, Any]], configs: list[Config], duration: float, workers: int
-) -> dict[str, list[tuple[float | None, float]]]:
-    """Every genome in every configuration, on ``workers`` processes: {config: [(fitness, cpu s)]}."""
-    context = multiprocessing.get_context("forkserver")
-    with ProcessPoolExecutor(workers, mp_context=context) as pool:
-        futures = {c.name: [pool.submit(run, g, c, duration) for g in genomes] for c in configs}
-        return {name: [f.result() for f in fs] for name, fs in futures.items()}
+def finals(data: Path, spec: str) -> tuple[int, list[list[tuple[int, float, dict[str, Any]]]]]:
+    """(the experiment's seed, per repetition its final population as (id, fitness, genome), fittest
+    first)."""
+    store = open_store(data / "evolution.sqlite", create=False)
+    try:
+        with store.session() as session:
+            experiment = session.query(Experiment).filter_by(name=experiment_name(spec)).one()
+            populations: dict[int, list[tuple[int, float, dict[str, Any]]]] = {}
+            for individual in final_individuals(session, experiment.id):
+                populations.setdefault(individual.repetition_id, []).append(
+                    (individual.id, individual.fitness, individual.genome)
+                )
+            seed = experiment.seed
+    finally:
+        store.close()
+    return seed, [sorted(p, key=lambda m: (-m[1], m[0])) for _, p in sorted(populations.items())]
+
+
+# --------------------------------------------------------------------------------------------- bodies
+@dataclass(frozen=True)
+class BodySource:
+    """A body with brain of the ensembles: its genome, and the (seed, key) of its perturbations."""
+
+    genome: str
+    seed: int
+    key: int
+    evolved: bool
+
+    def run(self, physics: str, replicate: int) -> Run:
+        return Run(self.genome, physics, replicate, self.seed, self.key, EVOLUTION["duration"])
+
+
+def canonical(genome: dict[str, Any]) -> str:
+    return json.dumps(genome, sort_keys=True)
+
+
+def bodies(data: Path, count_random: int, count_evolved: int, seed: int) -> list[BodySource]:
+    """Random genomes, then distinct evolved phenotypes round robin over the paper evolution's repetitions."""
+    sources = [
+        BodySource(canonical(genome_to_dict(random_genome(np.random.default_rng((seed, i))))), seed, i, False)
+        for i in range(count_random)
+    ]
+    evolution_seed, populations = finals(data, PAPER)
+    seen: set[str] = set()
+    queues = [list(p) for p in populations]
+    while count_evolved > 0 and any(queues):
+        for queue in queues:
+            while queue and count_evolved > 0:
+                individual_id, _, genome = queue.pop(0)
+                body, brain = develop(genome_from_dict(genome))
+                phenotype = body_to_json(body) + repr(brain.weights.tolist())
+                if phenotype not in seen:
+                    seen.add(phenotype)
+                    sources.append(BodySource(canonical(genome), evolution_seed, individual_id, True))
+                    count_evolved -= 1
+                    break
+    return sources
+
+
+# ------------------------------------------------------------------------------------------ ensembles
+def tolerance_factor(n: int, content: float = CONTENT, confidence: float = CONFIDENCE) -> float:
+    """Howe's k of the two-sided normal tolerance interval: mean +- k sd holds ``content`` of the
+    distribution with ``confidence``, from n samples."""
+    z = norm.ppf((1 + content) / 2)
+    return math.sqrt((n - 1) * (1 + 1 / n) * z**2 / chi2.ppf(1 - confidence, n - 1))
+
+
+def band(values: np.ndarray) -> tuple[float, float]:
+    """The widened 5th-95th percentile band of a body's ensemble."""
+    half = tolerance_factor(len(values)) * values.std(ddof=1)
+    return values.mean() - half, values.mean() + half
+
+
+def inside(value: float, values: np.ndarray) -> bool:
+    low, high = band(values)
+    return low <= value <= high
+
+
+def null_probability(candidate: float, paper: np.ndarray) -> float:
+    """P(consistent) of a body if the candidate's run were one more paper replicate: each of the K + 2
+    values in turn as the candidate's, the band of K of the other K + 1 (every choice), equally likely."""
+    values = np.append(paper, candidate)
+    hits = [
+        inside(values[i], np.delete(rest, j))
+        for i in range(len(values))
+        for rest in [np.delete(values, i)]
+        for j in range(len(rest))
+    ]
+    return float(np.mean(hits))
+
+
+def poisson_binomial_cdf(count: int, probabilities: np.ndarray) -> float:
+    """P(at most ``count`` successes) of independent trials with these success probabilities."""
+    distribution = np.array([1.0])
+    for q in probabilities:
+        distribution = np.append(distribution * (1 - q), 0.0) + np.append(0.0, distribution * q)
+    return float(distribution[: count + 1].sum())
 
 
 @dataclass(frozen=True)
-class Row:
-    """One configuration against the paper preset: relative errors of fitness over the moving bodies
-    (``median``, ``p90``; ``regular``, ``chaotic``: medians over those kinds), Spearman's rho over all."""
+class EnsembleRow:
+    """A candidate on the ensembles: shares over the moving bodies, Spearman over all bodies."""
 
     name: str
-    median: float
-    p90: float
-    spearman: float
     speedup: float
-    regular: float
-    chaotic: float
+    share: float
+    deficit: float
+    p: float
+    spearman: float
     failed: int
 
     @property
     def passes(self) -> bool:
-        return self.median <= MAX_MEDIAN_ERROR and self.spearman >= MIN_SPEARMAN
+        return self.deficit <= MAX_DEFICIT and self.p >= ALPHA
 
 
-def compare(
-    name: str, fitness: dict[str, np.ndarray], seconds: dict[str, np.ndarray], regular: np.ndarray
-) -> Row:
-    """The metrics of configuration ``name`` against ``paper`` (arrays over the bodies whose paper run
-    succeeded; NaN fitness: a failed run, counted as 0)."""
-    f_paper, f_other = fitness["paper"], np.nan_to_num(fitness[name])
-    moving = f_paper >= MOVING
-    error = np.abs(f_other - f_paper) / np.where(moving, f_paper, 1.0)
-    return Row(
-        name,
-        median=float(np.median(error[moving])),
-        p90=float(np.quantile(error[moving], 0.9)),
-        spearman=float(spearmanr(f_paper, f_other).statistic),
-        speedup=float(seconds["paper"].sum() / seconds[name].sum()),
-        regular=float(np.median(error[regular])) if regular.any() else math.nan,
-        chaotic=float(np.median(error[moving & ~regular])) if (moving & ~regular).any() else math.nan,
-        failed=int(np.isnan(fitness[name]).sum()),
+def ensembles(
+    sources: list[BodySource], candidates: list[str], k: int, cache: Cache, workers: int
+) -> tuple[dict[str, float], list[EnsembleRow]]:
+    """The reference's facts and one row per candidate (the paper ensembles: replicates 1..K+1)."""
+    paper_runs = [s.run(PAPER, r) for s in sources for r in range(1, k + 2)]
+    candidate_runs = [s.run(c, 1) for c in candidates for s in sources]
+    results = run_all(paper_runs + candidate_runs, cache, workers, "ensembles")
+    paper = np.array([[results[s.run(PAPER, r)].fitness for r in range(1, k + 2)] for s in sources])
+    medians = np.median(paper[:, 1:], axis=1)
+    moving = medians >= MOVING
+    loo = np.array(
+        [[inside(row[j], np.delete(row, j)) for j in range(k + 1)] for row in paper[moving]], dtype=float
     )
+    reference = float(loo.mean())
+    cpu = {c: sum(results[s.run(c, 1)].cpu for s in sources) for c in [PAPER, *candidates]}
+    facts = {
+        "bodies": len(sources),
+        "evolved": sum(s.evolved for s in sources),
+        "moving": int(moving.sum()),
+        "k": k,
+        "reference": reference,
+        "reference_direct": float(loo[:, 0].mean()),
+        "spearman": float(spearmanr(paper[:, 0], medians).statistic),
+        "k_factor": tolerance_factor(k),
+        "paper_failed": int(sum(results[r].failure is not None for r in paper_runs)),
+        "cpu_random": float(np.mean([results[s.run(PAPER, 1)].cpu for s in sources if not s.evolved])),
+        "cpu_evolved": float(
+            np.mean([results[s.run(PAPER, 1)].cpu for s in sources if s.evolved] or [math.nan])
+        ),
+    }
+    rows = []
+    for c in candidates:
+        fitness = np.array([results[s.run(c, 1)].fitness for s in sources])
+        consistent = np.array(
+            [inside(f, row[1:]) for f, row in zip(fitness[moving], paper[moving], strict=True)]
+        )
+        share = float(consistent.mean())
+        null = np.array(
+            [null_probability(f, row) for f, row in zip(fitness[moving], paper[moving], strict=True)]
+        )
+        rows.append(
+            EnsembleRow(
+                c,
+                speedup=cpu[PAPER] / cpu[c],
+                share=share,
+                deficit=reference - share,
+                p=poisson_binomial_cdf(int(consistent.sum()), null),
+                spearman=float(spearmanr(fitness, medians).statistic),
+                failed=sum(results[s.run(c, 1)].failure is not None for s in sources),
+            )
+        )
+    return facts, rows
 
 
-def write_csv(path: str, genomes: list[dict[str, Any]], results: dict[str, list]) -> None:
-    """One row per body: its kind, modules, hinges and fitness in every configuration."""
-    names = list(results)
-    with open(path, "w", newline="") as handle:
-        writer = csv.writer(handle)
-        writer.writerow(["body", "modules", "hinges", *names])
-        for i, genome in enumerate(genomes):
-            body, _ = develop(genome_from_dict(genome))
-            fitness = ["" if results[n][i][0] is None else repr(results[n][i][0]) for n in names]
-            writer.writerow([i, len(body.placements), len(body.hinges), *fitness])
+# ----------------------------------------------------------------------------------- evolution outcomes
+@dataclass(frozen=True)
+class EvolutionRow:
+    """One physics' evolution: per repetition its best individual's recorded fitness and replicate means."""
+
+    name: str
+    recorded: np.ndarray
+    paper_mean: np.ndarray
+    own_mean: np.ndarray
+    p: float
+
+    @property
+    def share(self) -> float:
+        return float(np.median(self.paper_mean / self.own_mean))
+
+    @property
+    def recorded_share(self) -> float:
+        return float(np.median(self.paper_mean / self.recorded))
+
+    @property
+    def passes(self) -> bool:
+        return self.share >= MIN_SHARE and self.p >= ALPHA
+
+
+def outcomes(data: Path, specs: list[str], replicates: int, cache: Cache, workers: int) -> list[EvolutionRow]:
+    """The paper evolution's row, then one per candidate evolution."""
+    bests = {}
+    for spec in [PAPER, *specs]:
+        seed, populations = finals(data, spec)
+        bests[spec] = [(seed, *population[0]) for population in populations]
+
+    def runs(spec: str, physics: str) -> list[list[Run]]:
+        return [
+            [
+                Run(canonical(genome), physics, r, seed, individual, EVOLUTION["duration"])
+                for r in range(1, replicates + 1)
+            ]
+            for seed, individual, _, genome in bests[spec]
+        ]
+
+    wanted = [run for spec in bests for physics in {PAPER, spec} for rs in runs(spec, physics) for run in rs]
+    results = run_all(wanted, cache, workers, "re-evaluations")
+
+    def means(spec: str, physics: str) -> np.ndarray:
+        return np.array([np.mean([results[run].fitness for run in rs]) for rs in runs(spec, physics)])
+
+    reference = means(PAPER, PAPER)
+    rows = []
+    for spec in bests:
+        paper_mean = means(spec, PAPER)
+        p = (
+            1.0
+            if spec == PAPER
+            else float(mannwhitneyu(paper_mean, reference, alternative="two-sided").pvalue)
+        )
+        recorded = np.array([fitness for _, _, fitness, _ in bests[spec]])
+        rows.append(EvolutionRow(spec, recorded, paper_mean, means(spec, spec), p))
+    return rows
+
+
+# -------------------------------------------------------------------------------------------- report
+def print_ensembles(facts: dict[str, float], rows: list[EnsembleRow]) -> None:
+    print(
+        f"{facts['bodies']} bodies ({facts['bodies'] - facts['evolved']} random, "
+        f"{facts['evolved']} evolved), "
+        f"K = {facts['k']} paper replicates per band (+1 for the reference), {EVOLUTION['duration']:g}-s "
+        "runs; moving "
+        f"(ensemble median >= {MOVING:g} m): {facts['moving']}; failed paper runs: {facts['paper_failed']}; "
+        f"band = mean +- {facts['k_factor']:.2f} sd; CPU s per paper run: random {facts['cpu_random']:.2f}, "
+        f"evolved {facts['cpu_evolved']:.2f}"
+    )
+    print(
+        "| physics | speed-up (CPU) | consistent (moving) | deficit | p (one-sided) | Spearman vs medians "
+        "| failed | passes |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
+    print(
+        f"| {label(PAPER)}, a fresh perturbation (reference) | 1.00 | {facts['reference']:.1%} "
+        f"(r = 1 alone: {facts['reference_direct']:.1%}) | - | - | {facts['spearman']:.3f} | 0 | - |"
+    )
+    for row in sorted(rows, key=lambda row: -row.speedup):
+        print(
+            f"| {row.name} | {row.speedup:.2f} | {row.share:.1%} | {row.deficit:+.1%} | {row.p:.3f} "
+            f"| {row.spearman:.3f} | {row.failed} | {'yes' if row.passes else 'no'} |"
+        )
+
+
+def print_outcomes(rows: list[EvolutionRow], replicates: int) -> None:
+    n = len(rows[0].recorded)
+    print(
+        f"pop-10 evolutions, {EVOLUTION['generations']} generations, {n} repetitions "
+        f"(seed {EVOLUTION_SEED}); the best of each final population re-evaluated, mean of {replicates} "
+        "perturbed replicates"
+    )
+    print(
+        "| evolved in | best, recorded (median) | best in paper physics (median, range) | share paper / own "
+        "| share paper / recorded | Mann-Whitney p vs paper | passes |"
+    )
+    print("|---|---|---|---|---|---|---|")
+    for row in rows:
+        verdict, p = ("-", "-") if row.name == PAPER else ("yes" if row.passes else "no", f"{row.p:.3f}")
+        print(
+            f"| {label(row.name)} | {np.median(row.recorded):.2f} m | {np.median(row.paper_mean):.2f} m "
+            f"({row.paper_mean.min():.2f}-{row.paper_mean.max():.2f}) | {row.share:.1%} "
+            f"| {row.recorded_share:.1%} | {p} | {verdict} |"
+        )
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--bodies", type=int, default=30, help="random genomes (default 30)")
-    parser.add_argument("--seed", type=int, default=1)
-    parser.add_argument("--evolved", type=int, default=12, help="evolved individuals (default 12)")
-    parser.add_argument("--db", help="take the evolved individuals from this store instead of evolving")
-    parser.add_argument("--candidates", nargs="+", type=candidate, default=[candidate(c) for c in CANDIDATES])
-    parser.add_argument("--duration", type=float, default=30.0)
-    parser.add_argument("--workers", type=int, default=len(os.sched_getaffinity(0)))
-    parser.add_argument("--csv", help="write every body's fitness in every configuration here")
+    parser.add_argument(
+        "--data", required=True, type=Path, help="folder of the run cache and evolution store"
+    )
+    parser.add_argument("--screen", action="store_true", help="the cheap first pass: fewer bodies, K = 8")
+    parser.add_argument("--random", type=int, help="random genomes (default 30; screen 16)")
+    parser.add_argument("--evolved", type=int, help="evolved individuals (default 20; screen 8)")
+    parser.add_argument("--k", type=int, help="paper replicates per band (default 10; screen 8)")
+    parser.add_argument("--seed", type=int, default=1, help="seed of the random genomes and their replicates")
+    parser.add_argument(
+        "--candidates", nargs="+", default=CANDIDATES, type=lambda s: physics_settings(s).spec
+    )
+    parser.add_argument("--evolve", nargs="*", default=EVOLVED, type=lambda s: physics_settings(s).spec)
+    parser.add_argument(
+        "--reevaluations", type=int, default=8, help="replicates per re-evaluation (default 8)"
+    )
+    parser.add_argument("--workers", type=int, default=2, choices=(1, 2))
     args = parser.parse_args()
+    screen = {"random": 16, "evolved": 8, "k": 8} if args.screen else {"random": 30, "evolved": 20, "k": 10}
+    for key, value in screen.items():
+        if getattr(args, key) is None:
+            setattr(args, key, value)
 
-    started = time.perf_counter()
-    rngs = [np.random.default_rng((args.seed, i)) for i in range(args.bodies)]
-    genomes = [genome_to_dict(random_genome(rng)) for rng in rngs]
-    genomes += evolved_genomes(args.db, args.evolved, args.seed, args.workers)
-    paper = PHYSICS_PRESETS["paper"]
-    noise = [
-        Config("paper, core 1e-9 m higher", paper, disturbed="core"),
-        Config("paper, first hinge 1e-9 rad", paper, disturbed="hinge"),
-    ]
-    configs = [Config("paper", paper), *noise, *args.candidates]
-    results = measure(genomes, configs, args.duration, args.workers)
-    if args.csv:
-        write_csv(args.csv, genomes, results)
-
-    ran = np.array([f is not None for f, _ in results["paper"]])
-    fitness = {n: np.array([math.nan if f is None else f for f, _ in r])[ran] for n, r in results.items()}
-    seconds = {n: np.array([t for _, t in r])[ran] for n, r in results.items()}
-    f_paper = fitness["paper"]
-    moving = f_paper >= MOVING
-    spread = [
-        np.abs(np.nan_to_num(fitness[c.name]) - f_paper) / np.where(moving, f_paper, 1.0) for c in noise
-    ]
-    regular = moving & (np.max(spread, axis=0) < REGULAR)
-    minutes = (time.perf_counter() - started) / 60
-    chaotic = moving & ~regular
-    print(
-        f"{len(genomes)} bodies ({args.bodies} random from seed {args.seed}, {len(genomes) - args.bodies} "
-        f"evolved), {args.duration:g} s runs, {minutes:.0f} min on {args.workers} processes; paper runs "
-        f"failed: {int((~ran).sum())}; moving (fitness >= {MOVING:g} m): {int(moving.sum())}, of which "
-        f"regular: {int(regular.sum())}, chaotic: {int(chaotic.sum())}"
+    args.data.mkdir(parents=True, exist_ok=True)
+    cache = Cache(args.data / "runs.sqlite")
+    evolve(args.data, PAPER, args.workers)
+    if not args.screen:
+        for spec in args.evolve:
+            evolve(args.data, spec, args.workers)
+    sources = bodies(args.data, args.random, args.evolved, args.seed)
+    facts, rows = ensembles(sources, args.candidates, args.k, cache, args.workers)
+    evolution = (
+        [] if args.screen else outcomes(args.data, args.evolve, args.reevaluations, cache, args.workers)
     )
-    cpu = np.array([t for _, t in results["paper"]])
-    print(
-        f"CPU seconds of a paper run: random bodies {cpu[: args.bodies].mean():.2f} on average, evolved "
-        f"{cpu[args.bodies :].mean() if len(cpu) > args.bodies else math.nan:.2f}"
-    )
-    print(
-        "| physics | median rel. error | 90th percentile | Spearman | speed-up vs paper "
-        "| median, regular | median, chaotic | failed | passes |"
-    )
-    print("|---|---|---|---|---|---|---|---|---|")
-    rows = [compare(c.name, fitness, seconds, regular) for c in configs[1:]]
-    for row in rows:
-        verdict = "noise floor" if row.name in {c.name for c in noise} else ("yes" if row.passes else "no")
-        print(
-            f"| {row.name} | {row.median:.1%} | {row.p90:.0%} | {row.spearman:.3f} | {row.speedup:.2f} "
-            f"| {row.regular:.1%} | {row.chaotic:.1%} | {row.failed} | {verdict} |"
-        )
-    passing = [row for row in rows[len(noise) :] if row.passes]
-    best = max(passing, key=lambda row: row.speedup, default=None)
-    print(f"fastest passing candidate: {best.name if best else 'none'}")
+    print_ensembles(facts, rows)
+    if args.screen:
+        best = max((row for row in rows if row.passes), key=lambda row: row.speedup, default=None)
+        print(f"fastest candidate passing the ensemble test: {best.name if best else 'none'}")
+    else:
+        print()
+        print_outcomes(evolution, args.reevaluations)
+        passing = {row.name for row in rows if row.passes} & {row.name for row in evolution if row.passes}
+        best = max((row for row in rows if row.name in passing), key=lambda row: row.speedup, default=None)
+        print(f"fastest candidate passing both tests: {best.name if best else 'none'}")
 
 
 if __name__ == "__main__":

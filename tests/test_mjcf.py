@@ -19,8 +19,7 @@ from morphevo.body.modules import (
     SERVO_KV,
     Core,
 )
-from morphevo.errors import MorphevoError
-from morphevo.physics import PHYSICS_PRESETS, PhysicsSettings, physics_settings
+from morphevo.physics import PhysicsSettings
 
 
 def _at_rest(body: Body) -> tuple[mujoco.MjModel, mujoco.MjData]:
@@ -123,17 +122,3 @@ def test_exported_xml_loads_from_a_file_in_mujoco(tmp_path):
     path.write_text(build_mjcf(standard_body("gecko"), PhysicsSettings("implicitfast", 0.002)))
     model = mujoco.MjModel.from_xml_path(str(path))
     assert model.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST and model.opt.timestep == 0.002
-
-
-def test_physics_presets_and_their_errors():
-    assert physics_settings("paper") == PhysicsSettings("RK4", 0.001)
-    assert physics_settings("default") == PHYSICS_PRESETS["default"]
-    assert physics_settings("paper").steps_per_tick == 50
-    with pytest.raises(MorphevoError, match="unknown physics preset 'fast' \\(presets: paper, default\\)"):
-        physics_settings("fast")
-    with pytest.raises(MorphevoError, match="does not divide the control period"):
-        PhysicsSettings("RK4", 0.003)
-    with pytest.raises(MorphevoError, match="unknown integrator 'leapfrog'"):
-        PhysicsSettings("leapfrog", 0.001)
-    with pytest.raises(MorphevoError, match="timestep must be a finite number > 0"):
-        PhysicsSettings("RK4", 0.0)

@@ -1,7 +1,11 @@
-"""Physics settings of one evaluation (paper-notes section 5): integrator, timestep, control and sample rates.
+"""Physics settings of one evaluation (paper-notes section 5): integrator, timestep, solver, control and
+sample rates.
 
-``paper`` is the reference: MuJoCo's RK4 at 1 ms. ``default`` is what evaluations use unless told
-otherwise; it equals ``paper`` for now.
+``paper`` is the reference: MuJoCo's RK4 at 1 ms with MuJoCo's default constraint solver. ``default`` is
+what evaluations use unless told otherwise; it equals ``paper`` for now (docs/physics.md says why).
+Besides a preset's name, every function that takes a physics accepts a spec, ``INTEGRATOR@MSms`` with
+optional solver settings, e.g. ``implicitfast@2ms`` or ``implicitfast@2ms,iterations=3``
+(``PhysicsSettings.spec`` writes it, ``physics_settings`` reads it).
 """
 
 from __future__ import annotations
@@ -21,17 +25,25 @@ TICKS_PER_SAMPLE = round(CONTROL_RATE / SAMPLE_RATE)
 GRAVITY = -9.81
 #: MuJoCo integrators by their MJCF name.
 INTEGRATORS = ("Euler", "RK4", "implicit", "implicitfast")
+#: MuJoCo's own defaults of the constraint solver's settings (the paper's model uses them).
+SOLVER_ITERATIONS = 100
+SOLVER_TOLERANCE = 1e-8
 
 
 @dataclass(frozen=True)
 class PhysicsSettings:
-    """How MuJoCo integrates: ``integrator`` (an MJCF name) and ``timestep`` in seconds.
+    """How MuJoCo integrates: ``integrator`` (an MJCF name), ``timestep`` in seconds, and the constraint
+    solver's ``iterations`` (its most per step) and ``tolerance`` (MJCF ``option`` attributes of those
+    names).
 
-    The control period (1 / ``CONTROL_RATE``) must be a whole number of timesteps.
+    The control period (1 / ``CONTROL_RATE``) must be a whole number of timesteps (the timestep is kept
+    as exactly the period over that number).
     """
 
     integrator: str = "RK4"
     timestep: float = 0.001
+    iterations: int = SOLVER_ITERATIONS
+    tolerance: float = SOLVER_TOLERANCE
 
     def __post_init__(self) -> None:
         if self.integrator not in INTEGRATORS:
@@ -43,11 +55,32 @@ class PhysicsSettings:
             raise MorphevoError(
                 f"timestep {self.timestep} s does not divide the control period {1 / CONTROL_RATE} s"
             )
+        object.__setattr__(self, "timestep", 1.0 / (CONTROL_RATE * round(steps)))  # exactly 1 / rate / steps
+        if isinstance(self.iterations, bool) or not isinstance(self.iterations, int) or self.iterations < 1:
+            raise MorphevoError(f"solver iterations must be a whole number >= 1, not {self.iterations!r}")
+        if not (math.isfinite(self.tolerance) and self.tolerance >= 0):
+            raise MorphevoError(f"solver tolerance must be a finite number >= 0, not {self.tolerance!r}")
 
     @property
     def steps_per_tick(self) -> int:
         """Physics steps between two control ticks."""
         return round(1.0 / (CONTROL_RATE * self.timestep))
+
+    @property
+    def solver_options(self) -> dict[str, str]:
+        """The solver's MJCF ``option`` attributes that differ from MuJoCo's defaults."""
+        options = {}
+        if self.iterations != SOLVER_ITERATIONS:
+            options["iterations"] = str(self.iterations)
+        if self.tolerance != SOLVER_TOLERANCE:
+            options["tolerance"] = repr(float(self.tolerance))
+        return options
+
+    @property
+    def spec(self) -> str:
+        """The settings as text ``physics_settings`` reads back, e.g. ``implicitfast@2ms,iterations=3``."""
+        text = f"{self.integrator}@{self.timestep * 1000:.9g}ms"
+        return ",".join([text, *(f"{key}={value}" for key, value in self.solver_options.items())])
 
 
 PHYSICS_PRESETS: dict[str, PhysicsSettings] = {
@@ -56,12 +89,36 @@ PHYSICS_PRESETS: dict[str, PhysicsSettings] = {
 }
 
 
-def physics_settings(name_or_settings: str | PhysicsSettings) -> PhysicsSettings:
-    """The settings themselves, or the preset of that name (``MorphevoError`` naming the presets)."""
-    if isinstance(name_or_settings, PhysicsSettings):
-        return name_or_settings
+def parse_spec(text: str) -> PhysicsSettings:
+    """``INTEGRATOR@MSms[,iterations=N][,tolerance=X]`` (``PhysicsSettings.spec``) as settings."""
+    head, *options = text.split(",")
+    integrator, at, ms = head.partition("@")
+    if not at or not ms.endswith("ms"):
+        raise MorphevoError(f"physics {text!r} is neither a preset nor INTEGRATOR@MSms (e.g. RK4@1ms)")
+    values: dict[str, int | float] = {}
+    for option in options:
+        key, _, value = option.partition("=")
+        try:
+            values[key] = {"iterations": int, "tolerance": float}[key](value)
+        except KeyError:
+            raise MorphevoError(f"physics {text!r}: unknown option {key!r} (iterations, tolerance)") from None
+        except ValueError:
+            raise MorphevoError(f"physics {text!r}: {key} {value!r} is not a number") from None
     try:
-        return PHYSICS_PRESETS[name_or_settings]
-    except (KeyError, TypeError):
-        names = ", ".join(PHYSICS_PRESETS)
-        raise MorphevoError(f"unknown physics preset {name_or_settings!r} (presets: {names})") from None
+        timestep = float(ms.removesuffix("ms")) / 1000
+    except ValueError:
+        raise MorphevoError(f"physics {text!r}: timestep {ms!r} is not a number of ms") from None
+    return PhysicsSettings(integrator, timestep, **values)
+
+
+def physics_settings(physics: str | PhysicsSettings) -> PhysicsSettings:
+    """The settings themselves, the preset of that name, or a spec (``parse_spec``); else a
+    ``MorphevoError`` naming the presets."""
+    if isinstance(physics, PhysicsSettings):
+        return physics
+    if isinstance(physics, str) and physics in PHYSICS_PRESETS:
+        return PHYSICS_PRESETS[physics]
+    if isinstance(physics, str) and "@" in physics:
+        return parse_spec(physics)
+    names = ", ".join(PHYSICS_PRESETS)
+    raise MorphevoError(f"unknown physics preset {physics!r} (presets: {names}; or INTEGRATOR@MSms)")

@@ -205,6 +205,7 @@ def _scene(settings: PhysicsSettings) -> tuple[ET.Element, ET.Element]:
         timestep=f"{settings.timestep:.9g}",
         integrator=settings.integrator,
         gravity=f"0 0 {GRAVITY}",
+        **settings.solver_options,
     )
     visual = ET.SubElement(root, "visual")
     ET.SubElement(visual, "global", offwidth=str(OFFSCREEN_SIZE[0]), offheight=str(OFFSCREEN_SIZE[1]))
