@@ -1,63 +1,76 @@
-"""Paper-scale speed: evaluations/s of the real evaluation path against the raw MuJoCo limit, worker memory,
-and the projected wall time of the paper's experiments on this machine.
+"""Paper-scale speed: the projected wall time of ``morphevo paper --preset paper`` on this machine's 2 cores,
+in ``default`` and in ``paper`` physics, from evaluations/s of the real evaluation path measured against
+raw MuJoCo in the same run; and a Dask cluster of 2 local workers against the process pool.
 
-The evaluation path is ``morphevo.evolve.evaluation``: a ``ProcessEvaluator`` (persistent worker
-processes) running ``evaluate_genome`` (develop, measures, model build, closed loop at 20 Hz), at the
-``default`` and the ``paper`` preset with 1 and 2 workers. The raw limit is bare
-``mj_step(model, data, nstep)`` at paper physics (RK4, 1 ms) over the same models, the same number of
-steps and the controls each evaluation applied (recorded and replayed: the same physics, checked bit for
-bit), in this process on one core. Each ratio is evaluations/s / (workers x the raw limit's), and
-beside it the CPU seconds of the raw stepping over the workers' (less sensitive to other load). The
-machine is shared, so wall clocks scatter and neighbouring runs are compared: each genome's raw replay
-is followed by its evaluation in every configuration (as many copies as workers, evaluated side by
-side), and by two copies of the replay stepped at once in two processes (what two cores give raw
-MuJoCo here); ``--repeat`` such passes over the genomes, medians of the per-pass ratios. Also: peak RSS per
-worker (VmHWM), run_batch with 2 threads against the same runs one by one, and the projected wall time of
-the paper scale (2 experiments x 10 repetitions x (mu + 150 lambda) evaluations) with 2 workers.
+The evaluation path is ``morphevo.evolve.evaluation``: ``evaluate_genome`` (develop, measures, model
+build, closed loop at 20 Hz) on a ``ProcessEvaluator`` of 2 persistent worker processes, or through an
+``ExecutorEvaluator`` on a Dask ``LocalCluster`` of 2 single-threaded worker processes on 127.0.0.1.
+The raw limit is bare ``mj_step(model, data, nstep)`` over the same models, steps and controls (each
+evaluation's recorded and replayed, checked bit for bit), one process on one core, in each physics; a
+2-worker ratio is evaluations/s / (2 x the raw limit's). Genomes: ``--genomes`` random ones and, with
+``--db``, ``--evolved`` distinct ones of that store's final populations (evolved bodies cost more per
+step than random ones, and they are what an evolution evaluates after its first generation). The host
+is shared, so every genome's raw replays are followed by its evaluations in every configuration (2
+copies each, side by side), ``--repeat`` passes, medians of the per-pass rates.
 
-Run: ``python benchmarks/bench_paper.py [--genomes 8] [--seed 1] [--repeat 3] [--duration 30]``.
+The projection: the job's evaluations (paper-pop10 and paper-pop50, 10 repetitions each: 45,600 of 30
+s) plus the steering study with replicates (2 x ``selection.n`` = 20 agents x K = 8 replicates x 3 gains
+x 30 s) and a calibration of ``CALIBRATION_RUNS`` runs of ``CALIBRATION_SECONDS`` s per agent, all at
+the measured 2-worker rate per simulated second of the evolved genomes (the random ones without
+``--db``); selection, statistics and the report take seconds and are left out. ``paper`` keeps paper
+physics for everything, ``--physics default`` moves everything to ``default``.
+
+Run: ``python benchmarks/bench_paper.py [--genomes 4] [--db STORE --evolved 4] [--repeat 3]``; ends with
+``projection: paper job X.X h default physics, Y.Y h paper physics (2 workers)``.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
-import multiprocessing
+import logging
 import os
 import time
-from pathlib import Path
+from collections.abc import Iterator
 
 import mujoco
 import numpy as np
 
-from morphevo.evolve.evaluation import Evaluation, ProcessEvaluator, evaluate_genome
-from morphevo.evolve.settings import preset
+from morphevo.evolve.evaluation import (
+    Evaluation,
+    ExecutorEvaluator,
+    GenomeData,
+    ProcessEvaluator,
+    evaluate_genome,
+)
 from morphevo.genome.genome import develop, random_genome
 from morphevo.genome.serialize import genome_from_dict, genome_to_dict
+from morphevo.job.settings import job_preset
 from morphevo.physics import PHYSICS_PRESETS
-from morphevo.sim.batch import run_batch
 from morphevo.sim.simulate import Simulator
+from morphevo.store.db import experiments, final_individuals, open_store
 
-#: The paper's experiments, whose evaluations the projection counts.
-PAPER_PRESETS = ("paper-pop10", "paper-pop50")
-#: (physics preset, workers) of the evaluators measured.
-CONFIGURATIONS = (("default", 1), ("default", 2), ("paper", 1), ("paper", 2))
-#: Sensory gains of the run_batch check (a steering study's, and one more).
-GAINS = (-0.05, 0.0, 0.05, 0.1)
+#: The steering study with replicates the projection assumes: K replicates per agent and gain.
+REPLICATES = 8
+#: The calibration per agent the projection assumes: runs, simulated seconds each.
+CALIBRATION_RUNS, CALIBRATION_SECONDS = 100, 10.0
+#: Workers of every configuration measured (the machine's 2 cores).
+WORKERS = 2
 
 
 @dataclasses.dataclass
 class Replay:
-    """One genome's paper-physics model and the controls its evaluation applied, tick by tick."""
+    """One genome's model in one physics and the controls its evaluation applied, tick by tick."""
 
     simulator: Simulator
     controls: np.ndarray
     final_qpos: np.ndarray
 
     @classmethod
-    def record(cls, genome: dict, duration: float) -> Replay:
+    def record(cls, genome: GenomeData, physics: str, duration: float) -> Replay:
         body, brain = develop(genome_from_dict(genome))
-        simulator = Simulator(body, "paper")
+        simulator = Simulator(body, physics)
         seen: list[np.ndarray] = []
         simulator.run(brain, duration, observe=lambda data: seen.append(data.ctrl.copy()))
         # The observer sees data.ctrl before each tick's controller: the previous tick's targets.
@@ -72,15 +85,10 @@ class Replay:
             data.ctrl[:] = control
             mujoco.mj_step(model, data, self.simulator.physics.steps_per_tick)
 
-
-#: The replays, for the forked helpers that step two at once.
-_REPLAYS: list[Replay] = []
-
-
-def _step_replay(i: int) -> tuple[float, float]:
-    """Wall and CPU seconds of stepping replay ``i`` (in a forked helper process)."""
-    cpu = time.process_time()
-    return wall(_REPLAYS[i].step), time.process_time() - cpu
+    def check(self) -> None:
+        self.step()
+        if not np.array_equal(self.simulator.data.qpos, self.final_qpos):
+            raise SystemExit("the raw replay does not reproduce the evaluation's physics")
 
 
 def wall(function, *args) -> float:
@@ -90,56 +98,59 @@ def wall(function, *args) -> float:
     return time.perf_counter() - start
 
 
-def _processes() -> dict[int, int]:
-    """{pid: parent pid} of every process (Linux /proc)."""
-    parents = {}
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                stat = (entry / "stat").read_text()
-            except OSError:
-                continue
-            parents[int(entry.name)] = int(stat.rpartition(")")[2].split()[1])
-    return parents
+def evolved_genomes(db: str, count: int) -> list[GenomeData]:
+    """Up to ``count`` distinct genomes of the final populations of every experiment in ``db``, taken
+    slot by slot across the repetitions."""
+    store = open_store(db, create=False)
+    try:
+        with store.session() as session:
+            members = [i for e in experiments(session) for i in final_individuals(session, e.id)]
+    finally:
+        store.close()
+    by_slot = sorted(enumerate(members), key=lambda pair: (pair[0] % 10, pair[0]))
+    distinct: dict[str, GenomeData] = {}
+    for _, individual in by_slot:
+        distinct.setdefault(repr(individual.genome), individual.genome)
+    return list(distinct.values())[:count]
 
 
-def _workers() -> set[int]:
-    """This process's grandchildren: the pool workers the forkserver started."""
-    parents = _processes()
-    children = {pid for pid, parent in parents.items() if parent == os.getpid()}
-    return {pid for pid, parent in parents.items() if parent in children}
+@contextlib.contextmanager
+def dask_cluster(workers: int) -> Iterator[object]:
+    """A Dask LocalCluster of ``workers`` single-threaded processes on 127.0.0.1 and its executor."""
+    from distributed import Client, LocalCluster
+
+    with (
+        LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+            silence_logs=logging.ERROR,
+        ) as cluster,
+        Client(cluster) as client,
+    ):
+        yield client.get_executor()
 
 
-def cpu_seconds(pids: set[int]) -> float:
-    """User + system CPU seconds the processes have used (Linux /proc)."""
-    ticks = 0
-    for pid in pids:
-        fields = Path(f"/proc/{pid}/stat").read_text().rpartition(")")[2].split()
-        ticks += int(fields[11]) + int(fields[12])
-    return ticks / os.sysconf("SC_CLK_TCK")
-
-
-def peak_rss_mib(pid: int) -> float:
-    """VmHWM (peak resident set) of a process, MiB."""
-    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-        if line.startswith("VmHWM:"):
-            return int(line.split()[1]) / 1024
-    return float("nan")
-
-
-def batch_speedup(genome: dict, duration: float) -> float:
-    """Wall time of one body's runs at ``GAINS`` one by one over that of ``run_batch`` with 2 threads."""
-    body, brain = develop(genome_from_dict(genome))
-    simulator = Simulator(body, "paper")
-    brains = [dataclasses.replace(brain, sensory_gain=gain) for gain in GAINS]
-    alone = wall(lambda: [simulator.run(b, duration) for b in brains])
-    return alone / wall(run_batch, simulator, brains, duration, 2)
+def paper_job_seconds() -> tuple[float, float]:
+    """Simulated seconds of ``morphevo paper --preset paper``: (evolution, steering and calibration)."""
+    job = job_preset("paper")
+    evolution = sum(
+        e.settings.repetitions * e.settings.evaluations_until(e.settings.generations) * e.settings.duration
+        for e in job.experiments
+    )
+    agents = len(job.experiments) * job.selection.n
+    steering = agents * REPLICATES * len(job.steering.gains) * job.steering.duration
+    return evolution, steering + agents * CALIBRATION_RUNS * CALIBRATION_SECONDS
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--genomes", type=int, default=8, help="random genomes (default 8)")
+    parser.add_argument("--genomes", type=int, default=4, help="random genomes (default 4)")
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--db", help="a store whose final populations give the evolved genomes")
+    parser.add_argument("--evolved", type=int, default=4, help="evolved genomes from --db (default 4)")
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--duration", type=float, default=30.0)
     args = parser.parse_args()
@@ -147,73 +158,78 @@ def main() -> None:
     genomes = [
         genome_to_dict(random_genome(np.random.default_rng((args.seed, i)))) for i in range(args.genomes)
     ]
-    replays = [Replay.record(g, args.duration) for g in genomes]
-    for replay in replays:
-        replay.step()
-        if not np.array_equal(replay.simulator.data.qpos, replay.final_qpos):
-            raise SystemExit("the raw replay does not reproduce the evaluation's physics")
-    order = np.argsort([-wall(r.step) for r in replays])
-    _REPLAYS[:] = replays
-    pair = multiprocessing.get_context("fork").Pool(2)  # before any thread starts here
-    evaluators, workers = {}, {}
-    for physics, count in CONFIGURATIONS:
-        before = _workers()
-        evaluator = ProcessEvaluator(Evaluation(evaluate_genome, physics, args.duration), count)
-        evaluator([genomes[order[-1]]] * count)  # starts every worker (the pool starts them on demand)
-        evaluators[physics, count], workers[physics, count] = evaluator, _workers() - before
+    kinds = ["random"] * len(genomes)
+    if args.db:
+        evolved = evolved_genomes(args.db, args.evolved)
+        genomes += evolved
+        kinds += ["evolved"] * len(evolved)
+    physics = ["default", "paper"]
+    replays = {p: [Replay.record(g, p, args.duration) for g in genomes] for p in physics}
+    for replay in (r for rs in replays.values() for r in rs):
+        replay.check()
+    configurations = {(p, "processes"): Evaluation(evaluate_genome, p, args.duration) for p in physics}
     print(f"load average before: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
-    # Per pass: seconds of raw stepping (wall, CPU) and of each configuration's evaluations (wall, CPU).
-    # The same for raw stepping in two processes at once (per process).
-    raw_s, seconds = np.zeros((args.repeat, 2)), np.zeros((len(CONFIGURATIONS), args.repeat, 2))
-    pair_s = np.zeros((args.repeat, 2))
-    try:
-        for repeat in range(args.repeat):
-            for i, (genome, replay) in enumerate(zip(genomes, replays, strict=True)):
-                cpu = time.process_time()
-                raw_s[repeat] += wall(replay.step), time.process_time() - cpu
-                pair_s[repeat] += np.mean(pair.map(_step_replay, [i, i], chunksize=1), axis=0)
-                for k, (key, evaluator) in enumerate(evaluators.items()):
-                    cpu = cpu_seconds(workers[key])
-                    seconds[k, repeat, 0] += wall(evaluator, [genome] * key[1])
-                    seconds[k, repeat, 1] += cpu_seconds(workers[key]) - cpu
-        peaks = {key: max(peak_rss_mib(pid) for pid in pids) for key, pids in workers.items()}
-    finally:
-        pair.terminate()
+    # Seconds per pass and genome: raw stepping by physics, evaluations by configuration (2 copies).
+    raw = {p: np.zeros((args.repeat, len(genomes))) for p in physics}
+    seconds = {key: np.zeros((args.repeat, len(genomes))) for key in [*configurations, ("default", "dask")]}
+    with contextlib.ExitStack() as stack:
+        evaluators = {key: ProcessEvaluator(e, WORKERS) for key, e in configurations.items()}
         for evaluator in evaluators.values():
-            evaluator.close()
+            stack.callback(evaluator.close)
+        executor = stack.enter_context(dask_cluster(WORKERS))
+        evaluators["default", "dask"] = ExecutorEvaluator(
+            Evaluation(evaluate_genome, "default", args.duration), executor
+        )
+        for evaluator in evaluators.values():
+            evaluator([genomes[0]] * WORKERS)  # every worker started and warm
+        for repeat in range(args.repeat):
+            for i, genome in enumerate(genomes):
+                for p in physics:
+                    raw[p][repeat, i] = wall(replays[p][i].step)
+                for key, evaluator in evaluators.items():
+                    seconds[key][repeat, i] = wall(evaluator, [genome] * WORKERS)
     print(f"load average after: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
-    steps = sum(len(r.controls) for r in replays) * PHYSICS_PRESETS["paper"].steps_per_tick
-    modules = [len(r.simulator.body.placements) for r in replays]
-    raw = float(np.median(raw_s[:, 0]))
+    kind_of = np.array(kinds)
+    basis = "evolved" if "evolved" in kinds else "random"
     print(
-        f"{len(genomes)} random genomes (seed {args.seed}; {min(modules)}-{max(modules)} modules), "
-        f"{args.duration:g} s evaluations, median of {args.repeat} repeats"
+        f"{len(genomes)} genomes ({kinds.count('random')} random from seed {args.seed}, "
+        f"{kinds.count('evolved')} evolved), {args.duration:g} s evaluations, {args.repeat} passes; "
+        f"default = {PHYSICS_PRESETS['default'].spec}, paper = {PHYSICS_PRESETS['paper'].spec}"
     )
     print(
-        f"raw limit at paper physics: {len(replays) / raw:.3f} evaluations/s on one core "
-        f"({raw / steps * 1e6:.1f} us per RK4 step); default preset = {PHYSICS_PRESETS['default']}"
+        "| physics | evaluator | genomes | evaluations/s | per worker / raw limit | raw limit, evaluations/s "
+        "(1 core) | vs paper physics |"
     )
-    print("| preset | workers | evaluations/s | per worker / raw limit | raw CPU / worker CPU | peak RSS |")
-    print("|---|---|---|---|---|---|")
-    pair_ratio = float(np.median(raw_s[:, 0] / pair_s[:, 0]))
-    pair_cpu = float(np.median(raw_s[:, 1] / pair_s[:, 1]))
+    print("|---|---|---|---|---|---|---|")
+    rates, limits = {}, {}
+    for key, table in seconds.items():
+        for kind in sorted(set(kinds)):
+            mask = kind_of == kind
+            rates[(*key, kind)] = float(np.median(WORKERS * mask.sum() / table[:, mask].sum(axis=1)))
+            limits[key[0], kind] = float(np.median(mask.sum() / raw[key[0]][:, mask].sum(axis=1)))
+    for (p, evaluator, kind), rate in rates.items():
+        limit, versus = limits[p, kind], rate / rates["paper", "processes", kind]
+        print(
+            f"| {p} | {evaluator} | {kind} | {rate:.3f} | {rate / (WORKERS * limit):.3f} | {limit:.3f} "
+            f"| {versus:.2f}x |"
+        )
+    dask = rates["default", "dask", basis] / rates["default", "processes", basis]
+    print(f"Dask LocalCluster (2 workers) / process pool (2 workers), default physics, {basis}: {dask:.3f}")
+    evolution, study = paper_job_seconds()
+    hours = {
+        p: (evolution + study) / (rates[p, "processes", basis] * args.duration) / 3600
+        for p in ("default", "paper")
+    }
     print(
-        f"| raw mj_step | 2 processes | {2 * len(genomes) / np.median(pair_s[:, 0]):.3f} | {pair_ratio:.3f} "
-        f"| {pair_cpu:.3f} | |"
+        f"paper job: {evolution:.0f} simulated s of evolution, {study:.0f} of steering "
+        f"({REPLICATES} replicates) and calibration ({CALIBRATION_RUNS} runs of {CALIBRATION_SECONDS:g} s "
+        f"per agent), at the {basis} genomes' rates"
     )
-    rates = {}
-    for k, key in enumerate(CONFIGURATIONS):
-        rates[key] = float(np.median(key[1] * len(genomes) / seconds[k, :, 0]))
-        ratio = float(np.median(raw_s[:, 0] / seconds[k, :, 0]))
-        cpu = float(np.median(key[1] * raw_s[:, 1] / seconds[k, :, 1]))
-        print(f"| {key[0]} | {key[1]} | {rates[key]:.3f} | {ratio:.3f} | {cpu:.3f} | {peaks[key]:.0f} MiB |")
-    total = sum(s.repetitions * s.evaluations_until(s.generations) for s in map(preset, PAPER_PRESETS))
-    for physics in ("paper", "default"):
-        hours = total / rates[physics, 2] / 3600
-        print(f"paper scale ({total} evaluations), 2 workers, {physics} physics: {hours:.1f} h")
-    speedup = batch_speedup(genomes[int(order[0])], args.duration)
-    print(f"run_batch, 2 threads, {len(GAINS)} gains of the costliest body: {speedup:.2f}x one by one")
+    print(
+        f"projection: paper job {hours['default']:.1f} h default physics, "
+        f"{hours['paper']:.1f} h paper physics ({WORKERS} workers)"
+    )
 
 
 if __name__ == "__main__":
