@@ -1,15 +1,14 @@
 """Store: round trips on SQLite and PostgreSQL, its queries, and refusals that leave data as it was."""
 
-import os
+import itertools
 import sqlite3
-import uuid
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
-from sqlalchemy import create_engine, make_url, select
+from sqlalchemy import select
 
 from morphevo.errors import MorphevoError
 from morphevo.store.db import (
@@ -31,29 +30,6 @@ from morphevo.store.schema import (
     Repetition,
     SteeringRun,
 )
-
-
-@pytest.fixture
-def postgres_url():
-    """A URL into a fresh schema of the test PostgreSQL server, dropped afterwards.
-
-    Skips when ``MORPHEVO_TEST_POSTGRES_URL`` is unset, but fails under ``CI=true``.
-    """
-    url = os.environ.get("MORPHEVO_TEST_POSTGRES_URL")
-    if not url:
-        if os.environ.get("CI") == "true":
-            pytest.fail("CI=true but MORPHEVO_TEST_POSTGRES_URL is unset (.ci/run exports it)")
-        pytest.skip("MORPHEVO_TEST_POSTGRES_URL is unset (bash scripts/start-postgres.sh prints one)")
-    schema = f"test_{uuid.uuid4().hex[:12]}"
-    admin = create_engine(url)
-    with admin.begin() as connection:
-        connection.exec_driver_sql(f'CREATE SCHEMA "{schema}"')
-    try:
-        yield make_url(url).update_query_dict({"options": f"-csearch_path={schema}"}).render_as_string(False)
-    finally:
-        with admin.begin() as connection:
-            connection.exec_driver_sql(f'DROP SCHEMA "{schema}" CASCADE')
-        admin.dispose()
 
 
 def fill(store) -> dict[str, int]:
@@ -101,8 +77,10 @@ def fill(store) -> dict[str, int]:
                 individual_id=born[2].id,
                 gain=-0.05,
                 input_hinge=0,
+                dynamics="continuous",
                 physics="paper",
                 duration=30.0,
+                replicate=0,
                 t=t,
                 x=np.sin(t),
                 y=np.cos(t) / 3,
@@ -166,6 +144,9 @@ def filled(tmp_path_factory):
     store.close()
 
 
+_REPLICATES = itertools.count()
+
+
 @settings(max_examples=25, deadline=None)
 @given(
     values=hnp.arrays(np.float64, st.integers(0, 40), elements=st.floats(allow_nan=True, allow_infinity=True))
@@ -173,7 +154,14 @@ def filled(tmp_path_factory):
 def test_trajectory_arrays_round_trip_bit_for_bit(filled, values):
     store, ids = filled
     run = SteeringRun(
-        individual_id=ids["last"], gain=0.0, input_hinge=0, physics="paper", duration=1.0, fitness=0
+        individual_id=ids["last"],
+        gain=0.0,
+        input_hinge=0,
+        dynamics="continuous",
+        physics="paper",
+        duration=1.0,
+        replicate=next(_REPLICATES),  # a new key for every example
+        fitness=0,
     )
     run.x = values
     with store.session() as session, session.begin():
