@@ -2,26 +2,26 @@
 
 1. Perturbation ensembles. Bodies with brains: ``--random`` random genomes (``random_genome`` of
    generators seeded (``--seed``, i)) and ``--evolved`` distinct individuals of the paper-physics
-   evolution below (round robin over its repetitions' final populations, fittest first). Replicate r of a
-   body runs its CPG from a perturbed start (the team's replicate noise model: r = 0 unperturbed,
-   r >= 1 adds N(0, (1e-3 A)^2) to every oscillator's x and y, drawn from
-   ``SeedSequence(seed, spawn_key=(key, r))``; key = the body's index for random genomes, the
-   individual's id for evolved ones, seed = ``--seed`` or the experiment's). Paper physics at
-   r = 2..K+1 gives a body's fitness distribution (30-s runs, s = 0, fitness = paper Eq. 4, a failed run
-   counts 0 as in evolution). Its 5th-95th percentile band, widened by the band's own sampling error,
-   is the two-sided normal tolerance interval with 90 % content at 95 % confidence (mean +- k sd, Howe's
-   k; k = 2.84 for K = 10): order-statistic intervals cannot bound a 5th percentile from below with
-   K < 45 samples (P(min <= q05) = 1 - 0.95^K). A candidate is consistent for a body when its run at
-   r = 1 lies inside. The reference (what a perfect candidate scores) is paper physics itself: each of
-   the K + 1 paper replicates r = 1..K+1 left out in turn against the band of the other K. A candidate
-   passes when its share of consistent moving bodies (ensemble median >= ``MOVING`` m) is at most
-   ``MAX_DEFICIT`` below the reference share and its count of consistent bodies is not significantly
-   low (one-sided exact permutation test at ``ALPHA``: were the candidate paper physics, its run would
-   be exchangeable with a body's K + 1 paper runs, which gives each body's probability of consistency,
-   and the count is Poisson-binomial). Also Spearman's rho of the r = 1 fitness against the ensemble
-   medians over all bodies (reference: paper at r = 1).
+   evolution below (round robin over its repetitions' final populations, fittest first). Replicate r of
+   a body runs its CPG (continuous dynamics) from a perturbed start, the team's replicate noise model
+   ``morphevo.brain.perturb.replicate_brain``: r = 0 unperturbed, r >= 1 adds N(0, (1e-3 A)^2) to every
+   oscillator's x and y, drawn from ``SeedSequence(seed, spawn_key=(key, r))`` (key: the body's index
+   for random genomes, the individual's id for evolved ones; seed: ``--seed`` or the experiment's).
+   Paper physics at r = 2..K+1 gives a body's fitness distribution (30-s runs, s = 0, fitness = paper
+   Eq. 4, a failed run counts 0 as in evolution). Its 5th-95th percentile band, widened by the band's
+   own sampling error, is the two-sided normal tolerance interval with 90 % content at 95 % confidence
+   (mean +- k sd, Howe's k; k = 2.84 for K = 10): order-statistic intervals cannot bound a 5th
+   percentile from below with K < 45 samples (P(min <= q05) = 1 - 0.95^K). A candidate is consistent
+   for a body when its run at r = 1 lies inside. The reference (what a perfect candidate scores) is
+   paper physics itself: each of the K + 1 paper replicates r = 1..K+1 left out in turn against the
+   band of the other K. A candidate passes when its share of consistent moving bodies (ensemble median
+   >= ``MOVING`` m) is at most ``MAX_DEFICIT`` below the reference share and its count of consistent
+   bodies is not significantly low (one-sided exact permutation test at ``ALPHA``: were the candidate
+   paper physics, its run would be exchangeable with a body's K + 1 paper runs, which gives each body's
+   probability of consistency, and the count is Poisson-binomial). Also Spearman's rho of the r = 1
+   fitness against the ensemble medians over all bodies (reference: paper at r = 1).
 2. Evolution outcomes. ``morphevo evolve`` of a pop-10 experiment (10 + 5, 30 generations, the paper's
-   operators, no elitism, ``REPETITIONS`` repetitions, seed ``EVOLUTION_SEED``) into
+   operators, no elitism, 6 repetitions, seed ``EVOLUTION_SEED``) into
    DATA/evolution.sqlite, in paper physics and in each ``--evolve`` candidate. The best individual of
    every repetition's final population is re-evaluated in paper physics and in its own physics, the mean
    over replicates r = 1..``--reevaluations`` each. Its share = paper mean / own mean (the physics'
@@ -62,7 +62,7 @@ import numpy as np
 from scipy.stats import chi2, mannwhitneyu, norm, spearmanr
 
 from morphevo.body.io import body_to_json
-from morphevo.brain.cpg import CpgBrain
+from morphevo.brain.perturb import PERTURBATION, replicate_brain
 from morphevo.errors import EvaluationError
 from morphevo.evolve.settings import EvolutionSettings
 from morphevo.genome.genome import develop, random_genome
@@ -72,10 +72,10 @@ from morphevo.sim.simulate import Simulator
 from morphevo.store.db import final_individuals, open_store
 from morphevo.store.schema import Experiment
 
+#: The CPG dynamics of every run and evolution (the team's default).
+DYNAMICS = "continuous"
 #: A body moves when the median of its paper ensemble is at least this, m in the run.
 MOVING = 0.01
-#: sigma of the CPG start-state perturbation of replicate r >= 1, as a fraction of the amplitude.
-PERTURBATION = 1e-3
 #: The band: content and confidence of the normal tolerance interval.
 CONTENT, CONFIDENCE = 0.90, 0.95
 #: Pass thresholds: the largest deficit of consistent share against the reference (the minimum effect
@@ -91,6 +91,7 @@ EVOLUTION = {
     "crossover_probability": 1.0,
     "mutation_probability": 0.9,
     "elitism": False,
+    "dynamics": DYNAMICS,
     "duration": 30.0,
 }
 EVOLUTION_SEED = 13
@@ -129,7 +130,7 @@ class Run:
         """Everything that decides the run's result, as canonical JSON."""
         fields = dataclasses.asdict(self) | {
             "perturbation": PERTURBATION,
-            "dynamics": "continuous",
+            "dynamics": DYNAMICS,
             "mujoco": mujoco.__version__,
         }
         return json.dumps(fields, sort_keys=True)
@@ -148,19 +149,9 @@ class Result:
     cpu: float
 
 
-def replicate_brain(brain: CpgBrain, seed: int, key: int, replicate: int) -> CpgBrain:
-    """Replicate 0: the brain itself; r >= 1: its start state plus N(0, (PERTURBATION A_i)^2) on x_i, y_i."""
-    if replicate == 0:
-        return brain
-    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(key, replicate)))
-    x, y = brain.start_state()
-    noise = rng.standard_normal((2, brain.num_hinges)) * (PERTURBATION * brain.amplitude)
-    return dataclasses.replace(brain, initial_state=np.stack([x, y]) + noise)
-
-
 def simulate(run: Run) -> Result:
     """Run it (in a worker)."""
-    body, brain = develop(genome_from_dict(json.loads(run.genome)))
+    body, brain = develop(genome_from_dict(json.loads(run.genome)), dynamics=DYNAMICS)
     simulator = Simulator(body, physics_settings(run.physics))
     brain = replicate_brain(brain, run.seed, run.key, run.replicate)
     start = time.process_time()
