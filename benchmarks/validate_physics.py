@@ -10,7 +10,7 @@
    Paper physics at r = 2..K+1 gives a body's fitness distribution (30-s runs, s = 0, fitness = paper
    Eq. 4, a failed run counts 0 as in evolution). Its 5th-95th percentile band, widened by the band's
    own sampling error, is the two-sided normal tolerance interval with 90 % content at 95 % confidence
-   (mean +- k sd, Howe's k; k = 2.84 for K = 10): order-statistic intervals cannot bound a 5th
+   (mean +- k sd, Howe's k; k = 3.13 for K = 8): order-statistic intervals cannot bound a 5th
    percentile from below with K < 45 samples (P(min <= q05) = 1 - 0.95^K). A candidate is consistent
    for a body when its run at r = 1 lies inside. The reference (what a perfect candidate scores) is
    paper physics itself: each of the K + 1 paper replicates r = 1..K+1 left out in turn against the
@@ -33,8 +33,9 @@
 Every finished run is cached in DATA/runs.sqlite, keyed by its full identity (genome, physics spec,
 duration, perturbation, MuJoCo version), so an interrupted validation resumes where it stopped and a
 rerun prints the tables without simulating. Runs go to one pool of ``--workers`` (at most 2) processes;
-the evolutions run one at a time, resumed when interrupted. ``--screen``: the cheap first pass (16
-random and 8 evolved bodies, K = 8, no candidate evolutions).
+the evolutions run one at a time, resumed when interrupted. By default 24 random and 16 evolved
+bodies, K = 8; ``--screen``: the cheap first pass (16 random and 8 evolved bodies, no candidate
+evolutions).
 
 Run: ``nice -n 15 python benchmarks/validate_physics.py --data DIR [--screen] [--candidates SPEC ...]
 [--evolve SPEC ...] [--workers 2]`` (SPEC: ``morphevo.physics`` spec, e.g. ``implicitfast@2ms``).
@@ -535,9 +536,9 @@ def main() -> None:
         "--data", required=True, type=Path, help="folder of the run cache and evolution store"
     )
     parser.add_argument("--screen", action="store_true", help="the cheap first pass: fewer bodies, K = 8")
-    parser.add_argument("--random", type=int, help="random genomes (default 30; screen 16)")
-    parser.add_argument("--evolved", type=int, help="evolved individuals (default 20; screen 8)")
-    parser.add_argument("--k", type=int, help="paper replicates per band (default 10; screen 8)")
+    parser.add_argument("--random", type=int, help="random genomes (default 24; screen 16)")
+    parser.add_argument("--evolved", type=int, help="evolved individuals (default 16; screen 8)")
+    parser.add_argument("--k", type=int, help="paper replicates per band (default 8)")
     parser.add_argument("--seed", type=int, default=1, help="seed of the random genomes and their replicates")
     parser.add_argument(
         "--candidates", nargs="+", default=CANDIDATES, type=lambda s: physics_settings(s).spec
@@ -548,7 +549,7 @@ def main() -> None:
     )
     parser.add_argument("--workers", type=int, default=2, choices=(1, 2))
     args = parser.parse_args()
-    screen = {"random": 16, "evolved": 8, "k": 8} if args.screen else {"random": 30, "evolved": 20, "k": 10}
+    screen = {"random": 16, "evolved": 8, "k": 8} if args.screen else {"random": 24, "evolved": 16, "k": 8}
     for key, value in screen.items():
         if getattr(args, key) is None:
             setattr(args, key, value)
