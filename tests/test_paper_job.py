@@ -27,6 +27,7 @@ from morphevo.genome.genome import develop
 from morphevo.genome.serialize import genome_from_dict
 from morphevo.job.estimate import estimate_job
 from morphevo.job.settings import JOB_PRESET_NAMES, JobSettings, job_preset, load_job
+from morphevo.physics import PHYSICS_PRESETS
 from morphevo.store.db import experiments, open_store, population_fitness
 from morphevo.store.schema import SteeringRun
 from morphevo.study.choose import chosen_agents
@@ -91,7 +92,9 @@ def test_the_tiny_job_stores_every_stage_draws_the_figures_and_reports_it(finish
             assert sorted((r.individual_id, r.gain) for r in runs) == sorted(
                 (a.individual_id, g) for a in steerable for g in gains
             )
-            assert {(r.input_hinge, r.physics, r.duration) for r in runs} == {(0, "default", 1.0)}
+            assert {(r.input_hinge, r.physics, r.duration) for r in runs} == {
+                (0, PHYSICS_PRESETS["default"].spec, 1.0)
+            }
             best = max(high for _, g, high, _ in fitness if g == settings_.generations)
             assert f"{experiment.name}: best fitness {best:.3f} m" in stdout
             ids = ", ".join(str(a.individual_id) for a in chosen)
@@ -201,7 +204,7 @@ def test_the_estimate_scales_a_real_timing_to_the_remaining_work():
     remaining = {"tiny-pop10": 14, "tiny-pop50": 4}
     estimate = estimate_job(job, remaining, np.random.default_rng(0))
     assert estimate.evaluations == 18 and estimate.steering_runs == 2 * 3 * 3
-    speed = estimate.per_simulated_second["default"]
+    speed = estimate.per_simulated_second[PHYSICS_PRESETS["default"].spec]
     assert speed > 0 and estimate.evolution_core_seconds == pytest.approx(18 * 0.6 * speed)
     assert estimate.steering_seconds == pytest.approx(18 * 1.0 * speed)
     assert "18 evaluations" in estimate.describe(2) and "on 2 workers" in estimate.describe(2)

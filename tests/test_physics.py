@@ -19,9 +19,11 @@ from morphevo.physics import (
     SOLVER_TOLERANCE,
     PhysicsSettings,
     physics_settings,
+    recorded_physics,
 )
 from morphevo.sim.simulate import Simulator
 from morphevo.sim.sine import SineBrain
+from morphevo.study.steer import SteeringSetup
 
 #: Whole numbers of physics steps in the 0.05 s control period.
 _STEPS = (1, 2, 4, 5, 10, 20, 25, 40, 50, 100)
@@ -92,11 +94,19 @@ def test_bad_physics_is_refused_with_the_reason(physics, message):
         physics_settings(physics)
 
 
-def test_evolution_settings_take_a_spec_and_refuse_a_bad_one():
+def test_experiments_and_steering_runs_record_paper_or_the_spec_never_default():
+    assert recorded_physics("paper") == "paper"
+    assert recorded_physics("default") == PHYSICS_PRESETS["default"].spec
+    assert recorded_physics("Euler@2.50ms,iterations=100") == "Euler@2.5ms"
+    for name, recorded in [("paper", "paper"), ("default", PHYSICS_PRESETS["default"].spec)]:
+        assert EvolutionSettings("x", 4, 2, 1, 1, physics=name).physics == recorded
+        assert SteeringSetup(physics=name).physics == recorded
     settings = EvolutionSettings("x", 4, 2, 1, 1, physics="Euler@2.5ms")
-    assert physics_settings(settings.physics) == PhysicsSettings("Euler", 0.0025)
+    assert EvolutionSettings.from_dict(settings.to_dict()) == settings
     with pytest.raises(MorphevoError, match="unknown integrator"):
         EvolutionSettings("x", 4, 2, 1, 1, physics="Verlet@1ms")
+    with pytest.raises(MorphevoError, match="unknown physics preset 'moon'"):
+        SteeringSetup(physics="moon")
 
 
 def test_a_spec_simulates_exactly_as_its_settings():

@@ -5,7 +5,8 @@ sample rates.
 what evaluations use unless told otherwise; it equals ``paper`` for now (docs/physics.md says why).
 Besides a preset's name, every function that takes a physics accepts a spec, ``INTEGRATOR@MSms`` with
 optional solver settings, e.g. ``implicitfast@2ms`` or ``implicitfast@2ms,iterations=3``
-(``PhysicsSettings.spec`` writes it, ``physics_settings`` reads it).
+(``PhysicsSettings.spec`` writes it, ``physics_settings`` reads it). Experiments and steering runs
+record ``recorded_physics`` of theirs: ``paper`` or a spec, never the moving name ``default``.
 """
 
 from __future__ import annotations
@@ -122,3 +123,9 @@ def physics_settings(physics: str | PhysicsSettings) -> PhysicsSettings:
         return parse_spec(physics)
     names = ", ".join(PHYSICS_PRESETS)
     raise MorphevoError(f"unknown physics preset {physics!r} (presets: {names}; or INTEGRATOR@MSms)")
+
+
+def recorded_physics(physics: str) -> str:
+    """What a run records of the physics it ran: ``paper`` (fixed for good), else the spec, so that a
+    record made under ``default`` still says what it was after ``default`` moves."""
+    return "paper" if physics == "paper" else physics_settings(physics).spec

@@ -18,7 +18,7 @@ from typing import Any
 
 from morphevo.brain.cpg import check_dynamics
 from morphevo.errors import MorphevoError
-from morphevo.physics import SAMPLE_RATE, physics_settings
+from morphevo.physics import SAMPLE_RATE, recorded_physics
 from morphevo.tomlfile import read_toml
 
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]{0,99}$")
@@ -40,8 +40,9 @@ class EvolutionSettings:
     3800; its 10 repetitions 38,000).
     ``tournament_size`` is the size of every tournament (parents and survivors). ``elitism`` keeps the
     fittest individual among the survivors whatever the tournaments say (the paper's presets turn it off:
-    the paper's algorithm has none). ``physics`` names a ``morphevo.physics`` preset, ``duration``
-    is the simulated time of one evaluation in seconds (a multiple of the 0.2 s sample period).
+    the paper's algorithm has none). ``physics`` names a ``morphevo.physics`` preset or spec (kept as
+    its ``recorded_physics``: ``paper`` or the spec), ``duration`` is the simulated time of one
+    evaluation in seconds (a multiple of the 0.2 s sample period).
     ``dynamics`` is the CPG's (one of ``morphevo.brain.cpg.DYNAMICS``, docs/cpg.md); the paper's presets
     run the authors' ``paper-code``.
     """
@@ -85,7 +86,7 @@ class EvolutionSettings:
             period = 1 / SAMPLE_RATE
             raise MorphevoError(f"duration must be a positive multiple of {period:g} s, not {duration}")
         object.__setattr__(self, "duration", duration)
-        physics_settings(self.physics)
+        object.__setattr__(self, "physics", recorded_physics(self.physics))
         check_dynamics(self.dynamics)
 
     def evaluations_until(self, generation: int) -> int:

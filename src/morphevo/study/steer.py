@@ -40,7 +40,7 @@ from morphevo.errors import EvaluationError, MorphevoError
 from morphevo.genome.genome import develop
 from morphevo.genome.serialize import genome_from_dict
 from morphevo.limits import MAX_GAINS, MAX_REPLICATES, check_at_most, check_count, check_duration
-from morphevo.physics import SAMPLE_RATE, physics_settings
+from morphevo.physics import SAMPLE_RATE, recorded_physics
 from morphevo.sim.batch import check_threads, iter_batch
 from morphevo.sim.simulate import Simulator
 from morphevo.sim.trajectory import Trajectory
@@ -81,7 +81,7 @@ class SteeringSetup:
         hinge = self.input_hinge
         if isinstance(hinge, bool) or not isinstance(hinge, int) or hinge < 0:
             raise MorphevoError(f"input hinge must be a hinge index >= 0, not {hinge!r}")
-        physics_settings(self.physics)
+        object.__setattr__(self, "physics", recorded_physics(self.physics))
         periods = self.duration * SAMPLE_RATE
         if not (math.isfinite(periods) and periods >= 1 - 1e-9 and abs(periods - round(periods)) < 1e-6):
             raise MorphevoError(
