@@ -29,8 +29,8 @@ def test_presets_lists_every_preset(capsys):
     assert main(["presets"]) == 0
     out = capsys.readouterr().out
     for line in (
-        "paper-pop10    10      5   150    10    7600     30 off",
-        "paper-pop50    50     25   150    10   38000",
+        "paper-pop10       10      5   150    10    7600     30 off",
+        "paper-pop50       50     25   150    10   38000",
     ):
         assert line in out
     assert "quick" in out and "tiny" in out
@@ -39,7 +39,11 @@ def test_presets_lists_every_preset(capsys):
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
-        (["--preset", "paper"], "unknown preset 'paper' (presets: paper-pop10, paper-pop50, quick, tiny)"),
+        (
+            ["--preset", "paper"],
+            "unknown preset 'paper' (presets: paper-pop10, paper-pop50, quick, steerable-pop10, "
+            "steerable-quick, tiny)",
+        ),
         (["--config", "missing.toml"], "cannot read settings file missing.toml"),
         (["--preset", "tiny", "--name", "no spaces"], "name 'no spaces' must be"),
     ],

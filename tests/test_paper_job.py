@@ -169,11 +169,11 @@ def test_a_job_on_a_dask_cluster_equals_the_job_on_local_processes(finished, tmp
 
 
 def test_every_preset_loads_and_the_paper_preset_is_the_papers_study():
-    assert JOB_PRESET_NAMES == ("paper", "quick", "tiny")
+    assert JOB_PRESET_NAMES == ("paper", "quick", "steerable", "tiny")
     for name in JOB_PRESET_NAMES:
         job = job_preset(name)
         assert job.name == name and JobSettings.from_dict(job.to_dict()) == job
-        assert job.names == [f"{name}-pop10", f"{name}-pop50"]
+        assert job.names == [f"{name}-{e.label}" for e in job.experiments] and len(job.names) == 2
         assert len({e.seed for e in job.experiments}) == 2
     paper = job_preset("paper")
     sizes = [(e.settings.population_size, e.settings.offspring_size) for e in paper.experiments]
@@ -260,7 +260,7 @@ def test_bad_steering_settings_exit_2(tmp_path, capsys, steering, message):
 def test_bad_options_exit_2_before_any_work(tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["paper", "--preset", "huge", "--out", str(out)]) == 2
-    assert "unknown job preset 'huge' (presets: paper, quick, tiny)" in capsys.readouterr().err
+    assert "unknown job preset 'huge' (presets: paper, quick, steerable, tiny)" in capsys.readouterr().err
     assert main(["paper", "--preset", "tiny", "--physics", "fast", "--out", str(out)]) == 2
     assert "unknown physics preset 'fast'" in capsys.readouterr().err
     assert main(["paper", "--config", str(tmp_path / "none.toml"), "--out", str(out)]) == 2

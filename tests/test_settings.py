@@ -17,7 +17,14 @@ def to_toml(data: dict) -> str:
 
 
 def test_the_paper_presets_hold_the_paper_settings():
-    assert set(PRESET_NAMES) == {"paper-pop10", "paper-pop50", "quick", "tiny"}
+    assert set(PRESET_NAMES) == {
+        "paper-pop10",
+        "paper-pop50",
+        "quick",
+        "steerable-pop10",
+        "steerable-quick",
+        "tiny",
+    }
     for name, mu, lam in (("paper-pop10", 10, 5), ("paper-pop50", 50, 25)):
         s = preset(name)
         assert (s.name, s.population_size, s.offspring_size) == (name, mu, lam)
@@ -120,7 +127,11 @@ def test_unreadable_and_malformed_files_are_refused(tmp_path):
 
 
 def test_an_unknown_preset_names_the_presets():
-    with pytest.raises(MorphevoError, match=r"unknown preset 'paper'.*paper-pop10, paper-pop50, quick, tiny"):
+    with pytest.raises(
+        MorphevoError,
+        match=r"unknown preset 'paper'.*paper-pop10, paper-pop50, quick, steerable-pop10, steerable-quick, "
+        r"tiny",
+    ):
         preset("paper")
 
 

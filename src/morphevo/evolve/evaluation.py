@@ -25,13 +25,19 @@ from dataclasses import dataclass
 from typing import Any
 
 from morphevo.errors import MorphevoError
+from morphevo.evolve.fitness import DISPLACEMENT, Fitness
 
 #: A genome in its ``morphevo.genome.serialize`` form (plain JSON data): what travels and is stored.
 GenomeData = dict[str, Any]
 #: Longest failure reason kept.
 MAX_REASON = 1000
 #: Modules the process server imports once, so that each new worker starts with them.
-_PRELOAD = ["morphevo.evolve.evaluation", "morphevo.genome.serialize", "morphevo.sim.simulate"]
+_PRELOAD = [
+    "morphevo.evolve.evaluation",
+    "morphevo.genome.serialize",
+    "morphevo.sim.batch",
+    "morphevo.sim.simulate",
+]
 
 
 @dataclass(frozen=True)
@@ -64,24 +70,37 @@ EvaluateFunction = Callable[[GenomeData, str, float, str], EvaluationResult]
 
 
 def evaluate_genome(
-    genome: GenomeData, physics: str, duration: float, dynamics: str = "continuous"
+    genome: GenomeData,
+    physics: str,
+    duration: float,
+    dynamics: str = "continuous",
+    fitness: Fitness = DISPLACEMENT,
 ) -> EvaluationResult:
     """Develop a genome (``morphevo.genome.serialize`` form) with a CPG of ``dynamics``, measure its body
-    and simulate it with s = 0.
+    and score it by ``fitness`` (``morphevo.evolve.fitness``; by default one run with s = 0, Eq. 4).
 
-    A failing simulation gives fitness 0 with the reason (the measures are kept).
+    The runs of one body go through ``sim.batch.run_batch`` (threads over one model). The behaviour
+    summary is that of the first zero-gain run (replicate 0: unperturbed). A failing run gives fitness
+    0 with the reason (the measures are kept).
     """
     from morphevo.body.measures import compute_measures
     from morphevo.genome.genome import develop
     from morphevo.genome.serialize import genome_from_dict
+    from morphevo.sim.batch import run_batch
     from morphevo.sim.simulate import Simulator
 
     body, brain = develop(genome_from_dict(genome), dynamics)
     measures = compute_measures(body)
     try:
-        summary = Simulator(body, physics=physics).run(brain, duration=duration).summary()
+        brains = fitness.brains(brain, genome)
+        runs = run_batch(Simulator(body, physics=physics), brains, duration)
+        for i, run in enumerate(runs):
+            if isinstance(run, Exception):
+                where = "" if len(runs) == 1 else f"{fitness.describe_run(i)}: "
+                return EvaluationResult.failed(f"{where}{type(run).__name__}: {run}", measures)
+        summary = runs[fitness.gains.index(0.0)].summary()
         return EvaluationResult(
-            fitness=summary["fitness"],
+            fitness=fitness.score(runs),
             final_x=summary["final_x"],
             final_y=summary["final_y"],
             heading=summary["final_heading"],

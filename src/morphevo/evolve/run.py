@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import time
 from concurrent.futures import Executor
+from functools import partial
 
 import numpy as np
 from tqdm import tqdm
@@ -63,21 +64,24 @@ def run_experiment(
     executor: Executor | None = None,
     resume: bool = False,
     progress: bool = True,
-    evaluate: EvaluateFunction = evaluate_genome,
+    evaluate: EvaluateFunction | None = None,
 ) -> int:
     """Run (or with ``resume`` continue) the experiment ``settings.name`` into the store at ``db_url``.
 
     ``seed`` None draws a fresh seed for a new experiment and takes the stored one on resume.
     Evaluations run on ``executor`` when given (e.g. Dask's), else on ``workers`` local processes (one
-    per core by default); ``evaluate`` is what each runs. Returns the experiment id. Bad input (the
-    store, a name already taken, resuming with other settings) raises ``MorphevoError`` before any
-    evaluation.
+    per core by default); ``evaluate`` is what each runs (default: ``evaluate_genome`` with the settings'
+    fitness, ``EvolutionSettings.fitness_function``; a function given replaces that fitness). Returns
+    the experiment id. Bad input (the store, a name already taken, resuming with other settings) raises
+    ``MorphevoError`` before any evaluation.
     """
     store = open_store(db_url)
     try:
         with store.session() as session, session.begin():
             experiment = open_experiment(session, settings, seed, resume, store.url)
             populations = load_populations(session, experiment.id)
+        if evaluate is None:
+            evaluate = partial(evaluate_genome, fitness=settings.fitness_function(experiment.seed))
         evaluation = Evaluation(evaluate, settings.physics, settings.duration, settings.dynamics)
         evaluator: Evaluator = (
             ExecutorEvaluator(evaluation, executor) if executor else ProcessEvaluator(evaluation, workers)

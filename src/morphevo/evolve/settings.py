@@ -18,6 +18,7 @@ from typing import Any
 
 from morphevo.brain.cpg import check_dynamics
 from morphevo.errors import MorphevoError
+from morphevo.evolve.fitness import DEFAULT_GAIN, MIN_STEERABLE_DURATION, Fitness
 from morphevo.physics import SAMPLE_RATE, physics_settings
 from morphevo.tomlfile import read_toml
 
@@ -44,6 +45,11 @@ class EvolutionSettings:
     is the simulated time of one evaluation in seconds (a multiple of the 0.2 s sample period).
     ``dynamics`` is the CPG's (one of ``morphevo.brain.cpg.DYNAMICS``, docs/cpg.md); the paper's presets
     run the authors' ``paper-code``.
+    ``fitness`` is one of ``morphevo.evolve.fitness.FITNESSES`` (docs/evolution.md, "Fitness"):
+    ``displacement`` (paper Eq. 4) or ``steerable`` (runs at gains -g, 0, +g, g = ``fitness_gain``, s
+    into hinge ``fitness_input_hinge``; evaluations of at least 10 s); each individual is scored over
+    ``fitness_replicates`` perturbed replicates, aggregated by ``fitness_statistic`` ("mean" or a
+    quantile in [0, 1]).
     """
 
     name: str
@@ -58,6 +64,11 @@ class EvolutionSettings:
     physics: str = "paper"
     duration: float = 30.0
     dynamics: str = "continuous"
+    fitness: str = "displacement"
+    fitness_gain: float = DEFAULT_GAIN
+    fitness_input_hinge: int = 0
+    fitness_replicates: int = 1
+    fitness_statistic: str | float = "mean"
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not _NAME.match(self.name):
@@ -87,6 +98,43 @@ class EvolutionSettings:
         object.__setattr__(self, "duration", duration)
         physics_settings(self.physics)
         check_dynamics(self.dynamics)
+        self._check_fitness()
+
+    def _check_fitness(self) -> None:
+        fitness = self.fitness_function(seed=0)
+        object.__setattr__(self, "fitness_gain", fitness.gain)
+        object.__setattr__(self, "fitness_statistic", fitness.statistic)
+        if fitness.kind == "displacement":
+            unused = [
+                f"{key} = {getattr(self, key)!r}"
+                for key, default in (("fitness_gain", DEFAULT_GAIN), ("fitness_input_hinge", 0))
+                if getattr(self, key) != default
+            ]
+            if unused:
+                raise MorphevoError(
+                    f'{", ".join(unused)}: only fitness "steerable" steers (this fitness is displacement)'
+                )
+        elif self.duration < MIN_STEERABLE_DURATION:
+            raise MorphevoError(
+                f'fitness "steerable" needs a duration of at least {MIN_STEERABLE_DURATION:g} s (two '
+                f"windows of the course turning rate), not {self.duration:g}"
+            )
+
+    def fitness_function(self, seed: int) -> Fitness:
+        """How each individual of an experiment of ``seed`` is scored (``morphevo.evolve.fitness``)."""
+        return Fitness(
+            self.fitness,
+            self.fitness_gain,
+            self.fitness_input_hinge,
+            self.fitness_replicates,
+            self.fitness_statistic,
+            seed,
+        )
+
+    @property
+    def simulated_seconds_per_evaluation(self) -> float:
+        """Simulated seconds one individual costs: ``duration`` x the fitness's runs (gains x replicates)."""
+        return self.duration * self.fitness_function(seed=0).runs
 
     def evaluations_until(self, generation: int) -> int:
         """Individuals one repetition has evaluated once ``generation`` is committed (0: the first)."""

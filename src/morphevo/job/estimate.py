@@ -78,9 +78,10 @@ def estimate_job(job: JobSettings, remaining: dict[str, int], rng: np.random.Gen
         durations.setdefault(setup.physics, setup.duration)
     speed = {p: time_evaluations(job.timing_sample, p, d, rng) for p, d in durations.items()}
     evolution = sum(
-        remaining[e.settings.name] * e.settings.duration * speed[e.settings.physics] for e in job.experiments
+        remaining[e.settings.name] * e.settings.simulated_seconds_per_evaluation * speed[e.settings.physics]
+        for e in job.experiments
     )
-    runs = job.selection.n * len(job.steering.gains)
+    runs = job.selection.n * len(job.steering.gains) * job.steering.replicates
     steer = sum(runs * s.duration * speed[s.physics] for s in steering)
     return Estimate(
         job.timing_sample, speed, evolution, sum(remaining.values()), steer, runs * len(job.experiments)

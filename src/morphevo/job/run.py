@@ -144,6 +144,7 @@ def _steer(
             store,
             name,
             job.steering.gains,
+            replicates=job.steering.replicates,
             input_hinge=job.steering.input_hinge,
             physics=job.steering.physics,
             duration=job.steering.duration,

@@ -21,6 +21,7 @@ A job file (presets in ``morphevo/job/presets/<name>.toml``)::
     gains = [-0.05, 0.0, 0.05]
     input_hinge = 0
     duration = 10.0
+    replicates = 1                  # runs per agent and gain (``steer --replicates``; 1: the paper's)
     # physics = "paper"             # omitted: each experiment's own
 
 Only ``name``, ``seed`` and ``experiments`` are required; selection and steering default to the paper's
@@ -44,6 +45,7 @@ import numpy as np
 from morphevo.errors import MorphevoError
 from morphevo.evolve.persistence import MAX_SEED
 from morphevo.evolve.settings import EvolutionSettings, preset
+from morphevo.limits import MAX_REPLICATES, check_count
 from morphevo.study.select import SCALINGS
 from morphevo.study.steer import DEFAULT_DURATION, DEFAULT_GAINS, SteeringSetup, check_gains
 from morphevo.tomlfile import read_toml
@@ -100,7 +102,8 @@ class SelectionSettings:
 @dataclass(frozen=True)
 class SteeringSettings:
     """The steering runs (paper-notes section 9): every chosen agent with every gain, s entering hinge
-    ``input_hinge``, ``duration`` simulated seconds in ``physics`` (None: the experiment's own).
+    ``input_hinge``, ``duration`` simulated seconds in ``physics`` (None: the experiment's own), in
+    ``replicates`` replicates (docs/steering-study.md; 1: the paper's protocol).
 
     The gains must hold 0, a negative and a positive gain: the analysis compares the steered runs with
     the run without input, on both sides.
@@ -110,6 +113,7 @@ class SteeringSettings:
     input_hinge: int = 0
     duration: float = DEFAULT_DURATION
     physics: str | None = None
+    replicates: int = 1
 
     def __post_init__(self) -> None:
         if isinstance(self.gains, str) or not isinstance(self.gains, list | tuple):
@@ -123,6 +127,7 @@ class SteeringSettings:
                 f"{', '.join(f'{g:g}' for g in DEFAULT_GAINS)})"
             )
         object.__setattr__(self, "gains", gains)
+        check_count("steering replicates", self.replicates, MAX_REPLICATES)
         if isinstance(self.duration, bool) or not isinstance(self.duration, int | float):
             raise MorphevoError(f"steering duration must be a number, not {self.duration!r}")
         if self.physics is not None and not isinstance(self.physics, str):

@@ -37,11 +37,11 @@ from sqlalchemy import select
 from morphevo.errors import MorphevoError
 from morphevo.limits import MAX_REPLICATES, check_count
 from morphevo.sim.batch import check_threads
+from morphevo.sim.course import COURSE_WINDOW_S
 from morphevo.store.db import Store, find_experiment
 from morphevo.store.schema import Calibration, SteeringRun
 from morphevo.study.significance import (
     ALPHA,
-    COURSE_WINDOW_S,
     MIN_EFFECT,
     GainEffect,
     RobotSignificance,
