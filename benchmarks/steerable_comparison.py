@@ -24,6 +24,9 @@ Run (resumable at every step; each writes only to the database)::
     python benchmarks/steerable_comparison.py analyse --db /work/team/data/steerable/comparison.sqlite
 
 ``evolve ARM`` and ``study ARM`` run one step; ``all`` runs them in order (the first two arms first).
+``export ARM --out DIR`` writes an arm's fresh replicates as a trajectory folder (renumbered from 0),
+for ``morphevo verdicts DIR`` (the same verdicts) and ``morphevo cascade DIR`` (Table I on fresh runs).
+``analyse`` also correlates the nine measures with the fresh separation m over the distinct genomes.
 """
 
 from __future__ import annotations
@@ -33,21 +36,27 @@ import json
 import math
 import sys
 from collections import Counter
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from scipy import stats
 from sqlalchemy import func, select
 
+from morphevo.body.measures import PAPER_MEASURES
+from morphevo.errors import MorphevoError
 from morphevo.evolve.evaluation import default_workers
-from morphevo.evolve.fitness import Fitness
+from morphevo.evolve.fitness import Fitness, separation
 from morphevo.evolve.run import run_experiment
 from morphevo.evolve.settings import EvolutionSettings, preset
+from morphevo.sim.course import course_turning_rate
+from morphevo.sim.trajectory import Trajectory
 from morphevo.store.db import final_individuals, find_experiment, open_store
 from morphevo.store.schema import Generation, Repetition, RunLog
 from morphevo.study.choose import choose_agents, chosen_agents
 from morphevo.study.significance import SteeringVerdict, judge
 from morphevo.study.steer import SteeringSetup, run_steering, stored_replicates, trajectory
+from morphevo.study.trajectories import write_run
 
 #: The fitness settings of each arm, over the common settings.
 ARMS = {
@@ -109,14 +118,29 @@ def proportion(k: int, n: int) -> str:
     return f"{k}/{n} = {k / n:.0%} [{low:.0%}, {high:.0%}]"
 
 
-def analyse_arm(db: str, arm: str) -> dict | None:
+@dataclass
+class Judged:
+    """One chosen agent with its fresh runs: ``fresh[gain]`` the trajectories of replicates 1..FRESH."""
+
+    id: int
+    repetition: int
+    genome: str
+    measures: dict[str, float]
+    fitness: float
+    displacement: float
+    fresh: dict[float, list[Trajectory]]
+
+
+def load_arm(db: str, arm: str) -> tuple[EvolutionSettings, int, list[Judged], list[int], float] | None:
+    """The arm's settings, seed, judged agents, the ids of agents lacking a fresh run, and the wall
+    seconds its evolution spent evaluating; None before its study."""
     s = settings(arm)
     store = open_store(db, create=False)
     try:
         with store.session() as session:
             try:
                 experiment = find_experiment(session, s.name)
-            except Exception:
+            except MorphevoError:
                 return None
             chosen = chosen_agents(session, experiment.id)
             if not chosen:
@@ -124,90 +148,137 @@ def analyse_arm(db: str, arm: str) -> dict | None:
             setup = SteeringSetup(0, s.physics, s.duration, s.dynamics)
             runs = stored_replicates(session, [c.individual_id for c in chosen], setup)
             gains = (-s.fitness_gain, 0.0, s.fitness_gain)
-            robots, stored, repetition, fresh_fitness, fresh_d0, stored_d0, genomes = (
-                {},
-                {},
-                {},
-                {},
-                {},
-                {},
-                {},
-            )
-            lost = []
+            judged, lost = [], []
             for agent in chosen:
                 ind = agent.individual
-                keys = [(ind.id, g, r) for r in range(1, FRESH + 1) for g in gains]
-                found = [runs.get(key) for key in keys]
-                if any(run is None or run.failure for run in found):
+                found = {g: [runs.get((ind.id, g, r)) for r in range(1, FRESH + 1)] for g in gains}
+                if any(run is None or run.failure for group in found.values() for run in group):
                     lost.append(ind.id)
                     continue
-                tracks = [trajectory(run) for run in found]
-                by_gain = {g: [t for t, key in zip(tracks, keys, strict=True) if key[1] == g] for g in gains}
-                robots[str(ind.id)] = by_gain
-                own = s.fitness_function(experiment.seed)
-                fresh = Fitness(own.kind, own.gain, own.input_hinge, FRESH, own.statistic)
-                ordered = tracks if own.kind == "steerable" else by_gain[0.0]
-                fresh_fitness[str(ind.id)] = fresh.score(ordered)
-                fresh_d0[str(ind.id)] = float(np.mean([t.fitness for t in by_gain[0.0]]))
-                stored[str(ind.id)] = ind.fitness
-                stored_d0[str(ind.id)] = ind.displacement or 0.0
-                repetition[str(ind.id)] = ind.repetition.index
-                genomes[str(ind.id)] = json.dumps(ind.genome, sort_keys=True)
-            evaluations = session.scalar(
-                select(func.sum(RunLog.evaluations))
-                .join(Generation)
-                .join(Repetition)
-                .where(Repetition.experiment_id == experiment.id)
-            )
+                fresh = {g: [trajectory(run) for run in group] for g, group in found.items()}
+                genome = json.dumps(ind.genome, sort_keys=True)
+                measures = {name: ind.measures[name] for name in PAPER_MEASURES}
+                judged.append(
+                    Judged(
+                        ind.id, ind.repetition.index, genome, measures, ind.fitness, ind.displacement, fresh
+                    )
+                )
             seconds = session.scalar(
                 select(func.sum(RunLog.seconds))
                 .join(Generation)
                 .join(Repetition)
                 .where(Repetition.experiment_id == experiment.id)
             )
+            # every batch holds one generation of every repetition, each row its batch's seconds
+            return s, experiment.seed, judged, lost, float(seconds) / s.repetitions
     finally:
         store.close()
-    verdicts = {r.robot_id: r.verdict for r in judge(robots)} if robots else {}
-    per_rep = {}
-    for rep in sorted(set(repetition.values())):
-        ids = [i for i in robots if repetition[i] == rep]
-        own = judge({i: robots[i] for i in ids})
-        per_rep[rep] = sum(r.verdict == SteeringVerdict.AS_INTENDED for r in own), len(ids)
-    counts = Counter(str(v) for v in verdicts.values())
-    ids = list(robots)
-    ratio = [fresh_fitness[i] / stored[i] for i in ids if stored[i] > 0]
+
+
+def fresh_fitness(s: EvolutionSettings, agent: Judged) -> float:
+    """The arm's own fitness on the agent's fresh replicates (K = FRESH, the arm's statistic)."""
+    own = s.fitness_function(0)
+    fitness = Fitness(own.kind, own.gain, own.input_hinge, FRESH, own.statistic)
+    ordered = [agent.fresh[g][r] for r in range(FRESH) for g in fitness.gains]
+    return fitness.score(ordered)
+
+
+def separation_of(s: EvolutionSettings, agent: Judged) -> float:
+    """min(effect of +g, -effect of -g) on the fresh replicates' mean turning rates, deg/s."""
+    g = s.fitness_gain
+    rate = {gain: np.mean([course_turning_rate(t) for t in agent.fresh[gain]]) for gain in (-g, 0.0, g)}
+    return separation(rate[g], rate[0.0], rate[-g])
+
+
+def analyse_arm(db: str, arm: str) -> dict | None:
+    loaded = load_arm(db, arm)
+    if loaded is None:
+        return None
+    s, _, judged, lost, seconds = loaded
+    by_id = {str(a.id): a.fresh for a in judged}
+    verdicts = {r.robot_id: str(r.verdict) for r in judge(by_id)}
+    per_repetition = {}
+    for rep in sorted({a.repetition for a in judged}):
+        own = judge({str(a.id): a.fresh for a in judged if a.repetition == rep})
+        per_repetition[rep] = [sum(r.verdict == SteeringVerdict.AS_INTENDED for r in own), len(own)]
+    fresh = np.array([fresh_fitness(s, a) for a in judged])
+    stored = np.array([a.fitness for a in judged])
+    fresh_d0 = np.array([np.mean([t.fitness for t in a.fresh[0.0]]) for a in judged])
+    individuals = s.repetitions * s.evaluations_until(s.generations)
+    counts = Counter(verdicts.values())
     return {
         "arm": arm,
-        "settings": {k: v for k, v in s.to_dict().items() if k.startswith("fitness") or k in COMMON},
-        "individuals_evaluated": evaluations,
-        "simulated_seconds": evaluations * s.simulated_seconds_per_evaluation,
+        "fitness": {k: v for k, v in s.to_dict().items() if k.startswith("fitness")},
+        "individuals_evaluated": individuals,
+        "simulated_seconds": individuals * s.simulated_seconds_per_evaluation,
         "evaluation_wall_seconds": seconds,
-        "agents": len(chosen),
-        "judged": len(ids),
+        "agents": len(judged) + len(lost),
+        "judged": len(judged),
         "lost": lost,
-        "distinct_genomes": len(set(genomes.values())),
-        "verdicts": dict(counts),
-        "as_intended": counts.get("as intended", 0),
-        "as_intended_per_repetition": per_rep,
-        "fresh_zero_gain_displacement_mean": float(np.mean([fresh_d0[i] for i in ids])) if ids else math.nan,
-        "stored_zero_gain_displacement_mean": float(np.mean([stored_d0[i] for i in ids]))
-        if ids
-        else math.nan,
-        "stored_fitness_mean": float(np.mean([stored[i] for i in ids])) if ids else math.nan,
-        "fresh_fitness_mean": float(np.mean([fresh_fitness[i] for i in ids])) if ids else math.nan,
-        "fitness_survival_median": float(np.median(ratio)) if ratio else math.nan,
-        "fitness_survival_of_means": (
-            float(np.mean([fresh_fitness[i] for i in ids]) / np.mean([stored[i] for i in ids]))
-            if ids
-            else math.nan
-        ),
+        "distinct_genomes": len({a.genome for a in judged}),
+        "verdicts": {str(v): counts.get(str(v), 0) for v in SteeringVerdict},
+        "as_intended_per_repetition": per_repetition,
+        "fresh_zero_gain_displacement_mean": float(fresh_d0.mean()),
+        "stored_zero_gain_displacement_mean": float(np.mean([a.displacement for a in judged])),
+        "stored_fitness_mean": float(stored.mean()),
+        "fresh_fitness_mean": float(fresh.mean()),
+        "fitness_kept_ratio_of_means": float(fresh.mean() / stored.mean()),
+        "fitness_kept_median_ratio": float(np.median(fresh[stored > 0] / stored[stored > 0])),
+        "separation_median": float(np.median([separation_of(s, a) for a in judged])),
     }
+
+
+def traits(db: str) -> list[tuple[str, float, float, int]]:
+    """Spearman rho (and p) of each of the nine measures with the fresh separation, over the distinct
+    genomes of every arm studied: which traits go with a steerable body."""
+    rows: dict[str, tuple[dict[str, float], float]] = {}
+    for arm in ARMS:
+        loaded = load_arm(db, arm)
+        if loaded is None:
+            continue
+        s, _, judged, _, _ = loaded
+        for agent in judged:
+            rows.setdefault(agent.genome, (agent.measures, separation_of(s, agent)))
+    m = np.array([value for _, value in rows.values()])
+    out = []
+    for name in PAPER_MEASURES:
+        x = np.array([measures[name] for measures, _ in rows.values()])
+        rho, p = stats.spearmanr(x, m) if np.ptp(x) > 0 else (math.nan, math.nan)
+        out.append((name, float(rho), float(p), len(m)))
+    return out
+
+
+def export(db: str, arm: str, folder: Path) -> None:
+    """The arm's fresh replicates as a trajectory folder, renumbered 0..FRESH-1 (fresh replicate 1
+    becomes the folder's replicate 0): ``morphevo verdicts`` judges exactly the runs judged here and
+    ``morphevo cascade`` runs Table I on fresh runs."""
+    loaded = load_arm(db, arm)
+    if loaded is None:
+        raise SystemExit(f"no study of {arm} yet")
+    _, _, judged, _, _ = loaded
+    for agent in judged:
+        for gain, runs in agent.fresh.items():
+            for k, run in enumerate(runs):
+                write_run(
+                    folder,
+                    agent.id,
+                    gain,
+                    replicate=k,
+                    t=run.t,
+                    x=run.x,
+                    y=run.y,
+                    heading=run.heading,
+                    measures=agent.measures,
+                    s=run.sample_s(),
+                )
+    say(f"{folder}: {len(judged)} robots x 3 gains x {FRESH} replicates")
 
 
 def analyse(db: str, as_json: bool) -> None:
     results = [r for arm in ARMS if (r := analyse_arm(db, arm)) is not None]
+    correlations = traits(db)
     if as_json:
-        print(json.dumps(results, indent=2, default=str))
+        print(json.dumps({"arms": results, "traits": correlations}, indent=2, default=str))
         return
     physics = preset("steerable-quick").physics
     say(f"common: {COMMON}, seed {SEED}, fresh replicates 1..{FRESH}, {physics!r} physics")
@@ -215,22 +286,28 @@ def analyse(db: str, as_json: bool) -> None:
         say(f"\n{r['arm']}: {r['individuals_evaluated']} individuals, {r['simulated_seconds']:,.0f} sim. s")
         say(f"  {r['evaluation_wall_seconds']:,.0f} s evaluating (wall, from the run log)")
         say(f"  agents {r['agents']} (judged {r['judged']}, distinct genomes {r['distinct_genomes']})")
-        say(f"  verdicts {r['verdicts']}; as intended {proportion(r['as_intended'], r['judged'])}")
+        intended = r["verdicts"]["as intended"]
+        say(f"  verdicts {r['verdicts']}; as intended {proportion(intended, r['judged'])}")
         say(f"  as intended per repetition (Holm within it): {r['as_intended_per_repetition']}")
         fresh, own = r["fresh_zero_gain_displacement_mean"], r["stored_zero_gain_displacement_mean"]
         say(f"  zero-gain displacement: fresh {fresh:.3f} m, the evolution's run {own:.3f} m")
         say(f"  fitness: stored {r['stored_fitness_mean']:.3f}, fresh {r['fresh_fitness_mean']:.3f}")
-        of_means, median = r["fitness_survival_of_means"], r["fitness_survival_median"]
+        of_means, median = r["fitness_kept_ratio_of_means"], r["fitness_kept_median_ratio"]
         say(f"  fitness kept on fresh replicates: ratio of means {of_means:.0%}, median ratio {median:.0%}")
+        say(f"  median fresh separation m: {r['separation_median']:.2f} deg/s")
+    say("\nmeasure vs fresh separation (Spearman, distinct genomes of all arms):")
+    for name, rho, p, n in correlations:
+        say(f"  {name:24s} rho {rho:+.2f}  p {p:.3f}  n {n}")
 
 
 def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("step", choices=("evolve", "study", "all", "analyse"))
+    parser.add_argument("step", choices=("evolve", "study", "all", "analyse", "export"))
     parser.add_argument("arm", nargs="?", choices=tuple(ARMS))
     parser.add_argument("--db", default="/work/team/data/steerable/comparison.sqlite")
     parser.add_argument("--workers", type=int, default=default_workers())
     parser.add_argument("--json", action="store_true")
+    parser.add_argument("--out", type=Path, help="export: the trajectory folder to write")
     args = parser.parse_args(argv)
     Path(args.db).parent.mkdir(parents=True, exist_ok=True)
     if args.step == "analyse":
@@ -243,6 +320,8 @@ def main(argv: list[str]) -> int:
         for arm in ("displacement-robust", "steerable-robust"):
             evolve(args.db, arm, args.workers)
             study(args.db, arm)
+    elif args.step == "export":
+        export(args.db, args.arm, args.out)
     elif args.step == "evolve":
         evolve(args.db, args.arm, args.workers)
     else:

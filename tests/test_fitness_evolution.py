@@ -17,7 +17,7 @@ from morphevo.evolve.run import run_experiment
 from morphevo.evolve.settings import preset
 from morphevo.store.db import open_store
 from morphevo.store.schema import Experiment, Generation, Individual
-from tests.conftest import result_rows
+from tests.conftest import committed_generations, result_rows
 
 #: Seed 1 draws two small bodies (6 and 2 modules) for the first population: cheap 10-s runs.
 SEED = 1
@@ -86,6 +86,38 @@ def test_an_interrupted_steerable_evolution_resumes_to_the_same_rows(steered, tm
     with ThreadPoolExecutor(1) as thread:
         run_experiment(TINY_STEERABLE, str(path), seed=None, executor=thread, resume=True, progress=False)
     assert result_rows(path) == steered[1]
+
+
+def test_a_robust_evolution_scores_the_quantile_of_its_replicates_and_resumes_to_the_same_rows(tmp_path):
+    robust = preset("tiny").replace(name="robust", fitness_replicates=2, fitness_statistic=0.25)
+    plain, whole, resumed = (tmp_path / f"{name}.sqlite" for name in ("plain", "whole", "resumed"))
+    markers = tmp_path / "markers"
+    markers.mkdir()
+    with ThreadPoolExecutor(2) as threads:
+        run_experiment(robust, str(whole), seed=SEED, executor=threads, progress=False)
+        run_experiment(robust.replace(fitness_replicates=1), str(plain), seed=SEED, executor=threads)
+        with pytest.raises(KeyboardInterrupt):
+            fitness = robust.fitness_function(SEED)
+            evaluate = partial(interrupt_after, str(markers), 8, fitness=fitness)  # in generation 1
+            run_experiment(
+                robust, str(resumed), seed=SEED, executor=threads, progress=False, evaluate=evaluate
+            )
+        assert committed_generations(resumed) == 2  # generation 0 of both repetitions
+        run_experiment(robust, str(resumed), seed=None, executor=threads, resume=True, progress=False)
+    assert result_rows(resumed) == result_rows(whole)
+    first = {}
+    for path in (plain, whole):
+        store = open_store(path, create=False)
+        with store.session() as session:
+            generation_0 = select(Individual).join(Generation).where(Generation.index == 0)
+            first[path] = [(i.genome, i.fitness, i.displacement) for i in session.scalars(generation_0)]
+        store.close()
+    mean = robust.replace(fitness_statistic="mean").fitness_function(SEED)
+    for (genome, one, d0), (same, quantile, d0_again) in zip(first[plain], first[whole], strict=True):
+        assert genome == same and d0 == d0_again == one  # replicate 0 is the plain, unperturbed run
+        other = 2 * evaluate_genome(genome, "paper", 0.6, "continuous", mean).fitness - one  # replicate 1
+        assert quantile == pytest.approx(min(one, other) + 0.25 * abs(one - other), abs=1e-12)
+    assert any(q != one for (_, one, _), (_, q, _) in zip(first[plain], first[whole], strict=True))
 
 
 def test_resuming_with_another_fitness_is_refused(steered):
