@@ -4,11 +4,13 @@ Four arms, one experiment each, with the same sizes, seed (so the same initial p
 dynamics and duration; they differ in the fitness only (docs/evolution.md, "Fitness"):
 
 - ``displacement``: the paper's Eq. 4, one run;
-- ``steerable``: runs at gains -g, 0, +g (g = 0.05, s into hinge 0), one replicate;
-- ``displacement-robust``, ``steerable-robust``: the same over K = 3 replicates (mean).
+- ``steerable``: runs at gains -g, 0, +g (g = 0.05, s into hinge 0), one replicate, threshold m0 = 0
+  (an unsteered body scores d0 / 2);
+- ``steerable-threshold``: the same with m0 = 5 deg/s (an unsteered body scores 0.12 d0);
+- ``displacement-robust``, ``steerable-robust`` (m0 = 5): over K = 3 replicates (mean).
 
 The same budget is the same number of individuals evaluated (repetitions x (mu + generations x
-lambda)); the simulated seconds differ (1, 3, 3 and 9 runs per individual) and are reported.
+lambda)); the simulated seconds differ (1, 3, 3, 3 and 9 runs per individual) and are reported.
 
 The study: every final-population individual of every repetition is chosen (``choose_agents`` with
 n = top = all, min distance 0) and steered with the paper's protocol (hinge 0, gains -g, 0, +g, the
@@ -61,9 +63,10 @@ from morphevo.study.trajectories import write_run
 #: The fitness settings of each arm, over the common settings.
 ARMS = {
     "displacement": {"fitness": "displacement"},
-    "steerable": {"fitness": "steerable"},
+    "steerable": {"fitness": "steerable", "fitness_threshold": 0.0},
+    "steerable-threshold": {"fitness": "steerable", "fitness_threshold": 5.0},
     "displacement-robust": {"fitness": "displacement", "fitness_replicates": 3},
-    "steerable-robust": {"fitness": "steerable", "fitness_replicates": 3},
+    "steerable-robust": {"fitness": "steerable", "fitness_threshold": 5.0, "fitness_replicates": 3},
 }
 #: Common settings: steerable-quick's physics, dynamics, 10 s duration, elitism; the paper's pop10 sizes.
 COMMON = {"population_size": 10, "offspring_size": 5, "generations": 12, "repetitions": 3}
@@ -131,8 +134,8 @@ class Judged:
     fresh: dict[float, list[Trajectory]]
 
 
-def load_arm(db: str, arm: str) -> tuple[EvolutionSettings, int, list[Judged], list[int], float] | None:
-    """The arm's settings, seed, judged agents, the ids of agents lacking a fresh run, and the wall
+def load_arm(db: str, arm: str) -> tuple[EvolutionSettings, int, list[Judged], dict[int, int], float] | None:
+    """The arm's settings, seed, judged agents, the agents with a failed fresh run (id: repetition), the wall
     seconds its evolution spent evaluating; None before its study."""
     s = settings(arm)
     store = open_store(db, create=False)
@@ -148,12 +151,13 @@ def load_arm(db: str, arm: str) -> tuple[EvolutionSettings, int, list[Judged], l
             setup = SteeringSetup(0, s.physics, s.duration, s.dynamics)
             runs = stored_replicates(session, [c.individual_id for c in chosen], setup)
             gains = (-s.fitness_gain, 0.0, s.fitness_gain)
-            judged, lost = [], []
+            judged: list[Judged] = []
+            lost: dict[int, int] = {}
             for agent in chosen:
                 ind = agent.individual
                 found = {g: [runs.get((ind.id, g, r)) for r in range(1, FRESH + 1)] for g in gains}
                 if any(run is None or run.failure for group in found.values() for run in group):
-                    lost.append(ind.id)
+                    lost[ind.id] = ind.repetition.index
                     continue
                 fresh = {g: [trajectory(run) for run in group] for g, group in found.items()}
                 genome = json.dumps(ind.genome, sort_keys=True)
@@ -196,11 +200,15 @@ def analyse_arm(db: str, arm: str) -> dict | None:
         return None
     s, _, judged, lost, seconds = loaded
     by_id = {str(a.id): a.fresh for a in judged}
+    if not judged:
+        return None
     verdicts = {r.robot_id: str(r.verdict) for r in judge(by_id)}
     per_repetition = {}
-    for rep in sorted({a.repetition for a in judged}):
-        own = judge({str(a.id): a.fresh for a in judged if a.repetition == rep})
-        per_repetition[rep] = [sum(r.verdict == SteeringVerdict.AS_INTENDED for r in own), len(own)]
+    for rep in sorted({a.repetition for a in judged} | set(lost.values())):
+        mine = {str(a.id): a.fresh for a in judged if a.repetition == rep}
+        own = judge(mine) if mine else []
+        agents = sum(a.repetition == rep for a in judged) + sum(r == rep for r in lost.values())
+        per_repetition[rep] = [sum(r.verdict == SteeringVerdict.AS_INTENDED for r in own), agents]
     fresh = np.array([fresh_fitness(s, a) for a in judged])
     stored = np.array([a.fitness for a in judged])
     fresh_d0 = np.array([np.mean([t.fitness for t in a.fresh[0.0]]) for a in judged])
@@ -287,7 +295,8 @@ def analyse(db: str, as_json: bool) -> None:
         say(f"  {r['evaluation_wall_seconds']:,.0f} s evaluating (wall, from the run log)")
         say(f"  agents {r['agents']} (judged {r['judged']}, distinct genomes {r['distinct_genomes']})")
         intended = r["verdicts"]["as intended"]
-        say(f"  verdicts {r['verdicts']}; as intended {proportion(intended, r['judged'])}")
+        say(f"  verdicts {r['verdicts']}, {len(r['lost'])} with a failed fresh run (counted as not)")
+        say(f"  as intended: {proportion(intended, r['agents'])} of the final-population agents")
         say(f"  as intended per repetition (Holm within it): {r['as_intended_per_repetition']}")
         fresh, own = r["fresh_zero_gain_displacement_mean"], r["stored_zero_gain_displacement_mean"]
         say(f"  zero-gain displacement: fresh {fresh:.3f} m, the evolution's run {own:.3f} m")
@@ -313,11 +322,7 @@ def main(argv: list[str]) -> int:
     if args.step == "analyse":
         analyse(args.db, args.json)
     elif args.step == "all":
-        for arm in ("displacement", "steerable"):
-            evolve(args.db, arm, args.workers)
-        for arm in ("steerable", "displacement"):
-            study(args.db, arm)
-        for arm in ("displacement-robust", "steerable-robust"):
+        for arm in ARMS:
             evolve(args.db, arm, args.workers)
             study(args.db, arm)
     elif args.step == "export":

@@ -52,6 +52,14 @@ def test_the_score_rewards_both_opposite_effects_and_is_mirror_symmetric(left, z
     assert separation(-right, -zero, -left) == pytest.approx(m)
 
 
+@given(st.floats(0, 100), RATES, RATES, RATES, st.floats(0, 20))
+def test_a_threshold_lowers_the_score_of_every_body_and_keeps_it_bounded(d0, left, zero, right, m0):
+    score = steerable_score(d0, left, zero, right, threshold=m0)
+    assert 0 <= score <= steerable_score(d0, left, zero, right) <= d0
+    m = separation(left, zero, right)
+    assert steering_factor(m, m0) == pytest.approx(steering_factor(m - m0))
+
+
 def test_the_steering_factor_is_bounded_increasing_and_one_half_without_steering():
     factor = np.array([steering_factor(v) for v in np.linspace(-72, 72, 577)])
     assert (factor >= 0).all() and (factor <= 1).all() and (np.diff(factor) >= 0).all()
@@ -117,6 +125,8 @@ def test_a_body_steered_by_construction_scores_above_half_its_displacement(snake
     score = steerable.score(snake_runs)
     assert score == steerable_score(zero.fitness, *rates)
     assert 0.5 * zero.fitness < score < zero.fitness
+    m = separation(*rates)
+    assert Fitness("steerable", threshold=m).score(snake_runs) == pytest.approx(0.5 * zero.fitness)
     # the same runs with the gains' roles exchanged: a swapped body scores below half
     assert steerable.score([left, zero, right]) < 0.5 * zero.fitness
     # the displacement fitness of the zero-gain run is Eq. 4, whatever the steering
@@ -214,7 +224,7 @@ def test_the_steerable_presets_and_their_cost():
     assert pop10.replace(name="paper-pop10", fitness="displacement") == preset("paper-pop10")
     robust = quick.replace(fitness_replicates=4, fitness_statistic=0.25)
     assert robust.simulated_seconds_per_evaluation == 120.0
-    assert robust.fitness_function(9) == Fitness("steerable", 0.05, 0, 4, 0.25, 9)
+    assert robust.fitness_function(9) == Fitness("steerable", 0.05, 0, 4, 0.25, 9, quick.fitness_threshold)
     assert EvolutionSettings.from_dict(robust.to_dict()) == robust
 
 
@@ -233,6 +243,8 @@ def test_settings_stored_before_the_fitness_option_mean_displacement():
         ({"fitness": "steerable", "fitness_gain": "big"}, "fitness_gain must be a finite number > 0"),
         ({"fitness_gain": 0.2}, 'fitness_gain = 0.2: only fitness "steerable" steers'),
         ({"fitness_input_hinge": 2}, 'fitness_input_hinge = 2: only fitness "steerable" steers'),
+        ({"fitness_threshold": 5}, 'fitness_threshold = 5.0: only fitness "steerable" steers'),
+        ({"fitness": "steerable", "fitness_threshold": -1}, "fitness_threshold must be a finite number"),
         (
             {"fitness": "steerable", "fitness_input_hinge": 29},
             "fitness_input_hinge 29 is above the limit of 28",

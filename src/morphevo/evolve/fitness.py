@@ -3,10 +3,11 @@ over one run or K perturbed replicates.
 
 - ``displacement``: the core's xy displacement of the zero-gain run, paper Eq. 4.
 - ``steerable``: three runs of one body, at gains -g, 0 and +g (s of Eq. 3 into oscillator
-  ``input_hinge``), scored ``d0 * steering_factor(separation)``: d0 the zero-gain displacement, the
-  separation m = min(r(+g) - r(0), r(0) - r(-g)) of the course turning rates (deg/s, left positive,
-  ``morphevo.sim.course``), the factor (1 + tanh(m / ``STEERING_SCALE``)) / 2 in (0, 1). So 0 <= F <= d0,
-  and F grows with m everywhere: +g turning left and -g right of the zero-gain run, both, by more.
+  ``input_hinge``), scored ``d0 * steering_factor(separation, threshold)``: d0 the zero-gain
+  displacement, the separation m = min(r(+g) - r(0), r(0) - r(-g)) of the course turning rates (deg/s,
+  left positive, ``morphevo.sim.course``), the factor (1 + tanh((m - m0) / ``STEERING_SCALE``)) / 2 in
+  (0, 1), 1/2 at the threshold m0. So 0 <= F <= d0, and F grows with m everywhere: +g turning left and
+  -g right of the zero-gain run, both, by more.
 - **Replicates**: with K > 1 every replicate r >= 1 runs the brain started off its start state by the
   noise model of ``morphevo.brain.perturb`` (the same draw at every gain: a paired design), drawn from
   ``noise_rng(seed, genome, r)``; replicate 0 is the unperturbed run. The score is the mean of the
@@ -63,9 +64,10 @@ def check_statistic(value: Any) -> str | float:
 
 @dataclass(frozen=True)
 class Fitness:
-    """How one individual is scored: ``kind`` (one of ``FITNESSES``), the steering ``gain`` g > 0 and
-    ``input_hinge`` (``steerable`` only), ``replicates`` K >= 1 aggregated by ``statistic`` ("mean" or a
-    quantile), ``seed`` the experiment's (it seeds the replicates' noise)."""
+    """How one individual is scored: ``kind`` (one of ``FITNESSES``), the steering ``gain`` g > 0,
+    ``input_hinge`` and ``threshold`` m0 >= 0 in deg/s (``steerable`` only), ``replicates`` K >= 1
+    aggregated by ``statistic`` ("mean" or a quantile), ``seed`` the experiment's (it seeds the
+    replicates' noise)."""
 
     kind: str = "displacement"
     gain: float = DEFAULT_GAIN
@@ -73,6 +75,7 @@ class Fitness:
     replicates: int = 1
     statistic: str | float = "mean"
     seed: int = 0
+    threshold: float = 0.0
 
     def __post_init__(self) -> None:
         check_fitness_name(self.kind)
@@ -84,6 +87,10 @@ class Fitness:
         check_count("fitness_input_hinge", self.input_hinge, MAX_MODULES - 2, minimum=0)  # 29 hinges at most
         check_count("fitness_replicates", self.replicates, MAX_REPLICATES)
         object.__setattr__(self, "statistic", check_statistic(self.statistic))
+        m0 = self.threshold
+        if isinstance(m0, bool) or not isinstance(m0, int | float) or not (math.isfinite(m0) and m0 >= 0):
+            raise MorphevoError(f"fitness_threshold must be a finite number of deg/s >= 0, not {m0!r}")
+        object.__setattr__(self, "threshold", float(m0))
 
     @property
     def gains(self) -> tuple[float, ...]:
@@ -123,7 +130,7 @@ class Fitness:
             return runs[0].fitness
         right, zero, left = runs
         rates = (course_turning_rate(left), course_turning_rate(zero), course_turning_rate(right))
-        return steerable_score(zero.fitness, *rates)
+        return steerable_score(zero.fitness, *rates, threshold=self.threshold)
 
 
 #: The paper's fitness: one unperturbed run at s = 0, its displacement (Eq. 4).
@@ -137,15 +144,18 @@ def separation(rate_left: float, rate_zero: float, rate_right: float) -> float:
     return min(rate_left - rate_zero, rate_zero - rate_right)
 
 
-def steering_factor(m: float) -> float:
-    """(1 + tanh(m / ``STEERING_SCALE``)) / 2: in (0, 1), 1/2 at m = 0, increasing."""
-    return (1.0 + math.tanh(m / STEERING_SCALE)) / 2.0
+def steering_factor(m: float, threshold: float = 0.0) -> float:
+    """(1 + tanh((m - m0) / ``STEERING_SCALE``)) / 2, m0 = ``threshold``: in (0, 1), 1/2 at m = m0,
+    increasing."""
+    return (1.0 + math.tanh((m - threshold) / STEERING_SCALE)) / 2.0
 
 
-def steerable_score(displacement: float, rate_left: float, rate_zero: float, rate_right: float) -> float:
-    """F = d0 * steering_factor(separation(...)) of one replicate: ``displacement`` d0 the zero-gain
-    run's (m, Eq. 4), the rates of the runs at +g (left), 0 and -g (right) in deg/s."""
-    return displacement * steering_factor(separation(rate_left, rate_zero, rate_right))
+def steerable_score(
+    displacement: float, rate_left: float, rate_zero: float, rate_right: float, threshold: float = 0.0
+) -> float:
+    """F = d0 * steering_factor(separation(...), threshold) of one replicate: ``displacement`` d0 the
+    zero-gain run's (m, Eq. 4), the rates of the runs at +g (left), 0 and -g (right) in deg/s."""
+    return displacement * steering_factor(separation(rate_left, rate_zero, rate_right), threshold)
 
 
 def aggregate(scores: Sequence[float], statistic: str | float) -> float:

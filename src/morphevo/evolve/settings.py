@@ -47,7 +47,8 @@ class EvolutionSettings:
     run the authors' ``paper-code``.
     ``fitness`` is one of ``morphevo.evolve.fitness.FITNESSES`` (docs/evolution.md, "Fitness"):
     ``displacement`` (paper Eq. 4) or ``steerable`` (runs at gains -g, 0, +g, g = ``fitness_gain``, s
-    into hinge ``fitness_input_hinge``; evaluations of at least 10 s); each individual is scored over
+    into hinge ``fitness_input_hinge``, the separation at which its factor is 1/2 ``fitness_threshold``
+    in deg/s; evaluations of at least 10 s); each individual is scored over
     ``fitness_replicates`` perturbed replicates, aggregated by ``fitness_statistic`` ("mean" or a
     quantile in [0, 1]).
     """
@@ -69,6 +70,7 @@ class EvolutionSettings:
     fitness_input_hinge: int = 0
     fitness_replicates: int = 1
     fitness_statistic: str | float = "mean"
+    fitness_threshold: float = 0.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not _NAME.match(self.name):
@@ -104,10 +106,15 @@ class EvolutionSettings:
         fitness = self.fitness_function(seed=0)
         object.__setattr__(self, "fitness_gain", fitness.gain)
         object.__setattr__(self, "fitness_statistic", fitness.statistic)
+        object.__setattr__(self, "fitness_threshold", fitness.threshold)
         if fitness.kind == "displacement":
             unused = [
                 f"{key} = {getattr(self, key)!r}"
-                for key, default in (("fitness_gain", DEFAULT_GAIN), ("fitness_input_hinge", 0))
+                for key, default in (
+                    ("fitness_gain", DEFAULT_GAIN),
+                    ("fitness_input_hinge", 0),
+                    ("fitness_threshold", 0),
+                )
                 if getattr(self, key) != default
             ]
             if unused:
@@ -129,6 +136,7 @@ class EvolutionSettings:
             self.fitness_replicates,
             self.fitness_statistic,
             seed,
+            self.fitness_threshold,
         )
 
     @property
