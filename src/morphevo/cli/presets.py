@@ -23,29 +23,31 @@ def _evaluations(s: EvolutionSettings) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
+    width = max(len(name) for name in PRESET_NAMES)
     print("evolution presets (morphevo evolve --preset NAME):")
-    print("name           mu lambda  gens  reps   evals  sim s elitism physics  dynamics")
+    print(f"{'name':{width}s}   mu lambda  gens  reps   evals  sim s elitism physics  dynamics    fitness")
     for name in PRESET_NAMES:
         s = preset(name)
         print(
-            f"{name:12s} {s.population_size:4d} {s.offspring_size:6d} {s.generations:5d} {s.repetitions:5d} "
-            f"{_evaluations(s):7d} {s.duration:6g} {'on' if s.elitism else 'off':7s} {s.physics:8s} "
-            f"{s.dynamics}"
+            f"{name:{width}s} {s.population_size:4d} {s.offspring_size:6d} {s.generations:5d} "
+            f"{s.repetitions:5d} {_evaluations(s):7d} {s.duration:6g} {'on' if s.elitism else 'off':7s} "
+            f"{s.physics:8s} {s.dynamics:11s} {s.fitness}"
         )
     print(
         "\njob presets (morphevo paper --preset NAME), every evolution and steering run in the job's physics:"
     )
-    print(
-        "name     physics   evals  steering                          "
-        "experiments: evolution preset (mu + lambda)"
-    )
+    width = max(len(name) for name in JOB_PRESET_NAMES)
+    print(f"{'name':{width}s} physics   evals  {'steering':42s} experiments: evolution preset (mu + lambda)")
     for name in JOB_PRESET_NAMES:
         job = job_preset(name)
         evaluations = sum(_evaluations(e.settings) for e in job.experiments)
-        steering = f"{job.selection.n} agents x {len(job.steering.gains)} gains x {job.steering.duration:g} s"
+        steering = (
+            f"{job.selection.n} agents x {len(job.steering.gains)} gains x {job.steering.replicates} reps "
+            f"x {job.steering.duration:g} s"
+        )
         experiments = ", ".join(
             f"{e.label}: {e.evolution} ({e.settings.population_size} + {e.settings.offspring_size})"
             for e in job.experiments
         )
-        print(f"{name:8s} {job.physics:8s} {evaluations:6d}  {steering:33s} {experiments}")
+        print(f"{name:{width}s} {job.physics:8s} {evaluations:6d}  {steering:42s} {experiments}")
     return 0

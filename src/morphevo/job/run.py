@@ -146,6 +146,7 @@ def _steer(
             store,
             name,
             job.steering.gains,
+            replicates=job.steering.replicates,
             input_hinge=job.steering.input_hinge,
             physics=job.physics,
             duration=job.steering.duration,

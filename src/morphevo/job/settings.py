@@ -22,6 +22,7 @@ A job file (presets in ``morphevo/job/presets/<name>.toml``)::
     gains = [-0.05, 0.0, 0.05]
     input_hinge = 0
     duration = 10.0
+    replicates = 1                  # runs per agent and gain (``steer --replicates``; 1: the paper's)
 
 Only ``name``, ``seed`` and ``experiments`` are required; ``physics`` defaults to ``paper``, selection
 and steering to the paper's values, ``timing_sample`` to 0. A job runs in one physics: ``physics`` is
@@ -49,13 +50,14 @@ from morphevo.evolve.settings import EvolutionSettings, preset
 from morphevo.limits import (
     MAX_CHOSEN,
     MAX_GAINS,
+    MAX_REPLICATES,
     MAX_SEED,
     MAX_TIMING_SAMPLE,
     check_at_most,
     check_count,
     check_duration,
 )
-from morphevo.physics import physics_settings
+from morphevo.physics import recorded_physics
 from morphevo.study.select import SCALINGS
 from morphevo.study.steer import DEFAULT_DURATION, DEFAULT_GAINS, SteeringSetup, check_gains
 from morphevo.tomlfile import read_toml
@@ -104,7 +106,8 @@ class SelectionSettings:
 @dataclass(frozen=True)
 class SteeringSettings:
     """The steering runs (docs/steering-study.md): every chosen agent with every gain, s entering hinge
-    ``input_hinge``, for ``duration`` simulated seconds (in the job's physics).
+    ``input_hinge``, for ``duration`` simulated seconds (in the job's physics), in ``replicates``
+    replicates (docs/steering-study.md; 1: the paper's protocol).
 
     The gains must hold 0, a negative and a positive gain: the analysis compares the steered runs with
     the run without input, on both sides.
@@ -113,6 +116,7 @@ class SteeringSettings:
     gains: tuple[float, ...] = DEFAULT_GAINS
     input_hinge: int = 0
     duration: float = DEFAULT_DURATION
+    replicates: int = 1
 
     def __post_init__(self) -> None:
         if isinstance(self.gains, str) or not isinstance(self.gains, list | tuple):
@@ -127,6 +131,7 @@ class SteeringSettings:
                 f"{', '.join(f'{g:g}' for g in DEFAULT_GAINS)})"
             )
         object.__setattr__(self, "gains", gains)
+        check_count("steering replicates", self.replicates, MAX_REPLICATES)
         check_duration(self.duration, "steering duration")
         setup = SteeringSetup(self.input_hinge, "paper", self.duration)
         object.__setattr__(self, "duration", setup.duration)
@@ -230,8 +235,8 @@ class JobSettings:
         repeated = sorted({label for label in labels if labels.count(label) > 1})
         if repeated:
             raise MorphevoError(f"experiment label(s) {repeated} given more than once")
-        physics_settings(self.physics)
-        other = sorted({e.settings.physics for e in self.experiments} - {self.physics})
+        recorded = recorded_physics(self.physics)
+        other = sorted({e.settings.physics for e in self.experiments} - {recorded})
         if other:
             raise MorphevoError(f"experiments in physics {other}, not the job's {self.physics!r}")
 
