@@ -29,7 +29,7 @@ from morphevo.genome.genome import develop
 from morphevo.genome.serialize import genome_from_dict
 from morphevo.job.estimate import estimate_job
 from morphevo.job.settings import JOB_PRESET_NAMES, JobSettings, job_preset, load_job
-from morphevo.physics import PHYSICS_PRESETS
+from morphevo.physics import PHYSICS_PRESETS, recorded_physics
 from morphevo.store.db import experiments, open_store, population_fitness
 from morphevo.store.schema import SteeringRun
 from morphevo.study.choose import chosen_agents
@@ -210,7 +210,8 @@ def test_every_preset_loads_and_the_paper_preset_is_the_papers_study():
     assert (paper.selection.n, paper.selection.top, paper.selection.min_distance) == (10, 30, 0.5)
     assert paper.steering.gains == (-0.05, 0.0, 0.05) and paper.steering.duration == 30.0
     assert paper.physics == paper.steering_setup.physics == "paper" and paper.timing_sample > 0
-    assert TINY.physics == "default" and {e.settings.physics for e in TINY.experiments} == {"default"}
+    default = recorded_physics("default")  # the spec, recorded for good (docs/physics.md)
+    assert TINY.physics == default and {e.settings.physics for e in TINY.experiments} == {default}
 
 
 def test_seed_and_physics_change_every_experiment():
@@ -327,7 +328,7 @@ def test_a_folder_of_another_job_or_seed_is_refused_and_left_untouched(finished,
     cases = [
         (["--preset", "quick"], "holds the job 'tiny' with other settings (name 'tiny' -> 'quick'"),
         (["--preset", "tiny", "--seed", "4"], "holds the job 'tiny' with other settings (seed 3 -> 4)"),
-        (["--preset", "tiny", "--physics", "paper"], "other settings (physics 'default' -> 'paper')"),
+        (["--preset", "tiny", "--physics", "paper"], "other settings (physics 'RK4@1ms' -> 'paper')"),
     ]
     for options, message in cases:
         assert main(["paper", *options, "--out", str(out)]) == 2
@@ -434,4 +435,4 @@ def test_presets_shows_every_job_presets_physics_as_the_job_record_has_it(capsys
     for name in JOB_PRESET_NAMES:
         line = next(row for row in jobs if row.startswith(f"{name} "))
         assert line.split()[1] == job_preset(name).to_dict()["physics"]
-    assert job_preset("quick").physics == "default" and job_preset("paper").physics == "paper"
+    assert job_preset("quick").physics == recorded_physics("default") and job_preset("paper").physics == "paper"

@@ -235,8 +235,8 @@ class JobSettings:
         repeated = sorted({label for label in labels if labels.count(label) > 1})
         if repeated:
             raise MorphevoError(f"experiment label(s) {repeated} given more than once")
-        recorded = recorded_physics(self.physics)
-        other = sorted({e.settings.physics for e in self.experiments} - {recorded})
+        object.__setattr__(self, "physics", recorded_physics(self.physics))  # never the moving 'default'
+        other = sorted({e.settings.physics for e in self.experiments} - {self.physics})
         if other:
             raise MorphevoError(f"experiments in physics {other}, not the job's {self.physics!r}")
 
