@@ -11,6 +11,7 @@ import json
 import math
 import os
 import re
+import shlex
 import shutil
 import signal
 import sqlite3
@@ -31,6 +32,7 @@ from morphevo.genome.genome import develop
 from morphevo.genome.serialize import genome_from_dict
 from morphevo.job.estimate import estimate_job
 from morphevo.job.settings import JOB_PRESET_NAMES, JobSettings, job_preset, load_job
+from morphevo.physics import PHYSICS_PRESETS, recorded_physics
 from morphevo.store.db import experiments, open_store, population_fitness
 from morphevo.store.schema import Calibration, SteeringRun
 from morphevo.study.choose import chosen_agents
@@ -112,7 +114,9 @@ def test_the_tiny_job_stores_every_stage_draws_the_figures_and_reports_it(finish
             bodies = {a.individual_id: develop(genome_from_dict(a.individual.genome))[0] for a in chosen}
             steerable = [i for i, body in bodies.items() if body.hinges]
             runs = list(session.scalars(select(SteeringRun).where(SteeringRun.individual_id.in_(bodies))))
-            assert {(r.physics, r.duration) for r in runs} == {("default", TINY.steering.duration)}
+            assert {(r.physics, r.duration) for r in runs} == {
+                (PHYSICS_PRESETS["default"].spec, TINY.steering.duration)
+            }
             # Steering: every gain in every replicate at hinge 0; calibration: +-0.05 at every other
             # hinge on the calibration replicates (its zero-gain runs are those of hinge 0).
             c = TINY.calibration
@@ -264,6 +268,27 @@ def _evolution_only_job(path: Path) -> Path:
     return path
 
 
+def test_ctrl_c_names_the_command_that_continues_the_job_and_frees_its_experiments(tmp_path):
+    out = tmp_path / "tiny"
+    database = out / "morphevo.sqlite"
+    argv = command(out, "--quiet")
+    process = subprocess.Popen(
+        argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True
+    )
+    deadline = time.monotonic() + 120
+    while committed_generations(database) == 0 and process.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    os.killpg(process.pid, signal.SIGINT)  # Ctrl-C in a terminal: the whole process group
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == 130 and "Traceback" not in stderr, stderr
+    again = shlex.join(["morphevo", *argv[1:]])
+    assert stderr.strip().endswith(
+        f"interrupted: the work committed so far is kept; to continue, run: {again}"
+    )
+    with sqlite3.connect(database) as connection:
+        assert connection.execute("select count(*) from writer_lock").fetchone() == (0,)
+
+
 def test_a_job_on_a_dask_cluster_equals_the_job_on_local_processes(finished, tmp_path, capsys):
     from distributed import LocalCluster
 
@@ -279,11 +304,11 @@ def test_a_job_on_a_dask_cluster_equals_the_job_on_local_processes(finished, tmp
 
 
 def test_every_preset_loads_and_the_paper_preset_is_the_papers_study():
-    assert JOB_PRESET_NAMES == ("paper", "quick", "tiny")
+    assert JOB_PRESET_NAMES == ("paper", "quick", "steerable", "tiny")
     for name in JOB_PRESET_NAMES:
         job = job_preset(name)
         assert job.name == name and JobSettings.from_dict(job.to_dict()) == job
-        assert job.names == [f"{name}-pop10", f"{name}-pop50"]
+        assert job.names == [f"{name}-{e.label}" for e in job.experiments] and len(job.names) == 2
         assert len({e.seed for e in job.experiments}) == 2
     paper = job_preset("paper")
     sizes = [(e.settings.population_size, e.settings.offspring_size) for e in paper.experiments]
@@ -294,7 +319,8 @@ def test_every_preset_loads_and_the_paper_preset_is_the_papers_study():
     assert (paper.selection.n, paper.selection.top, paper.selection.min_distance) == (10, 30, 0.5)
     assert paper.steering.gains == (-0.05, 0.0, 0.05) and paper.steering.duration == 30.0
     assert paper.physics == paper.steering_setup.physics == "paper" and paper.timing_sample > 0
-    assert TINY.physics == "default" and {e.settings.physics for e in TINY.experiments} == {"default"}
+    default = recorded_physics("default")  # the spec, recorded for good (docs/physics.md)
+    assert TINY.physics == default and {e.settings.physics for e in TINY.experiments} == {default}
     # The paper's protocol in replicates, calibrated; every hinge-0 run is shared by both stages.
     for job in (paper, job_preset("quick"), TINY):
         c = job.calibration
@@ -326,7 +352,7 @@ def test_the_estimate_scales_a_real_timing_to_the_remaining_work():
     estimate = estimate_job(job, remaining, np.random.default_rng(0))
     runs = 2 * TINY.selection.n * 3 * TINY.steering.replicates
     assert estimate.evaluations == 18 and estimate.steering_runs == runs
-    speed = estimate.per_simulated_second["default"]
+    speed = estimate.per_simulated_second[PHYSICS_PRESETS["default"].spec]
     assert speed > 0 and estimate.evolution_core_seconds == pytest.approx(18 * 0.6 * speed)
     assert estimate.steering_seconds == pytest.approx(runs * TINY.steering.duration * speed)
     # Calibration: every hinge of bodies with the timed genome's number of hinges.
@@ -440,7 +466,7 @@ def test_a_job_file_calibrates_only_with_a_calibration_table(tmp_path):
 def test_bad_options_exit_2_before_any_work(tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["paper", "--preset", "huge", "--out", str(out)]) == 2
-    assert "unknown job preset 'huge' (presets: paper, quick, tiny)" in capsys.readouterr().err
+    assert "unknown job preset 'huge' (presets: paper, quick, steerable, tiny)" in capsys.readouterr().err
     assert main(["paper", "--preset", "tiny", "--physics", "fast", "--out", str(out)]) == 2
     assert "unknown physics preset 'fast'" in capsys.readouterr().err
     assert main(["paper", "--config", str(tmp_path / "none.toml"), "--out", str(out)]) == 2
@@ -455,7 +481,7 @@ def test_an_unwritable_output_folder_exits_2(tmp_path, capsys):
     notes = tmp_path / "notes.txt"
     notes.write_text("a file\n")
     for out, message in [
-        (notes, f"{notes} is not a folder"),
+        (notes, f"{notes} exists and is not a folder"),
         (notes / "run", f"{notes} is not a folder"),
         (Path("/proc/morphevo-job"), "cannot write in /proc"),
     ]:
@@ -471,7 +497,7 @@ def test_a_folder_of_another_job_or_seed_is_refused_and_left_untouched(finished,
     cases = [
         (["--preset", "quick"], "holds the job 'tiny' with other settings (name 'tiny' -> 'quick'"),
         (["--preset", "tiny", "--seed", "4"], "holds the job 'tiny' with other settings (seed 9 -> 4)"),
-        (["--preset", "tiny", "--physics", "paper"], "other settings (physics 'default' -> 'paper')"),
+        (["--preset", "tiny", "--physics", "paper"], "other settings (physics 'RK4@1ms' -> 'paper')"),
     ]
     for options, message in cases:
         assert main(["paper", *options, "--out", str(out)]) == 2
@@ -578,4 +604,6 @@ def test_presets_shows_every_job_presets_physics_as_the_job_record_has_it(capsys
     for name in JOB_PRESET_NAMES:
         line = next(row for row in jobs if row.startswith(f"{name} "))
         assert line.split()[1] == job_preset(name).to_dict()["physics"]
-    assert job_preset("quick").physics == "default" and job_preset("paper").physics == "paper"
+    assert (
+        job_preset("quick").physics == recorded_physics("default") and job_preset("paper").physics == "paper"
+    )

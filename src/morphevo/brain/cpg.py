@@ -237,11 +237,14 @@ class CpgController:
     """The running state of one CpgBrain in one simulation, held in a ``HopfNetwork`` stepped in place.
 
     The overflow of a state that blows up is caught by the check after each tick (NumPy may warn of it
-    first; the simulator turns those warnings off).
+    first; the simulator turns those warnings off). ``sensory_gain`` (settable) is the gain of Eq. 3 from
+    the next tick on; it starts at the brain's. A feedback controller sets it per tick
+    (``morphevo.study.goto``).
     """
 
     def __init__(self, brain: CpgBrain) -> None:
         self._brain = brain
+        self.sensory_gain = brain.sensory_gain
         n = brain.num_hinges
         self._paper_code = brain.dynamics == "paper-code"
         self._network = HopfNetwork(
@@ -278,7 +281,7 @@ class CpgController:
             raise MorphevoError(f"control period must be > 0 s, not {dt!r}")
         accelerometer = sensors.accelerometer
         fx, fy = float(accelerometer[0]), float(accelerometer[1])
-        s = sensory_signal(fx, fy, self._brain.sensory_gain)
+        s = sensory_signal(fx, fy, self.sensory_gain)
         if not math.isfinite(s):
             raise EvaluationError(f"sensory signal not finite at t = {sensors.t:.3f} s (IMU {fx}, {fy})")
         self._s = s

@@ -2,7 +2,7 @@
 
 A settings file is flat TOML whose keys are the fields of ``EvolutionSettings``; only ``name``,
 ``population_size``, ``offspring_size``, ``generations`` and ``repetitions`` are required. The presets
-live in ``morphevo/evolve/presets/<name>.toml`` (paper-notes section 6 for the paper's values).
+live in ``morphevo/evolve/presets/<name>.toml`` (docs/evolution.md for the paper's values).
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ from typing import Any
 
 from morphevo.brain.cpg import check_dynamics
 from morphevo.errors import MorphevoError
+from morphevo.evolve.fitness import DEFAULT_GAIN, MIN_STEERABLE_DURATION, Fitness
 from morphevo.limits import (
     MAX_EVALUATIONS,
     MAX_GENERATIONS,
@@ -30,7 +31,7 @@ from morphevo.limits import (
     check_count,
     check_duration,
 )
-from morphevo.physics import SAMPLE_RATE, physics_settings
+from morphevo.physics import SAMPLE_RATE, recorded_physics
 from morphevo.tomlfile import read_toml
 
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]{0,99}$")
@@ -54,7 +55,7 @@ _MAXIMA = {
 
 @dataclass(frozen=True)
 class EvolutionSettings:
-    """Everything that decides an evolutionary experiment, except its seed (paper-notes section 6).
+    """Everything that decides an evolutionary experiment, except its seed (docs/evolution.md).
 
     ``population_size`` is mu, ``offspring_size`` lambda of the steady-state (mu + lambda) algorithm.
     ``generations`` counts the offspring generations after the initial population (generation 0), so a
@@ -62,10 +63,17 @@ class EvolutionSettings:
     3800; its 10 repetitions 38,000).
     ``tournament_size`` is the size of every tournament (parents and survivors). ``elitism`` keeps the
     fittest individual among the survivors whatever the tournaments say (the paper's presets turn it off:
-    the paper's algorithm has none). ``physics`` names a ``morphevo.physics`` preset, ``duration``
-    is the simulated time of one evaluation in seconds (a multiple of the 0.2 s sample period).
+    the paper's algorithm has none). ``physics`` names a ``morphevo.physics`` preset or spec (kept as
+    its ``recorded_physics``: ``paper`` or the spec), ``duration`` is the simulated time of one
+    evaluation in seconds (a multiple of the 0.2 s sample period).
     ``dynamics`` is the CPG's (one of ``morphevo.brain.cpg.DYNAMICS``, docs/cpg.md); the paper's presets
     run the authors' ``paper-code``.
+    ``fitness`` is one of ``morphevo.evolve.fitness.FITNESSES`` (docs/evolution.md, "Fitness"):
+    ``displacement`` (paper Eq. 4) or ``steerable`` (runs at gains -g, 0, +g, g = ``fitness_gain``, s
+    into hinge ``fitness_input_hinge``, the separation at which its factor is 1/2 ``fitness_threshold``
+    in deg/s; evaluations of at least 10 s); each individual is scored over
+    ``fitness_replicates`` perturbed replicates, aggregated by ``fitness_statistic`` ("mean" or a
+    quantile in [0, 1]).
     """
 
     name: str
@@ -80,6 +88,12 @@ class EvolutionSettings:
     physics: str = "paper"
     duration: float = 30.0
     dynamics: str = "continuous"
+    fitness: str = "displacement"
+    fitness_gain: float = DEFAULT_GAIN
+    fitness_input_hinge: int = 0
+    fitness_replicates: int = 1
+    fitness_statistic: str | float = "mean"
+    fitness_threshold: float = 0.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not _NAME.match(self.name):
@@ -107,8 +121,51 @@ class EvolutionSettings:
             period = 1 / SAMPLE_RATE
             raise MorphevoError(f"duration must be a positive multiple of {period:g} s, not {duration}")
         object.__setattr__(self, "duration", duration)
-        physics_settings(self.physics)
+        object.__setattr__(self, "physics", recorded_physics(self.physics))
         check_dynamics(self.dynamics)
+        self._check_fitness()
+
+    def _check_fitness(self) -> None:
+        fitness = self.fitness_function(seed=0)
+        object.__setattr__(self, "fitness_gain", fitness.gain)
+        object.__setattr__(self, "fitness_statistic", fitness.statistic)
+        object.__setattr__(self, "fitness_threshold", fitness.threshold)
+        if fitness.kind == "displacement":
+            unused = [
+                f"{key} = {getattr(self, key)!r}"
+                for key, default in (
+                    ("fitness_gain", DEFAULT_GAIN),
+                    ("fitness_input_hinge", 0),
+                    ("fitness_threshold", 0),
+                )
+                if getattr(self, key) != default
+            ]
+            if unused:
+                raise MorphevoError(
+                    f'{", ".join(unused)}: only fitness "steerable" steers (this fitness is displacement)'
+                )
+        elif self.duration < MIN_STEERABLE_DURATION:
+            raise MorphevoError(
+                f'fitness "steerable" needs a duration of at least {MIN_STEERABLE_DURATION:g} s (two '
+                f"windows of the course turning rate), not {self.duration:g}"
+            )
+
+    def fitness_function(self, seed: int) -> Fitness:
+        """How each individual of an experiment of ``seed`` is scored (``morphevo.evolve.fitness``)."""
+        return Fitness(
+            self.fitness,
+            self.fitness_gain,
+            self.fitness_input_hinge,
+            self.fitness_replicates,
+            self.fitness_statistic,
+            seed,
+            self.fitness_threshold,
+        )
+
+    @property
+    def simulated_seconds_per_evaluation(self) -> float:
+        """Simulated seconds one individual costs: ``duration`` x the fitness's runs (gains x replicates)."""
+        return self.duration * self.fitness_function(seed=0).runs
 
     def evaluations_until(self, generation: int) -> int:
         """Individuals one repetition has evaluated once ``generation`` is committed (0: the first)."""

@@ -103,7 +103,8 @@ def estimate_job(job: JobSettings, remaining: dict[str, int], rng: np.random.Gen
     timings = {p: time_evaluations(job.timing_sample, p, d, rng) for p, d in durations.items()}
     speed = {p: t.per_simulated_second for p, t in timings.items()}
     evolution = sum(
-        remaining[e.settings.name] * e.settings.duration * speed[e.settings.physics] for e in job.experiments
+        remaining[e.settings.name] * e.settings.simulated_seconds_per_evaluation * speed[e.settings.physics]
+        for e in job.experiments
     )
     agents = job.selection.n * len(job.experiments)
     steering = agents * len(job.steering.gains) * job.steering.replicates

@@ -22,7 +22,7 @@ A job file (presets in ``morphevo/job/presets/<name>.toml``)::
     gains = [-0.05, 0.0, 0.05]
     input_hinge = 0
     duration = 12.0
-    replicates = 6                  # runs per agent and gain (1: the paper's protocol, one run)
+    replicates = 6                  # runs per agent and gain (``steer --replicates``; 1: the paper's)
 
     [calibration]                   # ``study.calibrate.run_calibration``; no table: no calibration
     magnitudes = [0.05]             # gain magnitudes, each tried with both signs at every hinge
@@ -64,7 +64,7 @@ from morphevo.limits import (
     check_count,
     check_duration,
 )
-from morphevo.physics import physics_settings
+from morphevo.physics import recorded_physics
 from morphevo.study.calibrate import (
     DEFAULT_CALIBRATION_REPLICATES,
     DEFAULT_HELD_OUT_REPLICATES,
@@ -95,7 +95,7 @@ def _name(key: str, value: Any) -> str:
 
 @dataclass(frozen=True)
 class SelectionSettings:
-    """How the agents of the steering tests are chosen (paper-notes section 8): up to ``n`` of the
+    """How the agents of the steering tests are chosen (docs/steering-study.md): up to ``n`` of the
     ``top`` most diverse final individuals, none within ``min_distance`` of one kept, by the paper's
     nine measures, ``scaling`` raw or standardised."""
 
@@ -130,7 +130,8 @@ def _numbers(name: str, values: Any) -> tuple[float, ...]:
 class SteeringSettings:
     """The steering runs (docs/steering-study.md): every chosen agent with every gain, s entering hinge
     ``input_hinge``, for ``duration`` simulated seconds (in the job's physics), in ``replicates``
-    replicates (replicate 0 the paper's unperturbed run; r >= 1 from a perturbed CPG start).
+    replicates (replicate 0 the paper's unperturbed run; r >= 1 from a perturbed CPG start; 1: the
+    paper's protocol).
 
     The gains must hold 0, a negative and a positive gain: the analysis compares the steered runs with
     the run without input, on both sides. With replicates the statistical verdict judges the runs, so
@@ -152,10 +153,10 @@ class SteeringSettings:
                 f"{', '.join(f'{g:g}' for g in DEFAULT_GAINS)})"
             )
         object.__setattr__(self, "gains", gains)
+        check_count("steering replicates", self.replicates, MAX_REPLICATES)
         check_duration(self.duration, "steering duration")
         setup = SteeringSetup(self.input_hinge, "paper", self.duration)
         object.__setattr__(self, "duration", setup.duration)
-        check_count("steering replicates", self.replicates, MAX_REPLICATES)
         if self.replicates > 1:
             check_measurable(self.duration, f"for the statistical verdict of {self.replicates} replicates")
 
@@ -292,7 +293,7 @@ class JobSettings:
         repeated = sorted({label for label in labels if labels.count(label) > 1})
         if repeated:
             raise MorphevoError(f"experiment label(s) {repeated} given more than once")
-        physics_settings(self.physics)
+        object.__setattr__(self, "physics", recorded_physics(self.physics))  # never the moving 'default'
         other = sorted({e.settings.physics for e in self.experiments} - {self.physics})
         if other:
             raise MorphevoError(f"experiments in physics {other}, not the job's {self.physics!r}")

@@ -50,7 +50,7 @@ def _yaw(quaternion: np.ndarray) -> float:
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
-def _ticks(duration: float) -> int:
+def control_ticks(duration: float) -> int:
     """Control ticks in ``duration`` seconds, which must be a positive multiple of the sample period
     and at most ``MAX_DURATION`` (docs/limits.md)."""
     check_at_most("duration", duration, MAX_DURATION, " s")
@@ -88,7 +88,7 @@ class Simulator:
         n_hinges = len(self.body.hinges)
         if brain.num_hinges != n_hinges:
             raise MorphevoError(f"the brain drives {brain.num_hinges} hinges, the body has {n_hinges}")
-        n_ticks = _ticks(duration)
+        n_ticks = control_ticks(duration)
         model, data = self.model, self.data
         mujoco.mj_resetData(model, data)
         mujoco.mj_forward(model, data)

@@ -18,7 +18,18 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from sqlalchemy import URL, Engine, ExceptionContext, create_engine, event, func, inspect, make_url, select
+from sqlalchemy import (
+    URL,
+    Engine,
+    ExceptionContext,
+    Table,
+    create_engine,
+    event,
+    func,
+    inspect,
+    make_url,
+    select,
+)
 from sqlalchemy.exc import (
     ArgumentError,
     IntegrityError,
@@ -127,8 +138,9 @@ def _translate_errors(backend: str, shown: str, file: str | None) -> Callable[[E
         expected = context.connection is not None and context.connection.get_execution_options().get(
             CONFLICT_EXPECTED
         )
+        ddl = context.execution_context is not None and context.execution_context.isddl
         if problem == "conflict" and (
-            expected or not isinstance(context.sqlalchemy_exception, IntegrityError)
+            expected or ddl or not isinstance(context.sqlalchemy_exception, IntegrityError)
         ):
             return
         if problem == "connection" and context.connection is None:  # connecting, not connected
@@ -219,13 +231,14 @@ def _engine(url: URL, shown: str, file: str | None) -> Engine:
     return engine
 
 
-def _create_tables(engine: Engine, tries: int = 3) -> None:
-    """Make the missing tables; when another process makes them at the same moment (SQLite: "already
-    exists", PostgreSQL: a duplicate type or table), look again: they are there then."""
+def create_tables(engine: Engine, tables: Sequence[Table] | None = None, tries: int = 3) -> None:
+    """Make the missing ``tables`` (default: all); when another process makes them at the same moment
+    (SQLite: "already exists", PostgreSQL: a duplicate type or table), look again: they are there then."""
     for attempt in range(tries):
         try:
             with engine.connect() as connection:
-                Base.metadata.create_all(connection.execution_options(**{CONFLICT_EXPECTED: True}))
+                marked = connection.execution_options(**{CONFLICT_EXPECTED: True})
+                Base.metadata.create_all(marked, tables=tables)
                 connection.commit()
             return
         except (OperationalError, IntegrityError, ProgrammingError):
@@ -255,7 +268,7 @@ def open_store(url_or_path: str | Path, create: bool = True) -> Store:
             raise MorphevoError(f"{shown} is not a morphevo store (it has no tables)")
         migrate(engine)
         if create:
-            _create_tables(engine)
+            create_tables(engine)
     except SQLAlchemyError as exc:
         engine.dispose()
         reason = str(getattr(exc, "orig", None) or exc).strip().splitlines()[0]
@@ -274,7 +287,8 @@ def experiments(session: Session) -> list[Experiment]:
 def find_experiment(session: Session, id_or_name: int | str) -> Experiment:
     """The experiment with this id (a number) or name; ``MorphevoError`` listing the known ones if none."""
     text = str(id_or_name)
-    where = Experiment.id == int(text) if text.isdigit() else Experiment.name == text
+    is_id = text.isdigit() and len(text) <= 18  # an id the database can hold; anything else is a name
+    where = Experiment.id == int(text) if is_id else Experiment.name == text
     experiment = session.scalar(select(Experiment).where(where))
     if experiment is None:
         known = ", ".join(f"{e.id} ({e.name})" for e in experiments(session)) or "none"

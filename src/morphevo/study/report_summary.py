@@ -227,19 +227,20 @@ def _headline_table(digests: Sequence[ExperimentDigest]) -> Table:
 
 
 def _job_table(job: Mapping[str, Any]) -> Table:
-    rows = [
-        [
-            "physics (every evolution, steering and calibration run)",
-            describe_physics(job.get("physics", "paper")),
-        ]
-    ]
+    rows = []
+    if job.get("physics") is not None:  # the job's one physics (job.settings.JobSettings.physics)
+        rows.append(
+            ["physics (every evolution, steering and calibration run)", describe_physics(job["physics"])]
+        )
     for key in ("selection", "steering", "calibration"):
         for name, value in (job.get(key) or {}).items():
             if name == "duration":
                 value = f"{value:g} s per run"
             elif isinstance(value, list):
                 value = ", ".join(f"{v:g}" if isinstance(v, float) else str(v) for v in value)
-            rows.append([f"{key} {name}", value])
+            rows.append([f"{key} {name}", value if value is not None else "each experiment's own"])
+    if job.get("physics") is None and "physics" not in (job.get("steering") or {}):
+        rows.append(["steering physics", "each experiment's own"])
     if "calibration" not in job:
         rows.append(["calibration", "none"])
     return Table(
