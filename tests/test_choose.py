@@ -1,4 +1,5 @@
-"""Choosing agents from a stored experiment (paper-notes section 8): recorded, deterministic, refusals.
+"""Choosing agents from a stored experiment (docs/paper-notes.md section 8): recorded, deterministic,
+refusals.
 
 The stores are real SQLite files holding a real ``tiny`` run, evolved once per session (``tiny_store``)
 and copied for every test that writes.

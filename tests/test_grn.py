@@ -1,4 +1,4 @@
-"""The body GRN (paper-notes section 2): parsing, development rules, any genome grows a valid body."""
+"""The body GRN (docs/paper-notes.md section 2): parsing, development rules, any genome grows a valid body."""
 
 import numpy as np
 import pytest

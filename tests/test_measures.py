@@ -73,7 +73,7 @@ def test_published_robots_are_reproduced(robot):
 
 
 def test_worked_example_by_hand():
-    """Robot 20339: 29 hinges on FRONT, n = 30, grid 32 x 3 (paper-notes section 7)."""
+    """Robot 20339: 29 hinges on FRONT, n = 30, grid 32 x 3 (docs/paper-notes.md section 7)."""
     measures = compute_measures(chains(front=29))
     # Symmetry: horizontal mirror 6/6 (the chain lies on its axis); the other three mirrors each match
     # only the core's 6 off-axis cells out of 6 + 29.

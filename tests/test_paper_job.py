@@ -435,4 +435,5 @@ def test_presets_shows_every_job_presets_physics_as_the_job_record_has_it(capsys
     for name in JOB_PRESET_NAMES:
         line = next(row for row in jobs if row.startswith(f"{name} "))
         assert line.split()[1] == job_preset(name).to_dict()["physics"]
-    assert job_preset("quick").physics == recorded_physics("default") and job_preset("paper").physics == "paper"
+    assert job_preset("quick").physics == recorded_physics("default")
+    assert job_preset("paper").physics == "paper"

@@ -1,4 +1,5 @@
-"""Diverse-agent selection (paper-notes section 8): hand-worked cases, scaling, bad input, properties."""
+"""Diverse-agent selection (docs/paper-notes.md section 8): hand-worked cases, scaling, bad input,
+properties."""
 
 from __future__ import annotations
 

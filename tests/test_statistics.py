@@ -57,7 +57,7 @@ def test_paper_encoding_reproduces_table_i(capsys):
 
 def test_numeric_encoding_gives_the_corrected_table(capsys):
     table = cascade_json(capsys, str(PAPER_DATA / "pop10"))
-    # paper-notes section 9: with the true gains attachment_length_max vs final X is 0.597, not 0.886.
+    # docs/paper-notes.md section 9: with the true gains attachment_length_max vs final X is 0.597, not 0.886.
     assert table["attachment_length_max"]["final_x"] == pytest.approx(0.597, abs=5e-4)
     differences = [
         abs(table[m][metric] - published)

@@ -1,4 +1,5 @@
-"""Steering runs (paper-notes section 9) on a real store: stored, resumable, exported into the analysis.
+"""Steering runs (docs/paper-notes.md section 9) on a real store: stored, resumable, exported into the
+analysis.
 
 Every run is a real MuJoCo simulation of a chosen agent of the session's ``tiny`` experiment
 (``tests.conftest.tiny_store``), 1 s long (0.2 s where only the bookkeeping is tested).

@@ -55,7 +55,7 @@ def test_published_folders_load_with_their_layout():
 
 
 def test_published_measures_match_the_worked_example():
-    # paper-notes section 7: robot 20339 is a straight chain of 29 hinges (n = 30, grid 32 x 3).
+    # docs/paper-notes.md section 7: robot 20339 is a straight chain of 29 hinges (n = 30, grid 32 x 3).
     measures = read_steering_folder(PAPER_DATA / "pop10").robots["20339"].measures
     assert measures["attachment_length_max"] == 1.0 and measures["attachment_length_std"] == 0.0
     assert measures["joint_brick_ratio"] == 1.0 and measures["branching"] == 0.0

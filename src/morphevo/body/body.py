@@ -18,7 +18,7 @@ import numpy as np
 from morphevo.body.modules import FACE_ORDER, ActiveHinge, Brick, Core, Face, Module
 from morphevo.errors import MorphevoError
 
-#: The paper's module limit, core included (paper-notes section 2).
+#: The paper's module limit, core included (docs/paper-notes.md section 2).
 MAX_MODULES = 30
 
 #: Grid cells the core covers.

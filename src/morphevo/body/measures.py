@@ -1,4 +1,4 @@
-"""Morphological measures of a body on its 2D grid (paper-notes section 7).
+"""Morphological measures of a body on its 2D grid (docs/paper-notes.md section 7).
 
 The grid is ``Body.cells()``: the core fills 3 x 3 cells centred on (0, 0), every other module one cell.
 Notation: n modules including the core, B bricks, H hinges, D x W the bounding box of the occupied

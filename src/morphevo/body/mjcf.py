@@ -1,7 +1,7 @@
 """Body -> MuJoCo model (MJCF): the v2 box geometry, one position servo per hinge, the core's IMU, the floor.
 
-Geometry (paper-notes section 1), along a module's x axis from its attachment point on the parent's face:
-the core is a 0.15 m cube (children attach 0.075 from its centre); a brick a 0.075 m cube centred at
+Geometry (docs/paper-notes.md section 1), along a module's x axis from its attachment point on the parent's
+face: the core is a 0.15 m cube (children attach 0.075 from its centre); a brick a 0.075 m cube centred at
 0.0375 (children attach 0.0375 from its centre). A hinge's frame box is centred at 0.009 and belongs
 to the parent's rigid body; its servo side is a rigid body of its own with origin at
 ``frame_offset / 2 + servo_offset`` = 0.046375, carrying servo box 1 (centred on that origin) and servo

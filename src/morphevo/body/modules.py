@@ -1,4 +1,4 @@
-"""The three RoboGen v2 module kinds (paper-notes section 1): Core, Brick, ActiveHinge.
+"""The three RoboGen v2 module kinds (docs/paper-notes.md section 1): Core, Brick, ActiveHinge.
 
 Modules are plain data: a kind, a rotation about the attachment axis (degrees, a multiple of 90)
 and the children attached to its faces. All lengths in metres, masses in kilograms.
@@ -26,10 +26,10 @@ class Face(enum.Enum):
         return self.name.lower()
 
 
-#: Depth-first order of faces (paper-notes section 4): FRONT, BACK, RIGHT, LEFT.
+#: Depth-first order of faces (docs/paper-notes.md section 4): FRONT, BACK, RIGHT, LEFT.
 FACE_ORDER: tuple[Face, ...] = (Face.FRONT, Face.BACK, Face.RIGHT, Face.LEFT)
 
-# Core (paper-notes section 1).
+# Core (docs/paper-notes.md section 1).
 CORE_SIZE = 0.15
 CORE_FRAME_MASS = 0.9783
 BATTERY_MASS = 0.39201

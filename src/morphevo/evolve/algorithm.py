@@ -2,7 +2,7 @@
 
 Plain data in, plain data out: ``ask`` turns a population into children (genomes and the serials of
 their parents), the caller evaluates them however it likes, ``tell`` takes their fitness and returns the
-next population. Every random draw comes from the ``numpy.random.Generator`` passed in (paper-notes
+next population. Every random draw comes from the ``numpy.random.Generator`` passed in (docs/paper-notes.md
 section 6).
 
 Tournaments follow the reference: contestants are drawn uniformly *with* replacement, the fittest wins
@@ -104,7 +104,7 @@ def distinct_winners(
 
 
 class SteadyState(Generic[G]):
-    """Steady-state (mu + lambda) evolution (paper-notes section 6).
+    """Steady-state (mu + lambda) evolution (docs/paper-notes.md section 6).
 
     Each child has two distinct parents, each the winner of a tournament; it is their crossover with
     probability ``crossover_probability`` (else a copy of the first parent), then mutated with

@@ -11,7 +11,7 @@ from morphevo.brain.cpg import CpgBrain, check_dynamics, hinge_neighbourhood
 from morphevo.genome.cppn import Cppn, mutate_brain, query_weights, random_brain_genotype
 from morphevo.genome.grn import BodyGenotype, crossover_body, develop_body, mutate_body, random_body_genotype
 
-#: Probability that a child is mutated (paper-notes section 2).
+#: Probability that a child is mutated (docs/paper-notes.md section 2).
 MUTATION_PROBABILITY = 0.9
 
 

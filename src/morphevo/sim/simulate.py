@@ -1,4 +1,4 @@
-"""One closed-loop evaluation in MuJoCo (paper-notes section 5).
+"""One closed-loop evaluation in MuJoCo (docs/paper-notes.md section 5).
 
 The controller is called at 20 Hz with the core IMU's readings and the hinge angles; between two ticks
 MuJoCo integrates in C (``mj_step`` with ``nstep``), with no Python per physics step. The IMU readings

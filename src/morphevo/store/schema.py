@@ -159,7 +159,7 @@ class RunLog(Base):
 
 
 class ChosenAgent(Base):
-    """An individual chosen for the steering tests (paper-notes section 8), with its ``rank``.
+    """An individual chosen for the steering tests (docs/paper-notes.md section 8), with its ``rank``.
 
     ``measures`` is the measure vector the choice used (measure name -> value); ``diversity`` its mean
     distance to the others, where the method computes one.
@@ -180,7 +180,7 @@ class ChosenAgent(Base):
 
 
 class SteeringRun(Base):
-    """One re-simulation of an individual with a sensory gain (paper-notes section 9) and its trajectory.
+    """One re-simulation of an individual with a sensory gain (docs/paper-notes.md section 9), its trajectory.
 
     ``input_hinge`` is the index (depth-first order) of the hinge whose oscillator gets s; ``dynamics``
     the CPG dynamics (``morphevo.brain.cpg.DYNAMICS``, or ``store.migrate.LEGACY_DYNAMICS`` for runs of a

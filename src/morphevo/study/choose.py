@@ -1,4 +1,4 @@
-"""Choosing the agents of the steering tests from a stored experiment (paper-notes section 8).
+"""Choosing the agents of the steering tests from a stored experiment (docs/paper-notes.md section 8).
 
 The candidates are the final populations of every repetition of one experiment, each described by its
 stored measure vector (the paper's nine measures by default); ``select_diverse`` picks them. The choice

@@ -1,4 +1,4 @@
-"""Choosing diverse agents to test (paper-notes section 8), as a pure function of measure vectors.
+"""Choosing diverse agents to test (docs/paper-notes.md section 8), as a pure function of measure vectors.
 
 Diversity of an agent = its mean Euclidean distance to all the others. The ``top`` most diverse are
 scanned from the most diverse down; an agent is kept unless it lies closer than ``min_distance`` to one

@@ -5,7 +5,7 @@ final x, final y and final theta of the three runs (and with the final true head
 Across robots ("correlation cascade", Table I): Pearson correlation of each morphological measure with
 each of those per-robot correlations.
 
-Two encodings (paper-notes section 9):
+Two encodings (docs/paper-notes.md section 9):
 
 - ``numeric`` (default): the gains as numbers (-0.05, 0, 0.05); angles as the signed change from the
   zero-gain run's final angle, wrapped to (-180, 180] degrees, so that a path crossing the +-180 line is
@@ -36,7 +36,7 @@ from morphevo.study.trajectories import RobotRuns, SteeringData
 Encoding = Literal["numeric", "paper"]
 ENCODINGS: tuple[Encoding, ...] = ("numeric", "paper")
 PAPER_GAIN_CODES = {0.0: 0.0, -0.05: 1.0, 0.05: 2.0}
-"""The published analysis's gain categories (paper-notes section 9)."""
+"""The published analysis's gain categories (docs/paper-notes.md section 9)."""
 
 POSITION_METRICS = ("final_x", "final_y", "final_theta")
 HEADING_METRIC = "final_heading"

@@ -1,4 +1,4 @@
-"""Steering runs (paper-notes section 9): every chosen agent re-simulated with each sensory gain, K times.
+"""Steering runs (docs/paper-notes.md section 9): each chosen agent re-simulated with each gain, K times.
 
 The sensory signal s (paper Eq. 3, scaled by the gain) enters the oscillator of hinge ``input_hinge``
 (depth-first order; 0 is "the first joint attached to the core") through Eq. 2 (or the authors' map,

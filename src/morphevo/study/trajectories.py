@@ -34,7 +34,7 @@ RUN_VALUE_NAMES = ("energy_used_mean", "energy_used_max", "efficiency_mean", "ef
 """Per-run constants of the published files (not written by our exports)."""
 
 SAMPLE_RATE_HZ = 5.0
-"""Trajectory sampling rate (paper-notes section 5); gives ``t`` for files without a ``t`` column."""
+"""Trajectory sampling rate (docs/paper-notes.md section 5); gives ``t`` for files without a ``t`` column."""
 
 FILE_SUFFIX = "_input_xy_theta_morphMeasures.csv"
 _ROBOT_ID = re.compile(r"[A-Za-z0-9-]+")
