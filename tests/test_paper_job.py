@@ -30,7 +30,7 @@ from morphevo.cli import main
 from morphevo.errors import MorphevoError
 from morphevo.genome.genome import develop
 from morphevo.genome.serialize import genome_from_dict
-from morphevo.job.estimate import estimate_job
+from morphevo.job.estimate import calibration_runs, estimate_job
 from morphevo.job.settings import JOB_PRESET_NAMES, JobSettings, job_preset, load_job
 from morphevo.physics import PHYSICS_PRESETS, recorded_physics
 from morphevo.store.db import experiments, open_store, population_fitness
@@ -94,7 +94,7 @@ def test_the_tiny_job_stores_every_stage_draws_the_figures_and_reports_it(finish
     out, stdout, stderr = finished
     gains, replicates = TINY.steering.gains, TINY.steering.replicates
     assert "estimate from timing 2 random genome(s) here" in stderr and "on 2 workers" in stderr
-    assert "calibration up to" in stderr
+    assert re.search(r"calibration \d+-\d+ runs \(bodies of \d+ hinges", stderr)
     for line in (f"database:   {out / 'morphevo.sqlite'}", f"report:     {out / 'report.html'}"):
         assert line in stdout
     page = out / "report.html"
@@ -139,6 +139,13 @@ def test_the_tiny_job_stores_every_stage_draws_the_figures_and_reports_it(finish
                     for k in range(c.calibration_replicates, replicates)
                 }
             assert {(r.individual_id, r.input_hinge, r.gain, r.replicate) for r in runs} == expected
+            # What the calibration added to the steering runs is what the estimate counts for the body.
+            steered = {(i, 0, g, k) for i in steerable for g in gains for k in range(replicates)}
+            for choice in choices:
+                added = {key for key in expected - steered if key[0] == choice.individual_id}
+                papers = choice.input_hinge == 0 and abs(choice.gain) == 0.05
+                most = calibration_runs(TINY, len(bodies[choice.individual_id].hinges))
+                assert len(added) == most - (2 * c.held_out_replicates if papers else 0)
             best = max(high for _, g, high, _ in fitness if g == settings_.generations)
             assert f"{experiment.name}: best fitness {best:.3f} m" in stdout
             ids = ", ".join(str(a.individual_id) for a in chosen)
@@ -355,15 +362,34 @@ def test_the_estimate_scales_a_real_timing_to_the_remaining_work():
     speed = estimate.per_simulated_second[PHYSICS_PRESETS["default"].spec]
     assert speed > 0 and estimate.evolution_core_seconds == pytest.approx(18 * 0.6 * speed)
     assert estimate.steering_seconds == pytest.approx(runs * TINY.steering.duration * speed)
-    # Calibration: every hinge of bodies with the timed genome's number of hinges.
-    per_agent = TINY.calibration.design.runs_per_agent(math.ceil(estimate.hinges))
-    assert estimate.hinges >= 1 and estimate.calibration_runs == 2 * TINY.selection.n * per_agent
+    # Calibration, for bodies of the timed genome's number of hinges n: +-0.05 at the n - 1 hinges
+    # other than 0 on 2 calibration replicates, and a choice's +-g on 2 held-out replicates; every
+    # other run of it (hinge 0, gains 0 and +-0.05, replicates 0-3) is a steering run.
+    n = math.ceil(estimate.hinges)
+    assert estimate.hinges >= 1 and estimate.calibration_runs == 2 * TINY.selection.n * (4 * (n - 1) + 4)
     assert estimate.calibration_seconds == pytest.approx(
         estimate.calibration_runs * TINY.calibration.duration * speed
     )
     assert "18 evaluations" in estimate.describe(2) and "on 2 workers" in estimate.describe(2)
-    assert f"calibration up to {estimate.calibration_runs} runs" in estimate.describe(2)
+    # At most: bodies of 29 hinges, the most a body has (evolved bodies reach it).
+    assert estimate.calibration_runs_most == 2 * TINY.selection.n * 4 * 29 == calibration_runs(TINY, 29) * 2
+    assert estimate.calibration_seconds_most == pytest.approx(
+        estimate.calibration_runs_most * TINY.calibration.duration * speed
+    )
+    runs = f"calibration {estimate.calibration_runs}-{estimate.calibration_runs_most} runs (bodies of"
+    assert runs in estimate.describe(2)
     assert "divided by the cluster's cores" in estimate.describe(None)
+
+
+def test_the_estimate_counts_the_calibration_runs_the_steering_runs_do_not_store():
+    paper = job_preset("paper")
+    # 12 replicates of hinge 0 at 0 and +-0.05 are steering runs; the calibration adds +-0.1 at hinge 0
+    # and +-0.05, +-0.1 at the 7 others on 4 calibration replicates, and the choice on 8 held-out ones.
+    assert calibration_runs(paper, 8) == 2 * 4 + 7 * 2 * 2 * 4 + 2 * 8 == 136
+    # Steering runs of another duration share nothing: every run of Kc (1 + 2 n M) + 5 Kh is new.
+    other = dataclasses.replace(paper, steering=dataclasses.replace(paper.steering, duration=20.0))
+    assert calibration_runs(other, 8) == paper.calibration.design.runs_per_agent(8) == 172
+    assert calibration_runs(dataclasses.replace(paper, calibration=None), 8) == 0
 
 
 _MIXED = 'overrides = { physics = "paper" }\n[[experiments]]\nlabel = "b"\nevolution = "tiny"\n'

@@ -74,7 +74,7 @@ def _print(outcome: JobOutcome) -> None:
         if e.verdicts:
             verdicts = ", ".join(f"{count} {verdict}" for verdict, count in e.verdicts.items())
         else:
-            verdicts = "none (no agent has a successful run at every gain)"
+            verdicts = "none (no agent has a successful run at every gain and replicate)"
         figures = len(list(e.figures.rglob("*.png")))
         print(f"{e.name}: best fitness {e.best_fitness:.3f} m (final populations)")
         print(f"  chosen agents: {len(e.chosen)} (individuals {chosen})")

@@ -5,8 +5,10 @@ one after another, in each physics preset the job uses; their mean wall time per
 scales to the job's remaining evaluations (spread over the workers), its steering runs and its
 calibration runs (in core seconds: they run in threads, one per core, ``sim.batch``). Calibration
 tries every hinge of a body, so its runs are counted for bodies with the timed genomes' mean number of
-hinges. Evolved bodies cost more than random ones (``EVOLVED_COST``), so the estimate is a range: from
-the random genomes' cost up to that ratio times it.
+hinges up to the most a body has (``MOST_HINGES``: evolved bodies often reach it), less the runs it
+shares with the steering stage (``calibration_runs``). Evolved bodies cost
+more than random ones (``EVOLVED_COST``), so the estimate is a range: from the random genomes' cost up
+to that ratio times it.
 """
 
 from __future__ import annotations
@@ -17,14 +19,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from morphevo.body.body import MAX_MODULES
 from morphevo.evolve.evaluation import evaluate_genome
 from morphevo.genome.genome import develop, random_genome
 from morphevo.genome.serialize import genome_to_dict
 from morphevo.job.settings import JobSettings
+from morphevo.study.calibrate import PAPER_GAIN, PAPER_HINGE
 
 #: Cost of an evolved body's simulated second over a random one's, measured here (docs/paper-job.md):
 #: the ``quick`` job's evolution and steering took 0.19 core-s per simulated s, random genomes 0.10.
 EVOLVED_COST = 1.8
+#: The most hinges a body has (every module but the core): the calibration's count at most.
+MOST_HINGES = MAX_MODULES - 1
 
 
 @dataclass(frozen=True)
@@ -38,7 +44,8 @@ class Timing:
 @dataclass(frozen=True)
 class Estimate:
     """Seconds per simulated second by physics preset, and the job's remaining work in core seconds:
-    evolution, steering and calibration (runs at most; ``hinges`` the bodies assumed for the latter)."""
+    evolution, steering (runs at most) and calibration (runs for bodies of ``hinges`` hinges, the timed
+    genomes' mean, and at most: bodies of ``MOST_HINGES``)."""
 
     sample: int
     per_simulated_second: dict[str, float]
@@ -49,6 +56,8 @@ class Estimate:
     calibration_seconds: float = 0.0
     calibration_runs: int = 0
     hinges: float = 0.0
+    calibration_seconds_most: float = 0.0
+    calibration_runs_most: int = 0
 
     def describe(self, workers: int | None) -> str:
         """One paragraph for the user; ``workers`` None: evaluations run on a cluster of unknown size."""
@@ -60,9 +69,10 @@ class Estimate:
         else:
             evolution = f"{_range(self.evolution_core_seconds / workers)} on {workers} workers"
         calibration = (
-            f"; calibration up to {self.calibration_runs} runs (bodies of {self.hinges:.0f} hinges, the "
-            f"timed genomes' mean), {_range(self.calibration_seconds)} of one core"
-            if self.calibration_runs
+            f"; calibration {self.calibration_runs}-{self.calibration_runs_most} runs (bodies of "
+            f"{self.hinges:.0f} hinges, the timed genomes' mean, to {MOST_HINGES}, the most), "
+            f"{_range(self.calibration_seconds, self.calibration_seconds_most)} of one core"
+            if self.calibration_runs_most
             else ""
         )
         return (
@@ -73,9 +83,10 @@ class Estimate:
         )
 
 
-def _range(seconds: float) -> str:
-    """From ``seconds`` (random bodies) to ``EVOLVED_COST`` times it, in the larger one's unit."""
-    high = seconds * EVOLVED_COST
+def _range(seconds: float, most: float | None = None) -> str:
+    """From ``seconds`` (random bodies) to ``EVOLVED_COST`` times ``most`` (default ``seconds``), in the
+    larger one's unit."""
+    high = (seconds if most is None else most) * EVOLVED_COST
     unit, scale = ("s", 1) if high < 120 else ("min", 60) if high < 7200 else ("h", 3600)
     digits = 1 if unit == "h" else 0
     return f"{seconds / scale:.{digits}f}-{high / scale:.{digits}f} {unit}"
@@ -90,6 +101,35 @@ def time_evaluations(sample: int, physics: str, duration: float, rng: np.random.
     for genome in genomes:
         evaluate_genome(genome_to_dict(genome), physics, duration)
     return Timing((time.perf_counter() - started) / (sample * duration), hinges)
+
+
+def calibration_runs(job: JobSettings, hinges: int) -> int:
+    """The most runs the calibration of one agent of ``hinges`` hinges adds to the job's steering runs
+    (0 without a calibration): its runs (``study.calibrate``: the zero-gain replicates under hinge 0,
+    every hinge with both signs of every magnitude on the calibration replicates, the paper's protocol on
+    the held-out ones) less those the steering stage stores with the same key (same duration), plus the
+    choice's 2 Kh held-out runs (none when the choice is the paper's protocol)."""
+    c = job.calibration
+    if c is None:
+        return 0
+    design = c.design
+    replicates = [*design.calibration_replicates, *design.held_out_replicates]
+    runs = {(PAPER_HINGE, 0.0, r) for r in replicates}
+    runs |= {
+        (h, sign * m, r)
+        for h in range(hinges)
+        for m in design.magnitudes
+        for sign in (1, -1)
+        for r in design.calibration_replicates
+    }
+    runs |= {(PAPER_HINGE, sign * PAPER_GAIN, r) for sign in (1, -1) for r in design.held_out_replicates}
+    steering = job.steering
+    if steering.duration == c.duration:
+        hinge = steering.input_hinge
+        runs -= {
+            (hinge if g else PAPER_HINGE, g, r) for g in steering.gains for r in range(steering.replicates)
+        }
+    return len(runs) + 2 * design.held_out
 
 
 def estimate_job(job: JobSettings, remaining: dict[str, int], rng: np.random.Generator) -> Estimate:
@@ -109,9 +149,8 @@ def estimate_job(job: JobSettings, remaining: dict[str, int], rng: np.random.Gen
     agents = job.selection.n * len(job.experiments)
     steering = agents * len(job.steering.gains) * job.steering.replicates
     hinges = timings[job.physics].hinges
-    calibration = 0
-    if job.calibration is not None:
-        calibration = agents * job.calibration.design.runs_per_agent(max(1, math.ceil(hinges)))
+    calibration = agents * calibration_runs(job, max(1, math.ceil(hinges)))
+    most = agents * calibration_runs(job, MOST_HINGES)
     seconds = speed[job.physics]
     return Estimate(
         job.timing_sample,
@@ -123,4 +162,6 @@ def estimate_job(job: JobSettings, remaining: dict[str, int], rng: np.random.Gen
         calibration * job.calibration.duration * seconds if job.calibration else 0.0,
         calibration,
         hinges,
+        most * job.calibration.duration * seconds if job.calibration else 0.0,
+        most,
     )

@@ -203,19 +203,14 @@ def _calibrate(
     job: JobSettings, store: Store, say: Say, progress: bool
 ) -> dict[str, CalibrationResult | None]:
     """Calibrate every experiment's agents (``job.calibration``; None for each when it has none)."""
-    settings = job.calibration
+    c = job.calibration
     results: dict[str, CalibrationResult | None] = dict.fromkeys(job.names)
-    if settings is None:
+    if c is None:
         return results
     for name in job.names:
         with tqdm(unit="run", desc=f"calibrate {name}", disable=not progress) as bar:
             result = run_calibration(
-                store,
-                name,
-                settings.design,
-                physics=job.physics,
-                duration=settings.duration,
-                progress=bar.update,
+                store, name, c.design, physics=job.physics, duration=c.duration, progress=bar.update
             )
         found = CalibrationOutcome.of(result)
         say(

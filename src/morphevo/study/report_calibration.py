@@ -290,13 +290,9 @@ def calibration_sections(
         if isinstance(design, str):
             sections.append(Section(f"calibration, {description}", [f"Not judged: {design}."], level=3))
             continue
+        g = group
         result = stored_calibration(
-            store,
-            experiment.id,
-            design,
-            dynamics=group.dynamics,
-            physics=group.physics,
-            duration=group.duration,
+            store, experiment.id, design, dynamics=g.dynamics, physics=g.physics, duration=g.duration
         )
         section, digest = _section(result, description)
         sections.append(section)

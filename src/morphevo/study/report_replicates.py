@@ -14,12 +14,12 @@ from collections import Counter
 from pathlib import Path
 
 from morphevo.errors import MorphevoError
+from morphevo.sim.course import COURSE_WINDOW_S
 from morphevo.study.dose import dose_response, plot_dose_response
 from morphevo.study.html import Figure, Section, Table
 from morphevo.study.report_terms import STATISTICAL, verdict_definitions
 from morphevo.study.significance import (
     ALPHA,
-    COURSE_WINDOW_S,
     MIN_EFFECT,
     GainEffect,
     SteeringVerdict,

@@ -59,7 +59,7 @@ def _job_lines(
     if elapsed_s is not None:
         how_long += (
             f"; this run of the job took {elapsed_s:.0f} s before this report (evolution, choice of agents, "
-            "steering; a continued job counts from where it continued)"
+            "steering, calibration; a continued job counts from where it continued)"
         )
     return [*lines, how_long + "."]
 
