@@ -33,6 +33,7 @@ from morphevo.store.lock import writing
 from morphevo.study.calibrate import CalibrationResult, run_calibration
 from morphevo.study.choose import choose_agents, chosen_agents
 from morphevo.study.report import write_report
+from morphevo.study.report_calibration import held_out_counts
 from morphevo.study.significance import SteeringVerdict, steering_significance
 from morphevo.study.steer import Export, SteeringSummary, run_steering
 from morphevo.study.trajectories import read_steering_folder
@@ -56,14 +57,11 @@ class CalibrationOutcome:
 
     @classmethod
     def of(cls, result: CalibrationResult) -> CalibrationOutcome:
-        words = [*(str(v) for v in SteeringVerdict), "failed"]
-
-        def counts(protocol: str) -> dict[str, int]:
-            found = Counter(getattr(a, protocol).verdict for a in result.agents)
-            return {word: found[word] for word in words}
-
-        qualified = sum(a.choice.qualified for a in result.agents)
-        return cls(len(result.agents), qualified, counts("paper"), counts("calibrated"))
+        agents = result.agents
+        qualified = sum(a.choice.qualified for a in agents)
+        return cls(
+            len(agents), qualified, held_out_counts(agents, "paper"), held_out_counts(agents, "calibrated")
+        )
 
     def describe(self) -> str:
         """``as intended on held-out replicates: paper protocol 1 of 4, calibrated 2 of 4 (3 qualified)``."""

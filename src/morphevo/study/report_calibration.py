@@ -151,7 +151,8 @@ def _judgement_cells(judgement: Judgement) -> list[object]:
     return [judgement.verdict, "n/a" if judgement.p_adjusted is None else judgement.p_adjusted, *effects]
 
 
-def _counts(agents: Sequence[AgentCalibration], protocol: str) -> dict[str, int]:
+def held_out_counts(agents: Sequence[AgentCalibration], protocol: str) -> dict[str, int]:
+    """The held-out verdict counts (word -> count, every word) of ``protocol`` ("paper" or "calibrated")."""
     found = Counter(getattr(a, protocol).verdict for a in agents)
     return {word: found[word] for word in HELD_OUT_WORDS}
 
@@ -177,8 +178,8 @@ def _section(result: CalibrationResult, description: str) -> tuple[Section, Cali
         description,
         len(agents),
         sum(a.choice.qualified for a in agents),
-        _counts(agents, "paper"),
-        _counts(agents, "calibrated"),
+        held_out_counts(agents, "paper"),
+        held_out_counts(agents, "calibrated"),
     )
     calibration, held = design.calibration_replicates, design.held_out_replicates
     magnitudes = ", ".join(f"{m:g}" for m in design.magnitudes)
