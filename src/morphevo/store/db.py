@@ -41,7 +41,7 @@ from sqlalchemy.exc import (
 from sqlalchemy.orm import Session, sessionmaker
 
 from morphevo.errors import MorphevoError
-from morphevo.store.migrate import migrate
+from morphevo.store.migrate import exclusive, migrate
 from morphevo.store.schema import Base, Experiment, Generation, Individual, PopulationMember, Repetition
 
 _SQLITE_HEADER = b"SQLite format 3\x00"
@@ -232,14 +232,14 @@ def _engine(url: URL, shown: str, file: str | None) -> Engine:
 
 
 def create_tables(engine: Engine, tables: Sequence[Table] | None = None, tries: int = 3) -> None:
-    """Make the missing ``tables`` (default: all); when another process makes them at the same moment
-    (SQLite: "already exists", PostgreSQL: a duplicate type or table), look again: they are there then."""
+    """Make the missing ``tables`` (default: all) in one transaction that holds the write lock, so that
+    another process sees none or all of them (never a half-made store); when another process makes them
+    at the same moment (PostgreSQL: a duplicate type or table), look again: they are there then."""
     for attempt in range(tries):
         try:
-            with engine.connect() as connection:
+            with exclusive(engine) as connection:
                 marked = connection.execution_options(**{CONFLICT_EXPECTED: True})
                 Base.metadata.create_all(marked, tables=tables)
-                connection.commit()
             return
         except (OperationalError, IntegrityError, ProgrammingError):
             if attempt == tries - 1:

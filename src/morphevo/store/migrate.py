@@ -65,7 +65,7 @@ assert len(_STEPS) == SCHEMA_VERSION
 
 
 @contextmanager
-def _exclusive(engine: Engine) -> Iterator[Connection]:
+def exclusive(engine: Engine) -> Iterator[Connection]:
     """A connection inside one transaction that holds the database's write lock until it commits."""
     with engine.connect() as connection:
         backend = engine.dialect.name
@@ -102,7 +102,7 @@ def migrate(engine: Engine) -> int:
         )
     if found == SCHEMA_VERSION:
         return found
-    with _exclusive(engine) as connection:
+    with exclusive(engine) as connection:
         version = stored_version(connection)  # another process may have migrated it meanwhile
         for step in _STEPS[version:]:
             step(connection)
