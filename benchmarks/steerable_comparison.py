@@ -1,6 +1,6 @@
 """Evolving for steerability against evolving for displacement, judged on fresh replicates (issue 12).
 
-Four arms, one experiment each, with the same sizes, seed (so the same initial populations), physics,
+Five arms, one experiment each, with the same sizes, seed (so the same initial populations), physics,
 dynamics and duration; they differ in the fitness only (docs/evolution.md, "Fitness"):
 
 - ``displacement``: the paper's Eq. 4, one run;
@@ -14,26 +14,31 @@ lambda)); the simulated seconds differ (1, 3, 3, 3 and 9 runs per individual) an
 
 The study: every final-population individual of every repetition is chosen (``choose_agents`` with
 n = top = all, min distance 0) and steered with the paper's protocol (hinge 0, gains -g, 0, +g, the
-evolution's duration and physics) in replicates 0..R (``run_steering``, stored, resumable). Replicate 0
-is the unperturbed run, i.e. the evolution's own runs for a K = 1 arm, so the verdicts use the fresh
-replicates 1..R only: ``significance.judge`` with Holm across the arm's agents. From the same fresh runs:
-the zero-gain displacement (the displacement cost) and each arm's own fitness recomputed on fresh
-replicates against the stored one (how much of the fitness survives).
+evolution's duration and physics) in replicates 0..FRESH (``run_steering``, stored, resumable).
+Replicate 0 is the unperturbed run, i.e. the evolution's own runs for a K = 1 arm, so everything is
+measured on the fresh replicates 1..FRESH only: the verdicts (``significance.judge``, Holm across the
+arm's agents; an agent with a failed fresh run counts as not "as intended"), the effects of -g and +g
+and the separation m, the zero-gain displacement (the cost), and each arm's own fitness recomputed
+against the stored one (how much of it survives). ``analyse`` compares each arm with the displacement
+arm (``morphevo.study.groups``: Fisher's exact test for shares, Mann-Whitney U for medians, each
+against its minimum effect in ``QUANTITIES``; and the exact permutation test over the repetitions).
 
-Run (resumable at every step; each writes only to the database)::
+Run everything and print the analysis (resumable: run the same command again after an interruption)::
 
-    nice -n 15 python benchmarks/steerable_comparison.py all --db /work/team/data/steerable/comparison.sqlite
-    python benchmarks/steerable_comparison.py analyse --db /work/team/data/steerable/comparison.sqlite
+    nice -n 15 python benchmarks/steerable_comparison.py all --arms displacement steerable \\
+        --db runs/steerable-comparison.sqlite
 
-``evolve ARM`` and ``study ARM`` run one step; ``all`` runs them in order (the first two arms first).
-``export ARM --out DIR`` writes an arm's fresh replicates as a trajectory folder (renumbered from 0),
-for ``morphevo verdicts DIR`` (the same verdicts) and ``morphevo cascade DIR`` (Table I on fresh runs).
-``analyse`` also correlates the nine measures with the fresh separation m over the distinct genomes.
+(``--arms`` defaults to all five.) ``evolve ARM`` and ``study ARM`` run one step, ``analyse`` prints
+the analysis of the arms studied so far (``--json``); ``export ARM --out DIR`` writes an arm's fresh
+replicates as a trajectory folder (renumbered from 0), for ``morphevo verdicts DIR`` (the same
+verdicts) and ``morphevo cascade DIR`` (Table I on fresh runs). ``analyse`` also correlates the nine
+measures with the fresh separation m over the distinct genomes (Spearman, Holm across the nine).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
@@ -48,15 +53,21 @@ from sqlalchemy import func, select
 from morphevo.body.measures import PAPER_MEASURES
 from morphevo.errors import MorphevoError
 from morphevo.evolve.evaluation import default_workers
-from morphevo.evolve.fitness import Fitness, separation
 from morphevo.evolve.run import run_experiment
 from morphevo.evolve.settings import EvolutionSettings, preset
-from morphevo.sim.course import course_turning_rate
 from morphevo.sim.trajectory import Trajectory
 from morphevo.store.db import final_individuals, find_experiment, open_store
 from morphevo.store.schema import Generation, Repetition, RunLog
 from morphevo.study.choose import choose_agents, chosen_agents
-from morphevo.study.significance import SteeringVerdict, judge
+from morphevo.study.groups import (
+    Difference,
+    clopper_pearson,
+    median_difference,
+    median_interval,
+    permutation_p,
+    share_difference,
+)
+from morphevo.study.significance import MIN_EFFECT, RobotSignificance, SteeringVerdict, holm, judge
 from morphevo.study.steer import SteeringSetup, run_steering, stored_replicates, trajectory
 from morphevo.study.trajectories import write_run
 
@@ -114,16 +125,14 @@ def study(db: str, arm: str) -> None:
 
 def proportion(k: int, n: int) -> str:
     """k / n with its exact (Clopper-Pearson) 95 % interval."""
-    if n == 0:
-        return "n/a"
-    low = stats.beta.ppf(0.025, k, n - k + 1) if k else 0.0
-    high = stats.beta.ppf(0.975, k + 1, n - k) if k < n else 1.0
+    low, high = clopper_pearson(k, n)
     return f"{k}/{n} = {k / n:.0%} [{low:.0%}, {high:.0%}]"
 
 
 @dataclass
-class Judged:
-    """One chosen agent with its fresh runs: ``fresh[gain]`` the trajectories of replicates 1..FRESH."""
+class Agent:
+    """One chosen agent: ``fresh[gain]`` the successful runs of replicates 1..FRESH, ``failures`` the
+    reasons of those that failed (``gain: reason``)."""
 
     id: int
     repetition: int
@@ -132,11 +141,36 @@ class Judged:
     fitness: float
     displacement: float
     fresh: dict[float, list[Trajectory]]
+    failures: list[str]
+
+    @property
+    def complete(self) -> bool:
+        """Every fresh run at every gain succeeded: the agent can be judged."""
+        return not self.failures
+
+    @property
+    def fresh_displacement(self) -> float:
+        """The mean displacement (Eq. 4) of its fresh zero-gain runs, m."""
+        runs = self.fresh[0.0]
+        return float(np.mean([t.fitness for t in runs])) if runs else math.nan
 
 
-def load_arm(db: str, arm: str) -> tuple[EvolutionSettings, int, list[Judged], dict[int, int], float] | None:
-    """The arm's settings, seed, judged agents, the agents with a failed fresh run (id: repetition), the wall
-    seconds its evolution spent evaluating; None before its study."""
+@dataclass
+class Arm:
+    """An arm after its study: settings, every chosen agent, wall seconds its evolution spent evaluating."""
+
+    name: str
+    settings: EvolutionSettings
+    agents: list[Agent]
+    seconds: float
+
+    @property
+    def judged(self) -> list[Agent]:
+        return [a for a in self.agents if a.complete]
+
+
+def load_arm(db: str, arm: str) -> Arm | None:
+    """The arm with its fresh runs; None before its study has stored every run."""
     s = settings(arm)
     store = open_store(db, create=False)
     try:
@@ -151,20 +185,25 @@ def load_arm(db: str, arm: str) -> tuple[EvolutionSettings, int, list[Judged], d
             setup = SteeringSetup(0, s.physics, s.duration, s.dynamics)
             runs = stored_replicates(session, [c.individual_id for c in chosen], setup)
             gains = (-s.fitness_gain, 0.0, s.fitness_gain)
-            judged: list[Judged] = []
-            lost: dict[int, int] = {}
+            agents: list[Agent] = []
             for agent in chosen:
                 ind = agent.individual
                 found = {g: [runs.get((ind.id, g, r)) for r in range(1, FRESH + 1)] for g in gains}
-                if any(run is None or run.failure for group in found.values() for run in group):
-                    lost[ind.id] = ind.repetition.index
-                    continue
-                fresh = {g: [trajectory(run) for run in group] for g, group in found.items()}
-                genome = json.dumps(ind.genome, sort_keys=True)
-                measures = {name: ind.measures[name] for name in PAPER_MEASURES}
-                judged.append(
-                    Judged(
-                        ind.id, ind.repetition.index, genome, measures, ind.fitness, ind.displacement, fresh
+                if any(run is None for group in found.values() for run in group):
+                    return None
+                agents.append(
+                    Agent(
+                        ind.id,
+                        ind.repetition.index,
+                        json.dumps(ind.genome, sort_keys=True),
+                        {name: ind.measures[name] for name in PAPER_MEASURES},
+                        ind.fitness,
+                        ind.displacement,
+                        {
+                            g: [trajectory(r) for r in group if r.failure is None]
+                            for g, group in found.items()
+                        },
+                        [f"{g:+g}: {r.failure}" for g, group in found.items() for r in group if r.failure],
                     )
                 )
             seconds = session.scalar(
@@ -174,97 +213,172 @@ def load_arm(db: str, arm: str) -> tuple[EvolutionSettings, int, list[Judged], d
                 .where(Repetition.experiment_id == experiment.id)
             )
             # every batch holds one generation of every repetition, each row its batch's seconds
-            return s, experiment.seed, judged, lost, float(seconds) / s.repetitions
+            return Arm(arm, s, agents, float(seconds) / s.repetitions)
     finally:
         store.close()
 
 
-def fresh_fitness(s: EvolutionSettings, agent: Judged) -> float:
+def fresh_fitness(s: EvolutionSettings, agent: Agent) -> float:
     """The arm's own fitness on the agent's fresh replicates (K = FRESH, the arm's statistic)."""
-    own = s.fitness_function(0)
-    fitness = Fitness(own.kind, own.gain, own.input_hinge, FRESH, own.statistic)
+    fitness = dataclasses.replace(s.fitness_function(0), replicates=FRESH)
     ordered = [agent.fresh[g][r] for r in range(FRESH) for g in fitness.gains]
     return fitness.score(ordered)
 
 
-def separation_of(s: EvolutionSettings, agent: Judged) -> float:
-    """min(effect of +g, -effect of -g) on the fresh replicates' mean turning rates, deg/s."""
-    g = s.fitness_gain
-    rate = {gain: np.mean([course_turning_rate(t) for t in agent.fresh[gain]]) for gain in (-g, 0.0, g)}
-    return separation(rate[g], rate[0.0], rate[-g])
+@dataclass
+class Outcome:
+    """What the fresh replicates say of an arm: the verdicts of its judged agents (Holm across them) and
+    ``QUANTITIES``, each as (per-agent values, their repetitions)."""
+
+    arm: Arm
+    verdicts: list[RobotSignificance]
+    values: dict[str, tuple[np.ndarray, np.ndarray]]
+
+    def count(self, name: str) -> int:
+        return int(self.values[name][0].sum())
 
 
-def analyse_arm(db: str, arm: str) -> dict | None:
-    loaded = load_arm(db, arm)
-    if loaded is None:
-        return None
-    s, _, judged, lost, seconds = loaded
-    by_id = {str(a.id): a.fresh for a in judged}
-    if not judged:
-        return None
-    verdicts = {r.robot_id: str(r.verdict) for r in judge(by_id)}
-    per_repetition = {}
-    for rep in sorted({a.repetition for a in judged} | set(lost.values())):
-        mine = {str(a.id): a.fresh for a in judged if a.repetition == rep}
-        own = judge(mine) if mine else []
-        agents = sum(a.repetition == rep for a in judged) + sum(r == rep for r in lost.values())
-        per_repetition[rep] = [sum(r.verdict == SteeringVerdict.AS_INTENDED for r in own), agents]
-    fresh = np.array([fresh_fitness(s, a) for a in judged])
-    stored = np.array([a.fitness for a in judged])
-    fresh_d0 = np.array([np.mean([t.fitness for t in a.fresh[0.0]]) for a in judged])
+#: The compared quantities: name -> (label, a share or a median, unit, minimum effect).
+QUANTITIES = {
+    "as_intended": ('"as intended" (verdict, Holm within the arm)', "share", "", 0.30),
+    "separation": ("separation m = min(effect +g, -effect -g)", "median", "deg/s", MIN_EFFECT),
+    "effect_left": ("effect of +g (left positive)", "median", "deg/s", MIN_EFFECT),
+    "effect_right": ("effect of -g", "median", "deg/s", MIN_EFFECT),
+    "displacement": ("zero-gain displacement (10 s)", "median", "m", 0.10),
+    "blown_up": ("CPG blew up in a fresh steered run", "share", "", 0.30),
+}
+
+
+def outcome(arm: Arm) -> Outcome:
+    g = arm.settings.fitness_gain
+    verdicts = judge({str(a.id): a.fresh for a in arm.judged})
+    effects = [{e.gain: e.effect for e in v.effects} for v in verdicts]
+    right, left = np.array([e[-g] for e in effects]), np.array([e[g] for e in effects])
+    intended = {v.robot_id for v in verdicts if v.verdict == SteeringVerdict.AS_INTENDED}
+    every = np.array([a.repetition for a in arm.agents])
+    judged = np.array([a.repetition for a in arm.judged])
+    values = {
+        "as_intended": (np.array([str(a.id) in intended for a in arm.agents], dtype=float), every),
+        "separation": (np.minimum(left, -right), judged),  # evolve.fitness.separation of the mean rates
+        "effect_left": (left, judged),
+        "effect_right": (right, judged),
+        "displacement": (np.array([a.fresh_displacement for a in arm.agents]), every),
+        "blown_up": (np.array([not a.complete for a in arm.agents], dtype=float), every),
+    }
+    return Outcome(arm, verdicts, values)
+
+
+def resampler() -> np.random.Generator:
+    """A fresh bootstrap generator for every interval: each interval is the same wherever it is shown."""
+    return np.random.default_rng(SEED)
+
+
+def per_repetition(o: Outcome, name: str) -> np.ndarray:
+    """The quantity's share (mean) or median within each repetition, in repetition order."""
+    values, repetitions = o.values[name]
+    summary = np.mean if QUANTITIES[name][1] == "share" else np.median
+    return np.array([summary(values[repetitions == r]) for r in sorted(set(repetitions))])
+
+
+def describe(o: Outcome) -> dict:
+    """One arm's numbers (``analyse --json``)."""
+    arm, s = o.arm, o.arm.settings
     individuals = s.repetitions * s.evaluations_until(s.generations)
-    counts = Counter(verdicts.values())
-    return {
-        "arm": arm,
+    fresh = np.array([fresh_fitness(s, a) for a in arm.judged])
+    stored = np.array([a.fitness for a in arm.judged])
+    failures = Counter(reason.split(" at t = ")[0] for a in arm.agents for reason in a.failures)
+    out = {
+        "arm": arm.name,
         "fitness": {k: v for k, v in s.to_dict().items() if k.startswith("fitness")},
         "individuals_evaluated": individuals,
         "simulated_seconds": individuals * s.simulated_seconds_per_evaluation,
-        "evaluation_wall_seconds": seconds,
-        "agents": len(judged) + len(lost),
-        "judged": len(judged),
-        "lost": lost,
-        "distinct_genomes": len({a.genome for a in judged}),
-        "verdicts": {str(v): counts.get(str(v), 0) for v in SteeringVerdict},
-        "as_intended_per_repetition": per_repetition,
-        "fresh_zero_gain_displacement_mean": float(fresh_d0.mean()),
-        "stored_zero_gain_displacement_mean": float(np.mean([a.displacement for a in judged])),
+        "evaluation_wall_seconds": arm.seconds,
+        "agents": len(arm.agents),
+        "judged": len(arm.judged),
+        "distinct_genomes": len({a.genome for a in arm.agents}),
+        "verdicts": {str(v): sum(r.verdict == v for r in o.verdicts) for v in SteeringVerdict},
+        "failed_fresh_runs": sum(len(a.failures) for a in arm.agents),
+        "failures": dict(failures),
         "stored_fitness_mean": float(stored.mean()),
         "fresh_fitness_mean": float(fresh.mean()),
-        "fitness_kept_ratio_of_means": float(fresh.mean() / stored.mean()),
         "fitness_kept_median_ratio": float(np.median(fresh[stored > 0] / stored[stored > 0])),
-        "separation_median": float(np.median([separation_of(s, a) for a in judged])),
     }
+    for name, (_, kind, unit, _) in QUANTITIES.items():
+        values = o.values[name][0]
+        if kind == "share":
+            out[name] = proportion(o.count(name), len(values))
+        else:
+            m, low, high = median_interval(values, resampler())
+            out[name] = f"median {m:.2f} [{low:.2f}, {high:.2f}] {unit}, n {len(values)}"
+        out[f"{name}_per_repetition"] = [round(float(v), 3) for v in per_repetition(o, name)]
+    return out
 
 
-def traits(db: str) -> list[tuple[str, float, float, int]]:
-    """Spearman rho (and p) of each of the nine measures with the fresh separation, over the distinct
-    genomes of every arm studied: which traits go with a steerable body."""
+def difference(a: Outcome, b: Outcome, name: str) -> Difference:
+    """B - A of one quantity over the agents: shares by Fisher's exact test, medians by Mann-Whitney."""
+    (x, _), (y, _) = a.values[name], b.values[name]
+    delta = QUANTITIES[name][3]
+    if QUANTITIES[name][1] == "share":
+        return share_difference(a.count(name), len(x), b.count(name), len(y), delta)
+    return median_difference(x, y, delta, resampler())
+
+
+def table(a: Outcome, b: Outcome) -> str:
+    """B against A (the reference) as a Markdown table (docs/evolution.md): per quantity both arms, the
+    difference B - A over the agents with its interval, test, p, minimum effect and call, then the
+    repetitions' own values and the exact permutation test over them (3 against 3: p >= 0.1)."""
+    lines = [
+        f"| quantity | {a.arm.name} | {b.arm.name} | B - A [95 % CI] | test, p | minimum | call "
+        "| per repetition A; B | permutation p |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, (label, kind, unit, _) in QUANTITIES.items():
+        cells = []
+        for o in (a, b):
+            values = o.values[name][0]
+            if kind == "share":
+                cells.append(proportion(o.count(name), len(values)))
+            else:
+                m, low, high = median_interval(values, resampler())
+                cells.append(f"{m:.2f} [{low:.2f}, {high:.2f}] {unit}, n {len(values)}")
+        d = difference(a, b, name)
+        reps = [per_repetition(o, name) for o in (a, b)]
+        shown = "; ".join(" ".join(f"{v:.2f}" for v in r) for r in reps)
+        lines.append(
+            f"| {label} | {cells[0]} | {cells[1]} | {d.estimate:+.2f} [{d.low:+.2f}, {d.high:+.2f}] | "
+            f"{d.test}, {d.p:.2g} | {d.delta:g} | {d.call} | {shown} | {permutation_p(*reps):.2g} |"
+        )
+    return "\n".join(lines)
+
+
+def traits(arms: list[Arm]) -> list[tuple[str, float, float, float, int]]:
+    """Spearman rho, p and Holm's p (across the nine) of each of the nine measures with the fresh
+    separation, over the distinct genomes of the arms' judged agents: which traits go with a steerable
+    body."""
     rows: dict[str, tuple[dict[str, float], float]] = {}
-    for arm in ARMS:
-        loaded = load_arm(db, arm)
-        if loaded is None:
-            continue
-        s, _, judged, _, _ = loaded
-        for agent in judged:
-            rows.setdefault(agent.genome, (agent.measures, separation_of(s, agent)))
+    for arm in arms:
+        for agent, m in zip(arm.judged, outcome(arm).values["separation"][0], strict=True):
+            rows.setdefault(agent.genome, (agent.measures, float(m)))
     m = np.array([value for _, value in rows.values()])
-    out = []
+    found = []
     for name in PAPER_MEASURES:
         x = np.array([measures[name] for measures, _ in rows.values()])
-        rho, p = stats.spearmanr(x, m) if np.ptp(x) > 0 else (math.nan, math.nan)
-        out.append((name, float(rho), float(p), len(m)))
-    return out
+        rho, p = stats.spearmanr(x, m) if len(x) > 2 and np.ptp(x) > 0 else (math.nan, math.nan)
+        found.append((name, float(rho), float(p)))
+    p = np.array([row[2] for row in found])
+    adjusted = np.full_like(p, math.nan)
+    adjusted[np.isfinite(p)] = holm(p[np.isfinite(p)])
+    return [(name, rho, p_i, float(q), len(m)) for (name, rho, p_i), q in zip(found, adjusted, strict=True)]
 
 
 def export(db: str, arm: str, folder: Path) -> None:
     """The arm's fresh replicates as a trajectory folder, renumbered 0..FRESH-1 (fresh replicate 1
-    becomes the folder's replicate 0): ``morphevo verdicts`` judges exactly the runs judged here and
-    ``morphevo cascade`` runs Table I on fresh runs."""
+    becomes the folder's replicate 0), its judged agents only: ``morphevo verdicts`` judges exactly the
+    runs judged here and ``morphevo cascade`` runs Table I on fresh runs."""
     loaded = load_arm(db, arm)
     if loaded is None:
         raise SystemExit(f"no study of {arm} yet")
-    _, _, judged, _, _ = loaded
-    for agent in judged:
+    for agent in loaded.judged:
         for gain, runs in agent.fresh.items():
             for k, run in enumerate(runs):
                 write_run(
@@ -279,14 +393,20 @@ def export(db: str, arm: str, folder: Path) -> None:
                     measures=agent.measures,
                     s=run.sample_s(),
                 )
-    say(f"{folder}: {len(judged)} robots x 3 gains x {FRESH} replicates")
+    say(f"{folder}: {len(loaded.judged)} robots x 3 gains x {FRESH} replicates")
 
 
 def analyse(db: str, as_json: bool) -> None:
-    results = [r for arm in ARMS if (r := analyse_arm(db, arm)) is not None]
-    correlations = traits(db)
+    """Every studied arm's numbers, then each arm against the displacement arm (the reference)."""
+    arms = [a for name in ARMS if (a := load_arm(db, name)) is not None]
+    missing = [name for name in ARMS if name not in {a.name for a in arms}]
+    outcomes = [outcome(a) for a in arms]
+    results = [describe(o) for o in outcomes]
+    correlations = traits(arms)
+    tables = {o.arm.name: table(outcomes[0], o) for o in outcomes[1:]}
     if as_json:
-        print(json.dumps({"arms": results, "traits": correlations}, indent=2, default=str))
+        print(json.dumps({"arms": results, "tables": tables, "traits": correlations, "not_studied": missing},
+                         indent=2, default=str))  # fmt: skip
         return
     physics = preset("steerable-quick").physics
     say(f"common: {COMMON}, seed {SEED}, fresh replicates 1..{FRESH}, {physics!r} physics")
@@ -294,37 +414,40 @@ def analyse(db: str, as_json: bool) -> None:
         say(f"\n{r['arm']}: {r['individuals_evaluated']} individuals, {r['simulated_seconds']:,.0f} sim. s")
         say(f"  {r['evaluation_wall_seconds']:,.0f} s evaluating (wall, from the run log)")
         say(f"  agents {r['agents']} (judged {r['judged']}, distinct genomes {r['distinct_genomes']})")
-        intended = r["verdicts"]["as intended"]
-        say(f"  verdicts {r['verdicts']}, {len(r['lost'])} with a failed fresh run (counted as not)")
-        say(f"  as intended: {proportion(intended, r['agents'])} of the final-population agents")
-        say(f"  as intended per repetition (Holm within it): {r['as_intended_per_repetition']}")
-        fresh, own = r["fresh_zero_gain_displacement_mean"], r["stored_zero_gain_displacement_mean"]
-        say(f"  zero-gain displacement: fresh {fresh:.3f} m, the evolution's run {own:.3f} m")
-        say(f"  fitness: stored {r['stored_fitness_mean']:.3f}, fresh {r['fresh_fitness_mean']:.3f}")
-        of_means, median = r["fitness_kept_ratio_of_means"], r["fitness_kept_median_ratio"]
-        say(f"  fitness kept on fresh replicates: ratio of means {of_means:.0%}, median ratio {median:.0%}")
-        say(f"  median fresh separation m: {r['separation_median']:.2f} deg/s")
+        say(f"  verdicts {r['verdicts']}; failed fresh runs {r['failed_fresh_runs']}: {r['failures']}")
+        for name, (label, *_) in QUANTITIES.items():
+            say(f"  {label}: {r[name]}; per repetition {r[name + '_per_repetition']}")
+        say(f"  fitness: stored {r['stored_fitness_mean']:.3f}, fresh {r['fresh_fitness_mean']:.3f} (means)")
+        say(f"  fitness kept on fresh replicates: median ratio {r['fitness_kept_median_ratio']:.0%}")
+    for name, text in tables.items():
+        say(f"\n{name} against {outcomes[0].arm.name}:\n{text}")
+    if missing:
+        say(f"\nnot studied yet: {', '.join(missing)}")
     say("\nmeasure vs fresh separation (Spearman, distinct genomes of all arms):")
-    for name, rho, p, n in correlations:
-        say(f"  {name:24s} rho {rho:+.2f}  p {p:.3f}  n {n}")
+    for name, rho, p, q, n in correlations:
+        say(f"  {name:24s} rho {rho:+.2f}  p {p:.3f}  Holm p {q:.3f}  n {n}")
 
 
 def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("step", choices=("evolve", "study", "all", "analyse", "export"))
-    parser.add_argument("arm", nargs="?", choices=tuple(ARMS))
-    parser.add_argument("--db", default="/work/team/data/steerable/comparison.sqlite")
+    parser.add_argument("arm", nargs="?", choices=tuple(ARMS), help="the arm of evolve, study, export")
+    parser.add_argument("--arms", nargs="+", choices=tuple(ARMS), default=list(ARMS), help="all: these arms")
+    parser.add_argument("--db", default="runs/steerable-comparison.sqlite")
     parser.add_argument("--workers", type=int, default=default_workers())
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--out", type=Path, help="export: the trajectory folder to write")
     args = parser.parse_args(argv)
+    if args.step in ("evolve", "study", "export") and args.arm is None:
+        parser.error(f"{args.step} needs an arm ({', '.join(ARMS)})")
     Path(args.db).parent.mkdir(parents=True, exist_ok=True)
-    if args.step == "analyse":
-        analyse(args.db, args.json)
-    elif args.step == "all":
-        for arm in ARMS:
+    if args.step == "all":
+        for arm in args.arms:
             evolve(args.db, arm, args.workers)
             study(args.db, arm)
+        analyse(args.db, args.json)
+    elif args.step == "analyse":
+        analyse(args.db, args.json)
     elif args.step == "export":
         export(args.db, args.arm, args.out)
     elif args.step == "evolve":
