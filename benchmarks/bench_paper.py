@@ -116,7 +116,9 @@ def evolved_genomes(db: str, count: int) -> list[GenomeData]:
 
 @contextlib.contextmanager
 def dask_cluster(workers: int) -> Iterator[object]:
-    """A Dask LocalCluster of ``workers`` single-threaded processes on 127.0.0.1 and its executor."""
+    """A Dask LocalCluster of ``workers`` single-threaded processes on 127.0.0.1 and its executor, with
+    ``pure=False``: every submission runs, as in the process pool (Dask's default, ``pure=True``, runs
+    the equal copies of one evaluation the comparison submits once)."""
     from distributed import Client, LocalCluster
 
     with (
@@ -130,7 +132,7 @@ def dask_cluster(workers: int) -> Iterator[object]:
         ) as cluster,
         Client(cluster) as client,
     ):
-        yield client.get_executor()
+        yield client.get_executor(pure=False)
 
 
 def paper_job_seconds() -> tuple[float, float]:

@@ -14,13 +14,13 @@
    percentile from below with K < 45 samples (P(min <= q05) = 1 - 0.95^K). A candidate is consistent
    for a body when its run at r = 1 lies inside. The reference (what a perfect candidate scores) is
    paper physics itself: each of the K + 1 paper replicates r = 1..K+1 left out in turn against the
-   band of the other K. A candidate passes when its share of consistent walking bodies (ensemble
-   median >= ``WALKING`` m; the share over the moving ones, >= ``MOVING`` m, is printed beside) is at
-   most ``MAX_DEFICIT`` below the reference share and its count of consistent bodies is not
-   significantly low (one-sided exact permutation test at ``ALPHA``: were the candidate
-   paper physics, its run would be exchangeable with a body's K + 1 paper runs, which gives each body's
-   probability of consistency, and the count is Poisson-binomial). Also Spearman's rho of the r = 1
-   fitness against the ensemble medians over all bodies (reference: paper at r = 1).
+   band of the other K. A candidate passes when its share of consistent moving bodies (ensemble
+   median >= ``MOVING`` m; the walking ones, >= ``WALKING`` m, and the bias on the creeping ones in
+   between are printed beside) is at most ``MAX_DEFICIT`` below the reference share and its count of
+   consistent bodies is not significantly low (one-sided exact permutation test at ``ALPHA``: were the
+   candidate paper physics, its run would be exchangeable with a body's K + 1 paper runs, which gives
+   each body's probability of consistency, and the count is Poisson-binomial). Also Spearman's rho of
+   the r = 1 fitness against the ensemble medians over all bodies (reference: paper at r = 1).
 2. Evolution outcomes. ``morphevo evolve`` of a pop-10 experiment (10 + 5, 30 generations, the paper's
    operators, no elitism, 6 repetitions, seed ``EVOLUTION_SEED``) into
    DATA/evolution.sqlite, in paper physics and in each ``--evolve`` candidate. The best individual of
@@ -77,8 +77,9 @@ from morphevo.store.schema import Experiment
 #: The CPG dynamics of every run and evolution (the team's default).
 DYNAMICS = "continuous"
 #: A body moves, or walks, when the median of its paper ensemble is at least this, m in the run. The
-#: test counts the walking bodies: the screening pass found every candidate off the band of the bodies
-#: that creep 1-4 cm in place, by the same +20-35 % (docs/physics.md).
+#: test counts the moving bodies; the walking ones are shown beside (the bodies that creep 1-8 cm are
+#: where Euler and implicit(fast) differ from paper physics, RK4 at a longer step does not:
+#: docs/physics.md).
 MOVING, WALKING = 0.01, 0.1
 #: The band: content and confidence of the normal tolerance interval.
 CONTENT, CONFIDENCE = 0.90, 0.95
@@ -99,16 +100,19 @@ EVOLUTION = {
     "duration": 30.0,
 }
 EVOLUTION_SEED = 13
-#: The candidates screened: integrator and timestep, and solver caps on the fastest family.
+#: The candidates: integrator and timestep (up to 5 ms; MuJoCo keeps the model's contact time constant
+#: of 0.02 s up to 10 ms, where it is 2 timesteps), and solver caps on the fastest family.
 CANDIDATES = [
     *(f"{integrator}@{ms}ms" for integrator in ("Euler", "implicitfast", "implicit") for ms in ("2", "2.5")),
     "implicitfast@5ms",
     "implicit@5ms",
     "implicitfast@2ms,iterations=2",
     "implicitfast@2.5ms,iterations=2",
+    *(f"RK4@{ms}ms" for ms in ("2", "2.5", "3.125", "5")),
 ]
-#: The candidates evolved by default (the screening pass picked them: docs/physics.md).
-EVOLVED = ["implicitfast@5ms", "Euler@2.5ms", "implicitfast@2.5ms", "implicitfast@2ms"]
+#: The candidates evolved by default: the fastest of the screening pass (docs/physics.md) and the fastest
+#: passing the ensemble test.
+EVOLVED = ["implicitfast@5ms", "RK4@5ms"]
 PAPER = PHYSICS_PRESETS["paper"].spec
 
 
@@ -385,10 +389,10 @@ class Consistency:
 
 @dataclass(frozen=True)
 class EnsembleRow:
-    """A candidate on the ensembles: consistency over the moving and over the walking bodies (the
-    test); over the walking bodies the median of (f - ensemble median) / ensemble median and the
-    two-sided sign test of f above the ensemble median (a perfect candidate is above and below alike);
-    Spearman over all bodies."""
+    """A candidate on the ensembles: consistency over the moving bodies (the test) and over the walking
+    ones; over the walking bodies the median of (f - ensemble median) / ensemble median and the
+    two-sided sign test of f above the ensemble median (a perfect candidate is above and below alike),
+    and that median over the creeping ones (moving, not walking); Spearman over all bodies."""
 
     name: str
     speedup: float
@@ -396,12 +400,13 @@ class EnsembleRow:
     walking: Consistency
     bias: float
     bias_p: float
+    creeping_bias: float
     spearman: float
     failed: int
 
     @property
     def passes(self) -> bool:
-        return self.walking.deficit <= MAX_DEFICIT and self.walking.p >= ALPHA
+        return self.moving.deficit <= MAX_DEFICIT and self.moving.p >= ALPHA
 
 
 def ensembles(
@@ -414,6 +419,7 @@ def ensembles(
     paper = np.array([[results[s.run(PAPER, r)].fitness for r in range(1, k + 2)] for s in sources])
     medians = np.median(paper[:, 1:], axis=1)
     moving, walking = medians >= MOVING, medians >= WALKING
+    creeping = moving & ~walking
     cpu = {c: sum(results[s.run(c, 1)].cpu for s in sources) for c in [PAPER, *candidates]}
     reference_deviation = (paper[walking, 0] - medians[walking]) / medians[walking]
     facts = {
@@ -421,6 +427,7 @@ def ensembles(
         "evolved": sum(s.evolved for s in sources),
         "moving": int(moving.sum()),
         "walking": int(walking.sum()),
+        "creeping_bias": float(np.median((paper[creeping, 0] - medians[creeping]) / medians[creeping])),
         "k": k,
         "reference_moving": reference_share(paper[moving]),
         "reference_walking": reference_share(paper[walking]),
@@ -447,6 +454,7 @@ def ensembles(
                 walking=Consistency.of(fitness[walking], paper[walking]),
                 bias=float(np.median(deviation)),
                 bias_p=float(binomtest(above, int((deviation != 0).sum())).pvalue),
+                creeping_bias=float(np.median((fitness[creeping] - medians[creeping]) / medians[creeping])),
                 spearman=float(spearmanr(fitness, medians).statistic),
                 failed=sum(results[s.run(c, 1)].failure is not None for s in sources),
             )
@@ -455,23 +463,55 @@ def ensembles(
 
 
 # ----------------------------------------------------------------------------------- evolution outcomes
+def u_counts(m: int, n: int) -> np.ndarray:
+    """How many of the C(m + n, m) orderings of two samples without ties give each Mann-Whitney U
+    (0..mn): c(m, n) = c(m - 1, n) shifted by n + c(m, n - 1)."""
+    table = [np.ones(1)] * (n + 1)  # table[j]: counts of (i, j) for the row i being built
+    for i in range(1, m + 1):
+        row = [np.ones(1)]
+        for j in range(1, n + 1):
+            counts = np.zeros(i * j + 1)
+            counts[j:] += table[j]
+            counts[: len(row[j - 1])] += row[j - 1]
+            row.append(counts)
+        table = row
+    return table[n]
+
+
+def shift(a: np.ndarray, b: np.ndarray, confidence: float = 1 - ALPHA) -> tuple[float, float, float]:
+    """The Hodges-Lehmann shift of ``a`` against ``b`` (median of all differences a_i - b_j) and its
+    exact distribution-free interval (the k-th smallest and largest differences, k - 1 the largest U
+    with P(U <= k - 1) <= (1 - confidence) / 2 under the null)."""
+    differences = np.sort(np.subtract.outer(a, b).ravel())
+    cdf = np.cumsum(u_counts(len(a), len(b))) / math.comb(len(a) + len(b), len(a))
+    k = int(np.searchsorted(cdf, (1 - confidence) / 2, side="right"))
+    low, high = (differences[k - 1], differences[-k]) if k >= 1 else (-math.inf, math.inf)
+    return float(np.median(differences)), float(low), float(high)
+
+
 @dataclass(frozen=True)
 class EvolutionRow:
-    """One physics' evolution: per repetition its best individual's recorded fitness and replicate means."""
+    """One physics' evolution: per repetition its best individual's recorded fitness and replicate means;
+    against the paper evolution's bests in paper physics, the Mann-Whitney p and the shift (m, interval)."""
 
     name: str
     recorded: np.ndarray
     paper_mean: np.ndarray
     own_mean: np.ndarray
     p: float
+    shift: tuple[float, float, float]
 
     @property
     def share(self) -> float:
-        return float(np.median(self.paper_mean / self.own_mean))
+        return float(np.median(self.shares))
 
     @property
     def recorded_share(self) -> float:
         return float(np.median(self.paper_mean / self.recorded))
+
+    @property
+    def shares(self) -> np.ndarray:
+        return self.paper_mean / self.own_mean
 
     @property
     def passes(self) -> bool:
@@ -510,7 +550,9 @@ def outcomes(data: Path, specs: list[str], replicates: int, cache: Cache, worker
             else float(mannwhitneyu(paper_mean, reference, alternative="two-sided").pvalue)
         )
         recorded = np.array([fitness for _, _, fitness, _ in bests[spec]])
-        rows.append(EvolutionRow(spec, recorded, paper_mean, means(spec, spec), p))
+        rows.append(
+            EvolutionRow(spec, recorded, paper_mean, means(spec, spec), p, shift(paper_mean, reference))
+        )
     return rows
 
 
@@ -525,21 +567,22 @@ def print_ensembles(facts: dict[str, float], rows: list[EnsembleRow]) -> None:
         f"evolved {facts['cpu_evolved']:.2f}"
     )
     print(
-        "| physics | speed-up (CPU) | consistent, moving | consistent, walking | deficit, walking "
-        "| p, walking (one-sided) | bias, walking (sign test p) | Spearman vs medians | failed | passes |"
+        "| physics | speed-up (CPU) | consistent, moving | deficit, moving | p, moving (one-sided) "
+        "| consistent, walking (p) | bias, walking (sign test p) | bias, creeping | Spearman vs medians "
+        "| failed | passes |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     print(
-        f"| {label(PAPER)}, a fresh perturbation (reference) | 1.00 | {facts['reference_moving']:.1%} "
-        f"| {facts['reference_walking']:.1%} | - | - | {facts['bias']:+.1%} ({facts['bias_p']:.2f}) "
-        f"| {facts['spearman']:.3f} | 0 | - |"
+        f"| {label(PAPER)}, a fresh perturbation (reference) | 1.00 | {facts['reference_moving']:.1%} | - "
+        f"| - | {facts['reference_walking']:.1%} | {facts['bias']:+.1%} ({facts['bias_p']:.2f}) "
+        f"| {facts['creeping_bias']:+.1%} | {facts['spearman']:.3f} | 0 | - |"
     )
     for row in sorted(rows, key=lambda row: -row.speedup):
         print(
-            f"| {row.name} | {row.speedup:.2f} | {row.moving.share:.1%} (p {row.moving.p:.3f}) "
-            f"| {row.walking.share:.1%} | {row.walking.deficit:+.1%} | {row.walking.p:.3f} "
-            f"| {row.bias:+.1%} ({row.bias_p:.2f}) | {row.spearman:.3f} | {row.failed} "
-            f"| {'yes' if row.passes else 'no'} |"
+            f"| {row.name} | {row.speedup:.2f} | {row.moving.share:.1%} | {row.moving.deficit:+.1%} "
+            f"| {row.moving.p:.3f} | {row.walking.share:.1%} ({row.walking.p:.3f}) "
+            f"| {row.bias:+.1%} ({row.bias_p:.2f}) | {row.creeping_bias:+.1%} | {row.spearman:.3f} "
+            f"| {row.failed} | {'yes' if row.passes else 'no'} |"
         )
 
 
@@ -551,16 +594,26 @@ def print_outcomes(rows: list[EvolutionRow], replicates: int) -> None:
         "perturbed replicates"
     )
     print(
-        "| evolved in | best, recorded (median) | best in paper physics (median, range) | share paper / own "
-        "| share paper / recorded | Mann-Whitney p vs paper | passes |"
+        "| evolved in | best, recorded (median) | best in paper physics (median, range) "
+        "| share paper / own (median, range) | share paper / recorded | shift vs paper evolution "
+        f"(Hodges-Lehmann, {1 - ALPHA:.0%} interval) | Mann-Whitney p vs paper | passes |"
     )
-    print("|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|")
     for row in rows:
-        verdict, p = ("-", "-") if row.name == PAPER else ("yes" if row.passes else "no", f"{row.p:.3f}")
+        verdict, p, moved = (
+            ("-", "-", "-")
+            if row.name == PAPER
+            else (
+                "yes" if row.passes else "no",
+                f"{row.p:.3f}",
+                "{:+.2f} m ({:+.2f} to {:+.2f})".format(*row.shift),
+            )
+        )
         print(
             f"| {label(row.name)} | {np.median(row.recorded):.2f} m | {np.median(row.paper_mean):.2f} m "
             f"({row.paper_mean.min():.2f}-{row.paper_mean.max():.2f}) | {row.share:.1%} "
-            f"| {row.recorded_share:.1%} | {p} | {verdict} |"
+            f"({row.shares.min():.0%}-{row.shares.max():.0%}) | {row.recorded_share:.1%} | {moved} | {p} "
+            f"| {verdict} |"
         )
 
 

@@ -328,7 +328,10 @@ def test_a_folder_of_another_job_or_seed_is_refused_and_left_untouched(finished,
     cases = [
         (["--preset", "quick"], "holds the job 'tiny' with other settings (name 'tiny' -> 'quick'"),
         (["--preset", "tiny", "--seed", "4"], "holds the job 'tiny' with other settings (seed 3 -> 4)"),
-        (["--preset", "tiny", "--physics", "paper"], "other settings (physics 'RK4@1ms' -> 'paper')"),
+        (
+            ["--preset", "tiny", "--physics", "paper"],
+            f"other settings (physics '{recorded_physics('default')}' -> 'paper')",
+        ),
     ]
     for options, message in cases:
         assert main(["paper", *options, "--out", str(out)]) == 2
@@ -435,4 +438,6 @@ def test_presets_shows_every_job_presets_physics_as_the_job_record_has_it(capsys
     for name in JOB_PRESET_NAMES:
         line = next(row for row in jobs if row.startswith(f"{name} "))
         assert line.split()[1] == job_preset(name).to_dict()["physics"]
-    assert job_preset("quick").physics == recorded_physics("default") and job_preset("paper").physics == "paper"
+    assert (
+        job_preset("quick").physics == recorded_physics("default") and job_preset("paper").physics == "paper"
+    )

@@ -160,7 +160,7 @@ def test_a_job_report_says_what_ran_and_how_long(tmp_path_factory, tmp_path):
     assert "morphevo steering study: job &#x27;tiny&#x27;" in text
     assert "this run of the job took 12 s before this report" in summary and "Job settings" in summary
     assert "<td>steering duration</td><td>1 s per run</td>" in summary
-    assert "<td>physics (every evolution and steering run)</td><td>RK4@1ms" in summary
+    assert f"<td>physics (every evolution and steering run)</td><td>{job['physics']}" in summary
     assert "each experiment&#x27;s own" not in summary
     check_html(text)
 
