@@ -328,7 +328,10 @@ def test_a_folder_of_another_job_or_seed_is_refused_and_left_untouched(finished,
     cases = [
         (["--preset", "quick"], "holds the job 'tiny' with other settings (name 'tiny' -> 'quick'"),
         (["--preset", "tiny", "--seed", "4"], "holds the job 'tiny' with other settings (seed 3 -> 4)"),
-        (["--preset", "tiny", "--physics", "paper"], "other settings (physics 'RK4@1ms' -> 'paper')"),
+        (
+            ["--preset", "tiny", "--physics", "paper"],
+            f"other settings (physics '{recorded_physics('default')}' -> 'paper')",
+        ),
     ]
     for options, message in cases:
         assert main(["paper", *options, "--out", str(out)]) == 2
