@@ -166,7 +166,7 @@ def test_a_job_report_says_what_ran_and_how_long(tmp_path_factory, tmp_path):
     assert "<td>steering duration</td><td>10.4 s per run</td>" in summary
     assert '<td>steering replicates</td><td class="num">4</td>' in summary
     assert '<td>calibration held_out_replicates</td><td class="num">2</td>' in summary
-    assert "<td>physics (every evolution, steering and calibration run)</td><td>RK4@1ms" in summary
+    assert f"<td>physics (every evolution, steering and calibration run)</td><td>{job['physics']}" in summary
     assert "each experiment&#x27;s own" not in summary
     check_html(text)
 
