@@ -19,14 +19,16 @@ Replicate 0 is the unperturbed run, i.e. the evolution's own runs for a K = 1 ar
 measured on the fresh replicates 1..FRESH only: the verdicts (``significance.judge``, Holm across the
 arm's agents; an agent with a failed fresh run counts as not "as intended"), the effects of -g and +g
 and the separation m, the zero-gain displacement (the cost), and each arm's own fitness recomputed
-against the stored one (how much of it survives). ``analyse`` compares each arm with the displacement
-arm (``morphevo.study.groups``: Fisher's exact test for shares, Mann-Whitney U for medians, each
-against its minimum effect in ``QUANTITIES``; and the exact permutation test over the repetitions).
+on them (K = FRESH, a failed run needed by it scores 0 as in the evolution) over the stored one: the
+share of the fitness that survives, per agent with a stored fitness > 0. ``analyse`` compares each
+arm with the displacement arm (``morphevo.study.groups``: Fisher's exact test for shares, Mann-Whitney
+U for medians, each against its minimum effect in ``QUANTITIES``; and the exact permutation test over
+the repetitions).
 
 Run everything and print the analysis (resumable: run the same command again after an interruption)::
 
-    nice -n 15 python benchmarks/steerable_comparison.py all --arms displacement steerable \\
-        --db runs/steerable-comparison.sqlite
+    nice -n 15 python benchmarks/steerable_comparison.py all \\
+        --arms displacement steerable displacement-robust --db runs/steerable-comparison.sqlite
 
 (``--arms`` defaults to all five.) ``evolve ARM`` and ``study ARM`` run one step, ``analyse`` prints
 the analysis of the arms studied so far (``--json``); ``export ARM --out DIR`` writes an arm's fresh
@@ -79,8 +81,15 @@ ARMS = {
     "displacement-robust": {"fitness": "displacement", "fitness_replicates": 3},
     "steerable-robust": {"fitness": "steerable", "fitness_threshold": 5.0, "fitness_replicates": 3},
 }
-#: Common settings: steerable-quick's physics, dynamics, 10 s duration, elitism; the paper's pop10 sizes.
-COMMON = {"population_size": 10, "offspring_size": 5, "generations": 12, "repetitions": 3}
+#: Common settings: steerable-quick's dynamics, 10 s duration, elitism; the paper's pop10 sizes; RK4@1ms
+#: physics, named (not the moving default) so that every arm runs in the physics the first arms ran in.
+COMMON = {
+    "population_size": 10,
+    "offspring_size": 5,
+    "generations": 12,
+    "repetitions": 3,
+    "physics": "RK4@1ms",
+}
 SEED = 12
 #: Steering replicates 0..FRESH: replicate 0 is the unperturbed run, 1..FRESH the fresh ones.
 FRESH = 5
@@ -219,8 +228,11 @@ def load_arm(db: str, arm: str) -> Arm | None:
 
 
 def fresh_fitness(s: EvolutionSettings, agent: Agent) -> float:
-    """The arm's own fitness on the agent's fresh replicates (K = FRESH, the arm's statistic)."""
+    """The arm's own fitness on the agent's fresh replicates (K = FRESH, the arm's statistic); 0 when
+    one of the runs it needs failed, as in the evolution (``evolve.evaluation``)."""
     fitness = dataclasses.replace(s.fitness_function(0), replicates=FRESH)
+    if any(len(agent.fresh[g]) < FRESH for g in fitness.gains):
+        return 0.0
     ordered = [agent.fresh[g][r] for r in range(FRESH) for g in fitness.gains]
     return fitness.score(ordered)
 
@@ -246,6 +258,7 @@ QUANTITIES = {
     "effect_right": ("effect of -g", "median", "deg/s", MIN_EFFECT),
     "displacement": ("zero-gain displacement (10 s)", "median", "m", 0.10),
     "blown_up": ("CPG blew up in a fresh steered run", "share", "", 0.30),
+    "fitness_kept": ("fitness kept: fresh / stored (the arm's own fitness)", "median", "", 0.10),
 }
 
 
@@ -257,6 +270,8 @@ def outcome(arm: Arm) -> Outcome:
     intended = {v.robot_id for v in verdicts if v.verdict == SteeringVerdict.AS_INTENDED}
     every = np.array([a.repetition for a in arm.agents])
     judged = np.array([a.repetition for a in arm.judged])
+    scored = [a for a in arm.agents if a.fitness > 0]  # a ratio needs a stored fitness
+    kept = np.array([fresh_fitness(arm.settings, a) / a.fitness for a in scored])
     values = {
         "as_intended": (np.array([str(a.id) in intended for a in arm.agents], dtype=float), every),
         "separation": (np.minimum(left, -right), judged),  # evolve.fitness.separation of the mean rates
@@ -264,6 +279,7 @@ def outcome(arm: Arm) -> Outcome:
         "effect_right": (right, judged),
         "displacement": (np.array([a.fresh_displacement for a in arm.agents]), every),
         "blown_up": (np.array([not a.complete for a in arm.agents], dtype=float), every),
+        "fitness_kept": (kept, np.array([a.repetition for a in scored])),
     }
     return Outcome(arm, verdicts, values)
 
@@ -271,6 +287,12 @@ def outcome(arm: Arm) -> Outcome:
 def resampler() -> np.random.Generator:
     """A fresh bootstrap generator for every interval: each interval is the same wherever it is shown."""
     return np.random.default_rng(SEED)
+
+
+def median_text(values: np.ndarray, unit: str) -> str:
+    """The median with its bootstrap 95 % interval, its unit and n."""
+    m, low, high = median_interval(values, resampler())
+    return f"{m:.2f} [{low:.2f}, {high:.2f}]{' ' + unit if unit else ''}, n {len(values)}"
 
 
 def per_repetition(o: Outcome, name: str) -> np.ndarray:
@@ -284,8 +306,8 @@ def describe(o: Outcome) -> dict:
     """One arm's numbers (``analyse --json``)."""
     arm, s = o.arm, o.arm.settings
     individuals = s.repetitions * s.evaluations_until(s.generations)
-    fresh = np.array([fresh_fitness(s, a) for a in arm.judged])
-    stored = np.array([a.fitness for a in arm.judged])
+    fresh = np.array([fresh_fitness(s, a) for a in arm.agents])
+    stored = np.array([a.fitness for a in arm.agents])
     failures = Counter(reason.split(" at t = ")[0] for a in arm.agents for reason in a.failures)
     out = {
         "arm": arm.name,
@@ -301,15 +323,13 @@ def describe(o: Outcome) -> dict:
         "failures": dict(failures),
         "stored_fitness_mean": float(stored.mean()),
         "fresh_fitness_mean": float(fresh.mean()),
-        "fitness_kept_median_ratio": float(np.median(fresh[stored > 0] / stored[stored > 0])),
     }
     for name, (_, kind, unit, _) in QUANTITIES.items():
         values = o.values[name][0]
         if kind == "share":
             out[name] = proportion(o.count(name), len(values))
         else:
-            m, low, high = median_interval(values, resampler())
-            out[name] = f"median {m:.2f} [{low:.2f}, {high:.2f}] {unit}, n {len(values)}"
+            out[name] = f"median {median_text(values, unit)}"
         out[f"{name}_per_repetition"] = [round(float(v), 3) for v in per_repetition(o, name)]
     return out
 
@@ -339,8 +359,7 @@ def table(a: Outcome, b: Outcome) -> str:
             if kind == "share":
                 cells.append(proportion(o.count(name), len(values)))
             else:
-                m, low, high = median_interval(values, resampler())
-                cells.append(f"{m:.2f} [{low:.2f}, {high:.2f}] {unit}, n {len(values)}")
+                cells.append(median_text(values, unit))
         d = difference(a, b, name)
         reps = [per_repetition(o, name) for o in (a, b)]
         shown = "; ".join(" ".join(f"{v:.2f}" for v in r) for r in reps)
@@ -408,8 +427,7 @@ def analyse(db: str, as_json: bool) -> None:
         print(json.dumps({"arms": results, "tables": tables, "traits": correlations, "not_studied": missing},
                          indent=2, default=str))  # fmt: skip
         return
-    physics = preset("steerable-quick").physics
-    say(f"common: {COMMON}, seed {SEED}, fresh replicates 1..{FRESH}, {physics!r} physics")
+    say(f"common: {COMMON}, seed {SEED}, fresh replicates 1..{FRESH}")
     for r in results:
         say(f"\n{r['arm']}: {r['individuals_evaluated']} individuals, {r['simulated_seconds']:,.0f} sim. s")
         say(f"  {r['evaluation_wall_seconds']:,.0f} s evaluating (wall, from the run log)")
@@ -418,7 +436,6 @@ def analyse(db: str, as_json: bool) -> None:
         for name, (label, *_) in QUANTITIES.items():
             say(f"  {label}: {r[name]}; per repetition {r[name + '_per_repetition']}")
         say(f"  fitness: stored {r['stored_fitness_mean']:.3f}, fresh {r['fresh_fitness_mean']:.3f} (means)")
-        say(f"  fitness kept on fresh replicates: median ratio {r['fitness_kept_median_ratio']:.0%}")
     for name, text in tables.items():
         say(f"\n{name} against {outcomes[0].arm.name}:\n{text}")
     if missing:
