@@ -232,9 +232,9 @@ def _engine(url: URL, shown: str, file: str | None) -> Engine:
 
 
 def create_tables(engine: Engine, tables: Sequence[Table] | None = None, tries: int = 3) -> None:
-    """Make the missing ``tables`` (default: all) in one transaction that holds the write lock, so that
-    another process sees none or all of them (never a half-made store); when another process makes them
-    at the same moment (PostgreSQL: a duplicate type or table), look again: they are there then."""
+    """Make the missing ``tables`` (default: all) in one transaction that holds the write lock
+    (``migrate.exclusive``), so that another process sees none or all of them, never a half-made store;
+    a failure while another process holds that lock (a lock wait that timed out) is tried again."""
     for attempt in range(tries):
         try:
             with exclusive(engine) as connection:
