@@ -14,11 +14,15 @@ is shared, so every genome's raw replays are followed by its evaluations in ever
 copies each, side by side), ``--repeat`` passes, medians of the per-pass rates.
 
 The projection: the job's evaluations (paper-pop10 and paper-pop50, 10 repetitions each: 45,600 of 30
-s) plus the steering study with replicates (2 x ``selection.n`` = 20 agents x K = 8 replicates x 3 gains
-x 30 s) and a calibration of ``CALIBRATION_RUNS`` runs of ``CALIBRATION_SECONDS`` s per agent, all at
-the measured 2-worker rate per simulated second of the evolved genomes (the random ones without
-``--db``); selection, statistics and the report take seconds and are left out. ``paper`` keeps paper
-physics for everything, ``--physics default`` moves everything to ``default``.
+s) less the share the phenotype cache does not simulate (``evolve.evaluation.PhenotypeCache``: the
+individuals of ``--db``'s experiments whose phenotype came earlier in their experiment; 0 without
+``--db``), plus the steering study with its replicates (2 x ``selection.n`` = 20 agents x 12 replicates x
+3 gains x 30 s) and the calibration of each agent (``job.estimate.calibration_runs`` of 30 s for a body
+of the evolved genomes' median number of hinges), all at the measured 2-worker rate of the evolved
+genomes (the random ones without ``--db``) in the job's CPG dynamics; selection, statistics and the
+report take seconds and are left out. ``paper`` keeps paper physics for everything, ``--physics
+default`` moves everything to ``default``. The floor beside it: the same simulated seconds with both
+cores at the raw limit of one (bare ``mj_step``, nothing else): no evaluation path can beat it.
 
 Run: ``python benchmarks/bench_paper.py [--genomes 4] [--db STORE --evolved 4] [--repeat 3]``; ends with
 ``projection: paper job X.X h default physics, Y.Y h paper physics (2 workers)``.
@@ -36,6 +40,7 @@ from collections.abc import Iterator
 
 import mujoco
 import numpy as np
+from sqlalchemy import select
 
 from morphevo.evolve.evaluation import (
     Evaluation,
@@ -43,18 +48,18 @@ from morphevo.evolve.evaluation import (
     GenomeData,
     ProcessEvaluator,
     evaluate_genome,
+    phenotype_key,
 )
+from morphevo.evolve.settings import EvolutionSettings
 from morphevo.genome.genome import develop, random_genome
 from morphevo.genome.serialize import genome_from_dict, genome_to_dict
+from morphevo.job.estimate import calibration_runs
 from morphevo.job.settings import job_preset
 from morphevo.physics import PHYSICS_PRESETS
 from morphevo.sim.simulate import Simulator
 from morphevo.store.db import experiments, final_individuals, open_store
+from morphevo.store.schema import Individual, Repetition
 
-#: The steering study with replicates the projection assumes: K replicates per agent and gain.
-REPLICATES = 8
-#: The calibration per agent the projection assumes: runs, simulated seconds each.
-CALIBRATION_RUNS, CALIBRATION_SECONDS = 100, 10.0
 #: Workers of every configuration measured (the machine's 2 cores).
 WORKERS = 2
 
@@ -68,8 +73,8 @@ class Replay:
     final_qpos: np.ndarray
 
     @classmethod
-    def record(cls, genome: GenomeData, physics: str, duration: float) -> Replay:
-        body, brain = develop(genome_from_dict(genome))
+    def record(cls, genome: GenomeData, physics: str, duration: float, dynamics: str) -> Replay:
+        body, brain = develop(genome_from_dict(genome), dynamics)
         simulator = Simulator(body, physics)
         seen: list[np.ndarray] = []
         simulator.run(brain, duration, observe=lambda data: seen.append(data.ctrl.copy()))
@@ -101,17 +106,48 @@ def wall(function, *args) -> float:
 def evolved_genomes(db: str, count: int) -> list[GenomeData]:
     """Up to ``count`` distinct genomes of the final populations of every experiment in ``db``, taken
     slot by slot across the repetitions."""
-    store = open_store(db, create=False)
-    try:
-        with store.session() as session:
-            members = [i for e in experiments(session) for i in final_individuals(session, e.id)]
-    finally:
-        store.close()
+    with stored(db) as session:
+        members = [i for e in experiments(session) for i in final_individuals(session, e.id)]
     by_slot = sorted(enumerate(members), key=lambda pair: (pair[0] % 10, pair[0]))
     distinct: dict[str, GenomeData] = {}
     for _, individual in by_slot:
         distinct.setdefault(repr(individual.genome), individual.genome)
     return list(distinct.values())[:count]
+
+
+def reused_share(db: str) -> tuple[float, int]:
+    """The share of the individuals of ``db``'s experiments that ``PhenotypeCache`` gives from an earlier
+    individual of their experiment (same ``phenotype_key`` under the experiment's settings), and how
+    many individuals there are."""
+    reused = total = 0
+    with stored(db) as session:
+        for experiment in experiments(session):
+            settings = EvolutionSettings.from_dict(experiment.settings)
+            fitness = settings.fitness_function(experiment.seed)
+            seen: set[str | None] = set()
+            genomes = session.scalars(
+                select(Individual.genome)
+                .join(Repetition)
+                .where(Repetition.experiment_id == experiment.id)
+                .order_by(Individual.id)
+            )
+            for genome in genomes:
+                key = phenotype_key(genome, settings.physics, settings.duration, settings.dynamics, fitness)
+                reused += key is not None and key in seen
+                seen.add(key)
+                total += 1
+    return (reused / total if total else 0.0), total
+
+
+@contextlib.contextmanager
+def stored(db: str) -> Iterator[object]:
+    """A session of the store at ``db`` (which must exist), closed after."""
+    store = open_store(db, create=False)
+    try:
+        with store.session() as session:
+            yield session
+    finally:
+        store.close()
 
 
 @contextlib.contextmanager
@@ -135,16 +171,20 @@ def dask_cluster(workers: int) -> Iterator[object]:
         yield client.get_executor(pure=False)
 
 
-def paper_job_seconds() -> tuple[float, float]:
-    """Simulated seconds of ``morphevo paper --preset paper``: (evolution, steering and calibration)."""
+def paper_job_seconds(reused: float, hinges: int) -> tuple[float, float]:
+    """Simulated seconds of ``morphevo paper --preset paper``: evolution (less the ``reused`` share the
+    phenotype cache gives without simulating), and the steering study and calibration of agents of
+    ``hinges`` hinges."""
     job = job_preset("paper")
     evolution = sum(
         e.settings.repetitions * e.settings.evaluations_until(e.settings.generations) * e.settings.duration
         for e in job.experiments
     )
     agents = len(job.experiments) * job.selection.n
-    steering = agents * REPLICATES * len(job.steering.gains) * job.steering.duration
-    return evolution, steering + agents * CALIBRATION_RUNS * CALIBRATION_SECONDS
+    steering = job.steering
+    runs = steering.replicates * len(steering.gains) * steering.duration
+    calibration = calibration_runs(job, hinges) * (job.calibration.duration if job.calibration else 0.0)
+    return evolution * (1 - reused), agents * (runs + calibration)
 
 
 def main() -> None:
@@ -166,10 +206,13 @@ def main() -> None:
         genomes += evolved
         kinds += ["evolved"] * len(evolved)
     physics = ["default", "paper"]
-    replays = {p: [Replay.record(g, p, args.duration) for g in genomes] for p in physics}
+    dynamics = {e.settings.dynamics for e in job_preset("paper").experiments}.pop()
+    replays = {p: [Replay.record(g, p, args.duration, dynamics) for g in genomes] for p in physics}
     for replay in (r for rs in replays.values() for r in rs):
         replay.check()
-    configurations = {(p, "processes"): Evaluation(evaluate_genome, p, args.duration) for p in physics}
+    configurations = {
+        (p, "processes"): Evaluation(evaluate_genome, p, args.duration, dynamics) for p in physics
+    }
     print(f"load average before: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
     # Seconds per pass and genome: raw stepping by physics, evaluations by configuration (2 copies).
     raw = {p: np.zeros((args.repeat, len(genomes))) for p in physics}
@@ -180,7 +223,7 @@ def main() -> None:
             stack.callback(evaluator.close)
         executor = stack.enter_context(dask_cluster(WORKERS))
         evaluators["default", "dask"] = ExecutorEvaluator(
-            Evaluation(evaluate_genome, "default", args.duration), executor
+            Evaluation(evaluate_genome, "default", args.duration, dynamics), executor
         )
         for evaluator in evaluators.values():
             evaluator([genomes[0]] * WORKERS)  # every worker started and warm
@@ -196,7 +239,8 @@ def main() -> None:
     basis = "evolved" if "evolved" in kinds else "random"
     print(
         f"{len(genomes)} genomes ({kinds.count('random')} random from seed {args.seed}, "
-        f"{kinds.count('evolved')} evolved), {args.duration:g} s evaluations, {args.repeat} passes; "
+        f"{kinds.count('evolved')} evolved), {args.duration:g} s evaluations, {dynamics} dynamics, "
+        f"{args.repeat} passes; "
         f"default = {PHYSICS_PRESETS['default'].spec}, paper = {PHYSICS_PRESETS['paper'].spec}"
     )
     print(
@@ -218,15 +262,25 @@ def main() -> None:
         )
     dask = rates["default", "dask", basis] / rates["default", "processes", basis]
     print(f"Dask LocalCluster (2 workers) / process pool (2 workers), default physics, {basis}: {dask:.3f}")
-    evolution, study = paper_job_seconds()
+    reused, individuals = reused_share(args.db) if args.db else (0.0, 0)
+    bodies = [r.simulator.body for r, kind in zip(replays["paper"], kinds, strict=True) if kind == basis]
+    hinges = int(np.median([len(body.hinges) for body in bodies]))
+    evolution, study = paper_job_seconds(reused, hinges)
     hours = {
         p: (evolution + study) / (rates[p, "processes", basis] * args.duration) / 3600
         for p in ("default", "paper")
     }
+    job = job_preset("paper")
     print(
-        f"paper job: {evolution:.0f} simulated s of evolution, {study:.0f} of steering "
-        f"({REPLICATES} replicates) and calibration ({CALIBRATION_RUNS} runs of {CALIBRATION_SECONDS:g} s "
-        f"per agent), at the {basis} genomes' rates"
+        f"paper job: {evolution:.0f} simulated s of evolution (the phenotype cache reuses {reused:.1%}, "
+        f"measured over the {individuals} individuals of --db), {study:.0f} of steering "
+        f"({job.steering.replicates} replicates) and calibration ({calibration_runs(job, hinges)} runs per "
+        f"agent of {hinges} hinges), at the {basis} genomes' rates"
+    )
+    floor = {p: (evolution + study) / (WORKERS * limits[p, basis] * args.duration) / 3600 for p in hours}
+    print(
+        f"floor: {floor['default']:.1f} h default physics, {floor['paper']:.1f} h paper physics "
+        f"(both cores at the raw limit of bare mj_step, nothing else)"
     )
     print(
         f"projection: paper job {hours['default']:.1f} h default physics, "

@@ -2,19 +2,23 @@
 time of bare ``mj_step(model, data, nstep)`` calls over the same model, the same number of steps and the
 same controls (so the same physics, checked bit for bit). Target: <= 1.03 with a CPG brain.
 
-Run: ``python benchmarks/bench_simulation.py [--repeat 9] [--duration 30] [--brain sine continuous
-paper-code hold] [--bodies snake spider gecko genome:0 genome:1]``.
+Run: ``python benchmarks/bench_simulation.py [--repeat 9] [--duration 30] [--physics paper] [--brain sine
+continuous paper-code continuous-open paper-code-open hold] [--bodies snake spider gecko genome:0
+genome:1]``.
 
 Bodies: the standard ones and ``genome:K``, the K-th random genome (``random_genome`` from seed 2024,
 those with at least 4 hinges) developed. Brains: ``continuous`` and ``paper-code`` CPGs (docs/cpg.md;
 random weights uniform in [-1, 1] on a standard body, the genome's own CPPN weights on a genome), both
-with sensory gain 0.05 into hinge 0 (so s changes every tick); ``sine`` the open-loop sine; ``hold`` a
+with sensory gain 0.05 into hinge 0 (so s changes every tick: the closed loop of a steering run);
+``continuous-open`` and ``paper-code-open`` the same at gain 0, as evolution runs them (the simulator
+plans the targets and runs open loop, ``sim.simulate``); ``sine`` the open-loop sine; ``hold`` a
 controller that returns the same array every tick (what the simulator's own loop costs).
 Evaluation and raw runs alternate, ``--repeat`` times each, timed in process CPU seconds (other jobs on
 the machine then count less). The ratio is of the fastest runs of each kind (the least disturbed, as
 ``timeit`` advises); the median ratio of each evaluation to the raw run after it is printed beside it,
 and us/tick is the difference of the fastest runs per control tick (controller and loop together, in
-place: after 50 physics steps the caches are cold). ctrl us is the controller alone per tick, fed the
+place: after a tick's physics steps the caches are cold). ctrl us is the controller alone per tick (its
+plan at gain 0), fed the
 evaluation's recorded sensors outside the simulator (warm caches; fastest of ``--repeat`` runs).
 """
 
@@ -30,11 +34,11 @@ import numpy as np
 from morphevo.body.io import standard_body, standard_body_names
 from morphevo.brain.cpg import random_cpg_brain
 from morphevo.genome.genome import develop, random_genome
-from morphevo.physics import CONTROL_RATE
+from morphevo.physics import CONTROL_RATE, physics_settings
 from morphevo.sim.simulate import Simulator
 from morphevo.sim.sine import random_sine_brain
 
-BRAINS = ("sine", "continuous", "paper-code", "hold")
+BRAINS = ("sine", "continuous", "paper-code", "continuous-open", "paper-code-open", "hold")
 GENOME_SEED = 2024
 
 
@@ -52,7 +56,7 @@ def genome_body_and_brain(index: int, dynamics: str):
 
 def body_and_brain(name: str, kind: str):
     """The body ``name`` and a brain of ``kind`` for it (seeded)."""
-    dynamics = "continuous" if kind in ("sine", "hold") else kind
+    dynamics = "continuous" if kind in ("sine", "hold") else kind.removesuffix("-open")
     if name.startswith("genome:"):
         body, brain = genome_body_and_brain(int(name.removeprefix("genome:")), dynamics)
     else:
@@ -60,7 +64,7 @@ def body_and_brain(name: str, kind: str):
         brain = random_cpg_brain(body, np.random.default_rng(0), dynamics=dynamics)
     if kind == "sine":
         return body, random_sine_brain(body, np.random.default_rng(0))
-    brain = dataclasses.replace(brain, sensory_gain=0.05, input_hinge=0)
+    brain = dataclasses.replace(brain, sensory_gain=0.0 if kind.endswith("-open") else 0.05, input_hinge=0)
     return body, (Hold(brain) if kind == "hold" else brain)
 
 
@@ -121,10 +125,14 @@ def timed(function, *args) -> float:
 
 
 def controller_alone(brain, sensors: list, dt: float) -> None:
-    """A fresh controller of ``brain`` fed the recorded ``sensors``, outside the simulator (warm caches)."""
-    control = brain.controller().control
+    """A fresh controller of ``brain`` fed the recorded ``sensors``, outside the simulator (warm caches);
+    one that plans (gain 0) makes its plan."""
+    controller = brain.controller()
+    plan = getattr(controller, "plan", None)
+    if plan is not None and plan(len(sensors), dt) is not None:
+        return
     for reading in sensors:
-        control(reading, dt)
+        controller.control(reading, dt)
 
 
 def raw_replay(simulator: Simulator, controls: np.ndarray, data: mujoco.MjData) -> None:
@@ -137,9 +145,9 @@ def raw_replay(simulator: Simulator, controls: np.ndarray, data: mujoco.MjData) 
         mujoco.mj_step(model, data, nstep)
 
 
-def bench(name: str, kind: str, duration: float, repeat: int) -> dict[str, float]:
+def bench(name: str, kind: str, duration: float, repeat: int, physics: str) -> dict[str, float]:
     body, brain = body_and_brain(name, kind)
-    simulator = Simulator(body, "paper")
+    simulator = Simulator(body, physics)
     recorder = Recorder(brain)
     reference = simulator.run(recorder, duration)
     controls = np.array(recorder.targets).reshape(-1, len(body.hinges))
@@ -170,21 +178,26 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=9)
     parser.add_argument("--duration", type=float, default=30.0)
-    parser.add_argument("--brain", nargs="+", default=["continuous", "paper-code", "hold"], choices=BRAINS)
+    parser.add_argument("--physics", default="paper", help="a physics preset or spec (default paper)")
+    parser.add_argument("--brain", nargs="+", default=list(BRAINS[1:]), choices=BRAINS)
     parser.add_argument("--bodies", nargs="+", default=[*standard_body_names(), "genome:0", "genome:1"])
     args = parser.parse_args()
     ticks = round(args.duration * CONTROL_RATE)
-    print(f"{args.duration:g} s evaluations ({ticks} ticks), paper physics, {args.repeat} runs of each")
+    physics = physics_settings(args.physics)
+    print(
+        f"{args.duration:g} s evaluations ({ticks} ticks), physics {physics.spec} "
+        f"({physics.steps_per_tick} steps per tick), {args.repeat} runs of each"
+    )
     print("ratio: fastest evaluation / fastest raw run (CPU time; the runs least disturbed by other jobs);")
     print("pair ratio: median of evaluation / the raw run after it; us/tick: the difference per control tick")
     header = [("hinges", 6), ("evaluation s", 12), ("raw s", 8), ("us/step", 8), ("ratio", 6)]
     header += [("pair ratio", 10), ("us/tick", 8), ("ctrl us", 7)]
-    print(f"{'body':9s} {'brain':10s} " + " ".join(f"{h:>{w}s}" for h, w in header))
+    print(f"{'body':9s} {'brain':15s} " + " ".join(f"{h:>{w}s}" for h, w in header))
     for name in args.bodies:
         for kind in args.brain:
-            r = bench(name, kind, args.duration, args.repeat)
+            r = bench(name, kind, args.duration, args.repeat, args.physics)
             print(
-                f"{name:9s} {kind:10s} {r['hinges']:6d} {r['evaluation_s']:12.3f} {r['raw_s']:8.3f} "
+                f"{name:9s} {kind:15s} {r['hinges']:6d} {r['evaluation_s']:12.3f} {r['raw_s']:8.3f} "
                 f"{r['us_per_step']:8.1f} {r['ratio']:6.3f} {r['pair_ratio']:10.3f} {r['us_per_tick']:8.1f} "
                 f"{r['controller_us']:7.1f}",
                 flush=True,

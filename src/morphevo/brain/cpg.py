@@ -284,6 +284,31 @@ class CpgController:
         s = sensory_signal(fx, fy, self.sensory_gain)
         if not math.isfinite(s):
             raise EvaluationError(f"sensory signal not finite at t = {sensors.t:.3f} s (IMU {fx}, {fy})")
+        return self._tick(s, sensors.t, dt)
+
+    def plan(self, ticks: int, dt: float) -> tuple[np.ndarray, EvaluationError | None] | None:
+        """The targets of the next ``ticks`` ticks of ``dt`` s, (ticks, n), when they do not depend on
+        the sensors (sensory gain 0: s = 0 at every tick), else None; the run starts at t = 0.
+
+        What ``control`` returns tick by tick, the same bits (s = 0 instead of the IMU's +-0, which no
+        update can tell apart). A state that blows up ends the plan: the targets before it and the
+        ``EvaluationError`` that ``control`` raises at that tick.
+        """
+        if not dt > 0:
+            raise MorphevoError(f"control period must be > 0 s, not {dt!r}")
+        if self.sensory_gain != 0:
+            return None
+        targets = np.empty((ticks, self._brain.num_hinges))
+        for tick in range(ticks):
+            try:
+                targets[tick] = self._tick(0.0, tick * dt, dt)
+            except EvaluationError as exc:
+                return targets[:tick], exc
+        return targets, None
+
+    def _tick(self, s: float, t: float, dt: float) -> np.ndarray:
+        """Advance the oscillators one tick of ``dt`` s with s held (the tick at ``t`` s) and return
+        the targets; ``EvaluationError`` when the state grows beyond ``BLOW_UP``."""
         self._s = s
         self._set_inputs(s)
         if self._paper_code:
@@ -294,7 +319,7 @@ class CpgController:
         peak = np.abs(self._z, out=self._abs).max(initial=0.0)
         if not peak <= BLOW_UP:
             raise EvaluationError(
-                f"CPG state blew up at t = {sensors.t:.3f} s (largest |x|, |y| {peak:.3g} > {BLOW_UP:g})"
+                f"CPG state blew up at t = {t:.3f} s (largest |x|, |y| {peak:.3g} > {BLOW_UP:g})"
             )
         targets = np.tanh(self._x) if self._paper_code else np.tanh(self._x / self._amplitude)
         targets *= HINGE_RANGE

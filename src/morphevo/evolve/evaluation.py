@@ -5,11 +5,15 @@ reason. ``ProcessEvaluator`` keeps a pool of worker processes across generations
 (``BrokenProcessPool``) is replaced and the evaluations it may have held are run again, one at a time, so
 that the one that killed it is known: if it dies again its fitness is 0. ``ExecutorEvaluator`` uses any
 ``concurrent.futures.Executor`` (e.g. Dask's). Results come back in task order, whatever the number of
-workers or the order they finish in.
+workers or the order they finish in. ``PhenotypeCache`` in front of either simulates each phenotype
+once: genomes that develop into the same body and brains (a neutral mutation, a clone) get the result
+of the first, which a simulation would give again bit for bit.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 import math
 import multiprocessing
 import multiprocessing.connection
@@ -23,6 +27,8 @@ from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
+
+import numpy as np
 
 from morphevo.errors import MorphevoError
 from morphevo.evolve.fitness import DISPLACEMENT, Fitness
@@ -109,6 +115,35 @@ def evaluate_genome(
         )
     except Exception as exc:
         return EvaluationResult.failed(exc, measures)
+
+
+def phenotype_key(
+    genome: GenomeData, physics: str, duration: float, dynamics: str, fitness: Fitness = DISPLACEMENT
+) -> str | None:
+    """A digest of all that ``evaluate_genome`` gives for ``genome`` depends on: its developed body, the
+    brain of every run ``fitness`` makes, the physics, the duration and the fitness; None when the
+    genome does not develop (its evaluation reports why)."""
+    from morphevo.body.io import body_to_json
+    from morphevo.genome.genome import develop
+    from morphevo.genome.serialize import genome_from_dict
+    from morphevo.physics import recorded_physics
+
+    try:
+        body, brain = develop(genome_from_dict(genome), dynamics)
+        brains = fitness.brains(brain, genome)
+        digest = hashlib.sha256(body_to_json(body).encode())
+        digest.update(repr((recorded_physics(physics), float(duration), fitness)).encode())
+    except Exception:  # a genome that does not develop is evaluated, and fails there
+        return None
+    for run in brains:
+        for field in dataclasses.fields(run):
+            value = getattr(run, field.name)
+            if isinstance(value, np.ndarray):
+                digest.update(f"{field.name}{value.shape}".encode() + value.tobytes())
+            else:
+                digest.update(f"{field.name}={value!r};".encode())
+        digest.update(np.concatenate(run.start_state()).tobytes())
+    return digest.hexdigest()
 
 
 @dataclass(frozen=True)
@@ -266,6 +301,69 @@ class ExecutorEvaluator:
 
     def close(self) -> None:
         """Nothing to do: the caller owns the executor."""
+
+
+class PhenotypeCache:
+    """An evaluator that runs each phenotype once: a genome whose ``key`` (``phenotype_key``) was
+    evaluated before without failing, or appears earlier in the same call, gets that result; the rest
+    go to ``evaluator``. A failure is not kept (a lost task or a dead worker need not repeat): a genome
+    whose twin failed in the same call is evaluated itself. ``reused`` counts the results given from
+    the cache. Results are what the evaluations would give (they are deterministic), so a run with the
+    cache stores what one without it stores."""
+
+    def __init__(
+        self, evaluator: ProcessEvaluator | ExecutorEvaluator, key: Callable[[GenomeData], str | None]
+    ) -> None:
+        self.evaluator = evaluator
+        self._key = key
+        self._known: dict[str, EvaluationResult] = {}
+        self.reused = 0
+
+    def __call__(self, genomes: Sequence[GenomeData]) -> list[EvaluationResult]:
+        """The results of ``genomes``, in their order."""
+        keys = [self._key(genome) for genome in genomes]
+        results: dict[int, EvaluationResult] = {}
+        first: dict[str, int] = {}
+        todo: list[int] = []
+        twins: list[int] = []
+        for i, key in enumerate(keys):
+            if key is None or (key not in self._known and key not in first):
+                first.update({} if key is None else {key: i})
+                todo.append(i)
+            elif key in self._known:
+                results[i] = self._known[key]
+            else:
+                twins.append(i)
+        self._run(genomes, keys, todo, results)
+        served = {i: self._known[key] for i in twins if (key := keys[i]) is not None and key in self._known}
+        results.update(served)
+        self._run(genomes, keys, [i for i in twins if i not in served], results)
+        self.reused += len(genomes) - len(todo) - len(twins) + len(served)
+        return [results[i] for i in range(len(genomes))]
+
+    def _run(
+        self,
+        genomes: Sequence[GenomeData],
+        keys: list[str | None],
+        todo: list[int],
+        results: dict[int, EvaluationResult],
+    ) -> None:
+        if not todo:
+            return
+        for i, result in zip(todo, self.evaluator([genomes[i] for i in todo]), strict=True):
+            results[i] = result
+            key = keys[i]
+            if key is not None and result.failure is None:
+                self._known[key] = result
+
+    def describe(self) -> str:
+        """How evaluations run, for the run log (the cache leaves no trace there: a resumed run, whose
+        cache starts empty, writes what an uninterrupted one writes)."""
+        return self.evaluator.describe()
+
+    def close(self) -> None:
+        """Close the evaluator."""
+        self.evaluator.close()
 
 
 def _lost(exc: Exception) -> EvaluationResult:

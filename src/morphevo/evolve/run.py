@@ -23,8 +23,10 @@ from morphevo.evolve.evaluation import (
     Evaluation,
     ExecutorEvaluator,
     GenomeData,
+    PhenotypeCache,
     ProcessEvaluator,
     evaluate_genome,
+    phenotype_key,
 )
 from morphevo.evolve.persistence import (
     check_seed,
@@ -98,12 +100,21 @@ def run_experiment(
             with store.session() as session, session.begin():
                 experiment = open_experiment(session, settings, seed, resume, store.url)
                 populations = load_populations(session, experiment.id)
-            if evaluate is None:
-                evaluate = partial(evaluate_genome, fitness=settings.fitness_function(experiment.seed))
-            evaluation = Evaluation(evaluate, settings.physics, settings.duration, settings.dynamics)
+            fitness = settings.fitness_function(experiment.seed)
+            own = partial(evaluate_genome, fitness=fitness)
+            evaluation = Evaluation(evaluate or own, settings.physics, settings.duration, settings.dynamics)
             evaluator: Evaluator = (
                 ExecutorEvaluator(evaluation, executor) if executor else ProcessEvaluator(evaluation, workers)
             )
+            if evaluate is None:  # a phenotype evaluated before is not simulated again
+                key = partial(
+                    phenotype_key,
+                    physics=settings.physics,
+                    duration=settings.duration,
+                    dynamics=settings.dynamics,
+                    fitness=fitness,
+                )
+                evaluator = PhenotypeCache(evaluator, key)
             try:
                 _evolve(store, experiment, settings, populations, evaluator, progress)
             finally:
@@ -115,7 +126,7 @@ def run_experiment(
 
 Batch = list[tuple[int, int, np.random.Generator, list[Child[GenomeData]]]]
 Populations = dict[int, Population[GenomeData]]
-Evaluator = ProcessEvaluator | ExecutorEvaluator
+Evaluator = ProcessEvaluator | ExecutorEvaluator | PhenotypeCache
 
 
 def _evolve(
@@ -149,7 +160,7 @@ def _evolve(
                     how = evaluator.describe()
                     save_generation(session, experiment.id, r, children, own, populations[r], seconds, how)
                 bar.update(len(children))
-            _show(bar, batch, populations, settings)
+            _show(bar, batch, populations, settings, getattr(evaluator, "reused", 0))
 
 
 def _next_batch(
@@ -172,10 +183,14 @@ def _next_batch(
     return sorted(batch, key=lambda entry: (entry[1], entry[0]))
 
 
-def _show(bar: tqdm, batch: Batch, populations: Populations, settings: EvolutionSettings) -> None:
-    """Generation, best and mean fitness of the current populations on the progress bar."""
+def _show(
+    bar: tqdm, batch: Batch, populations: Populations, settings: EvolutionSettings, reused: int
+) -> None:
+    """Generation, best and mean fitness of the current populations, and the evaluations the phenotype
+    cache gave without simulating, on the progress bar."""
     fitness = np.array([m.fitness for p in populations.values() for m in p.members])
     generation = min(g for _, g, _, _ in batch)
     bar.set_postfix_str(
         f"generation {generation}/{settings.generations} best {fitness.max():.3f} mean {fitness.mean():.3f}"
+        f" reused {reused}"
     )

@@ -2,7 +2,9 @@
 
 A *brain* is pure data (weights, parameters); ``brain.controller()`` makes a fresh *controller*, the
 brain's running state for one simulation. The simulator calls ``controller.control(sensors, dt)`` at
-the control rate (20 Hz) and applies the returned hinge targets until the next tick.
+the control rate (20 Hz) and applies the returned hinge targets until the next tick. A controller may
+also offer ``plan(ticks, dt)``: the targets of all ticks at once (``(targets, error or None)``) when
+they do not depend on the sensors, else None; the simulator then runs open loop (``sim.simulate``).
 """
 
 from __future__ import annotations

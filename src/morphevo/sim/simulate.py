@@ -4,6 +4,11 @@ The controller is called at 20 Hz with the core IMU's readings and the hinge ang
 MuJoCo integrates in C (``mj_step`` with ``nstep``), with no Python per physics step. The IMU readings
 are MuJoCo's sensor values of the last physics step (one timestep old); the hinge angles and the
 trajectory samples are the state at the tick.
+
+A controller whose targets do not depend on the sensors (``plan``: a CPG at sensory gain 0, as in
+evolution) runs open loop when nothing observes the run: its targets are computed first, then the
+physics steps through them with nothing else per tick, which is the bare ``mj_step`` replay of the same
+controls; the trajectory and any failure are the closed loop's, bit for bit.
 """
 
 from __future__ import annotations
@@ -93,8 +98,13 @@ class Simulator:
         mujoco.mj_resetData(model, data)
         mujoco.mj_forward(model, data)
         controller = brain.controller()
+        plan = getattr(controller, "plan", None)
         with np.errstate(all="ignore"):
-            poses, s = self._loop(controller, n_ticks, observe)
+            planned = plan(n_ticks, 1.0 / CONTROL_RATE) if plan is not None and observe is None else None
+            if planned is None:
+                poses, s = self._loop(controller, n_ticks, observe)
+            else:
+                poses, s = self._open_loop(*planned, n_ticks)
         if data.warning.number[_FAILURE_INDEX].any():  # a full contact or constraint buffer
             self._fail(0.0)
         x, y, z = poses[:, :3].T
@@ -150,6 +160,35 @@ class Simulator:
             if data.time < (tick + 1) * dt - half_step:  # MuJoCo met a bad qpos, qvel or qacc and reset
                 self._fail(tick * dt)
         return poses, s
+
+    def _open_loop(
+        self, targets: np.ndarray, failure: EvaluationError | None, n_ticks: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``_loop`` for planned ``targets`` (s = 0 at every tick): the physics steps through them and
+        stops where the closed loop would, at a failing physics step, at bad targets, or at the tick
+        of ``failure`` (the controller's error there; the plan holds the ticks before it)."""
+        model, data, n_hinges = self.model, self.data, len(self.body.hinges)
+        if targets.ndim != 2 or targets.shape[1] != n_hinges or (len(targets) != n_ticks and failure is None):
+            raise MorphevoError(f"the controller planned targets of shape {targets.shape}, {n_ticks} ticks")
+        nstep, dt, half_step = self.physics.steps_per_tick, 1.0 / CONTROL_RATE, self.physics.timestep / 2
+        qpos, ctrl, step = data.qpos, data.ctrl, mujoco.mj_step
+        poses = np.empty((n_ticks // TICKS_PER_SAMPLE + 1, 7))
+        finite = np.isfinite(targets).all(axis=1)
+        good = len(targets) if finite.all() else int(np.argmin(finite))
+        for tick in range(good):
+            if tick % TICKS_PER_SAMPLE == 0:
+                poses[tick // TICKS_PER_SAMPLE] = qpos[:7]
+            ctrl[:] = targets[tick]
+            step(model, data, nstep)
+            if data.time < (tick + 1) * dt - half_step:  # MuJoCo met a bad qpos, qvel or qacc and reset
+                self._fail(tick * dt)
+        if good < len(targets):
+            bad = targets[good]
+            raise EvaluationError(f"controller returned bad targets at t = {good * dt:.2f} s: {bad}")
+        if failure is not None:
+            raise EvaluationError(f"controller failed at t = {good * dt:.2f} s: {failure}") from failure
+        poses[-1] = qpos[:7]
+        return poses, np.zeros(n_ticks)
 
     def _fail(self, t: float) -> None:
         """Raise ``EvaluationError`` naming the MuJoCo warnings raised since ``t``."""
