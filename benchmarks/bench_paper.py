@@ -14,9 +14,11 @@ is shared, so every genome's raw replays are followed by its evaluations in ever
 copies each, side by side), ``--repeat`` passes, medians of the per-pass rates.
 
 The projection: the job's evaluations (paper-pop10 and paper-pop50, 10 repetitions each: 45,600 of 30
-s) less the share the phenotype cache does not simulate (``evolve.evaluation.PhenotypeCache``: the
-individuals of ``--db``'s experiments whose phenotype came earlier in their experiment; 0 without
-``--db``), plus the steering study with its replicates (2 x ``selection.n`` = 20 agents x 12 replicates x
+s), each evolution less the share the phenotype cache gives without simulating
+(``evolve.evaluation.PhenotypeCache``) in the evolutions of the ``--reuse`` stores of its shape (population,
+offspring, generations, dynamics; the physics and repetitions may differ): the individuals whose
+phenotype came earlier in their experiment (0 without one), plus the steering study with its replicates
+(2 x ``selection.n`` = 20 agents x 12 replicates x
 3 gains x 30 s) and the calibration of each agent (``job.estimate.calibration_runs`` of 30 s for a body
 of the evolved genomes' median number of hinges), all at the measured 2-worker rate of the evolved
 genomes (the random ones without ``--db``) in the job's CPG dynamics; selection, statistics and the
@@ -24,7 +26,8 @@ report take seconds and are left out. ``paper`` keeps paper physics for everythi
 default`` moves everything to ``default``. The floor beside it: the same simulated seconds with both
 cores at the raw limit of one (bare ``mj_step``, nothing else): no evaluation path can beat it.
 
-Run: ``python benchmarks/bench_paper.py [--genomes 4] [--db STORE --evolved 4] [--repeat 3]``; ends with
+Run: ``python benchmarks/bench_paper.py [--genomes 4] [--db STORE --evolved 4] [--reuse STORE ...]
+[--repeat 3]``; ends with
 ``projection: paper job X.X h default physics, Y.Y h paper physics (2 workers)``.
 """
 
@@ -115,16 +118,26 @@ def evolved_genomes(db: str, count: int) -> list[GenomeData]:
     return list(distinct.values())[:count]
 
 
-def reused_share(db: str) -> tuple[float, int]:
-    """The share of the individuals of ``db``'s experiments that ``PhenotypeCache`` gives from an earlier
-    individual of their experiment (same ``phenotype_key`` under the experiment's settings), and how
-    many individuals there are."""
-    reused = total = 0
+#: What makes two evolutions alike for the phenotype cache's share: its population, offspring and
+#: generations (convergence) and the CPG dynamics; the physics and the repetitions may differ.
+Shape = tuple[int, int, int, str]
+
+
+def shape(settings: EvolutionSettings) -> Shape:
+    return settings.population_size, settings.offspring_size, settings.generations, settings.dynamics
+
+
+def reused_shares(db: str) -> dict[Shape, tuple[int, int]]:
+    """Per shape of evolution in ``db``: how many individuals ``PhenotypeCache`` gives from an earlier
+    individual of their experiment (the same ``phenotype_key`` under the experiment's settings), of how
+    many."""
+    counts: dict[Shape, tuple[int, int]] = {}
     with stored(db) as session:
         for experiment in experiments(session):
             settings = EvolutionSettings.from_dict(experiment.settings)
             fitness = settings.fitness_function(experiment.seed)
             seen: set[str | None] = set()
+            reused = total = 0
             genomes = session.scalars(
                 select(Individual.genome)
                 .join(Repetition)
@@ -136,7 +149,9 @@ def reused_share(db: str) -> tuple[float, int]:
                 reused += key is not None and key in seen
                 seen.add(key)
                 total += 1
-    return (reused / total if total else 0.0), total
+            before = counts.get(shape(settings), (0, 0))
+            counts[shape(settings)] = (before[0] + reused, before[1] + total)
+    return counts
 
 
 @contextlib.contextmanager
@@ -171,20 +186,24 @@ def dask_cluster(workers: int) -> Iterator[object]:
         yield client.get_executor(pure=False)
 
 
-def paper_job_seconds(reused: float, hinges: int) -> tuple[float, float]:
-    """Simulated seconds of ``morphevo paper --preset paper``: evolution (less the ``reused`` share the
-    phenotype cache gives without simulating), and the steering study and calibration of agents of
-    ``hinges`` hinges."""
+def paper_job_seconds(shares: dict[Shape, tuple[int, int]], hinges: int) -> tuple[float, float, list[str]]:
+    """Simulated seconds of ``morphevo paper --preset paper``: its evolutions, each less the share the
+    phenotype cache reused in ``shares``' evolutions of its shape (none without one), and the steering
+    study and calibration of agents of ``hinges`` hinges; and a line per evolution saying its share."""
     job = job_preset("paper")
-    evolution = sum(
-        e.settings.repetitions * e.settings.evaluations_until(e.settings.generations) * e.settings.duration
-        for e in job.experiments
-    )
+    evolution, said = 0.0, []
+    for e in job.experiments:
+        reused, total = shares.get(shape(e.settings), (0, 0))
+        share = reused / total if total else 0.0
+        evaluations = e.settings.repetitions * e.settings.evaluations_until(e.settings.generations)
+        evolution += evaluations * e.settings.duration * (1 - share)
+        source = f"{reused} of {total} individuals of --reuse" if total else "no evolution of its shape given"
+        said.append(f"{e.settings.name}: {evaluations} evaluations, {share:.1%} reused ({source})")
     agents = len(job.experiments) * job.selection.n
     steering = job.steering
     runs = steering.replicates * len(steering.gains) * steering.duration
     calibration = calibration_runs(job, hinges) * (job.calibration.duration if job.calibration else 0.0)
-    return evolution * (1 - reused), agents * (runs + calibration)
+    return evolution, agents * (runs + calibration), said
 
 
 def main() -> None:
@@ -193,6 +212,9 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--db", help="a store whose final populations give the evolved genomes")
     parser.add_argument("--evolved", type=int, default=4, help="evolved genomes from --db (default 4)")
+    parser.add_argument(
+        "--reuse", nargs="+", default=[], help="stores of evolutions shaped as the job's (the cache's share)"
+    )
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--duration", type=float, default=30.0)
     args = parser.parse_args()
@@ -262,18 +284,22 @@ def main() -> None:
         )
     dask = rates["default", "dask", basis] / rates["default", "processes", basis]
     print(f"Dask LocalCluster (2 workers) / process pool (2 workers), default physics, {basis}: {dask:.3f}")
-    reused, individuals = reused_share(args.db) if args.db else (0.0, 0)
     bodies = [r.simulator.body for r, kind in zip(replays["paper"], kinds, strict=True) if kind == basis]
     hinges = int(np.median([len(body.hinges) for body in bodies]))
-    evolution, study = paper_job_seconds(reused, hinges)
+    shares: dict[Shape, tuple[int, int]] = {}
+    for store in args.reuse:
+        for key, (reused, total) in reused_shares(store).items():
+            before = shares.get(key, (0, 0))
+            shares[key] = (before[0] + reused, before[1] + total)
+    evolution, study, said = paper_job_seconds(shares, hinges)
     hours = {
         p: (evolution + study) / (rates[p, "processes", basis] * args.duration) / 3600
         for p in ("default", "paper")
     }
     job = job_preset("paper")
+    print("phenotype cache: " + "; ".join(said))
     print(
-        f"paper job: {evolution:.0f} simulated s of evolution (the phenotype cache reuses {reused:.1%}, "
-        f"measured over the {individuals} individuals of --db), {study:.0f} of steering "
+        f"paper job: {evolution:.0f} simulated s of evolution to simulate, {study:.0f} of steering "
         f"({job.steering.replicates} replicates) and calibration ({calibration_runs(job, hinges)} runs per "
         f"agent of {hinges} hinges), at the {basis} genomes' rates"
     )

@@ -33,13 +33,16 @@
 
 Every finished run is cached in DATA/runs.sqlite, keyed by its full identity (genome, physics spec,
 duration, perturbation, MuJoCo version), so an interrupted validation resumes where it stopped and a
-rerun prints the tables without simulating. Runs go to one pool of ``--workers`` (at most 2) processes;
+rerun prints the tables without simulating (but for the speed-ups: paper physics and every candidate
+timed in one pass here over replicate 1 of ``--timing`` bodies, since cached runs carry the CPU times of
+whenever they ran on a shared host; ``--timing 0`` takes those). Runs go to one pool of ``--workers``
+(at most 2) processes;
 the evolutions run one at a time, resumed when interrupted. By default 24 random and 16 evolved
 bodies, K = 8; ``--screen``: the cheap first pass (16 random and 8 evolved bodies, no candidate
 evolutions).
 
 Run: ``nice -n 15 python benchmarks/validate_physics.py --data DIR [--screen] [--candidates SPEC ...]
-[--evolve SPEC ...] [--workers 2]`` (SPEC: ``morphevo.physics`` spec, e.g. ``implicitfast@2ms``).
+[--evolve SPEC ...] [--workers 2] [--timing 8]`` (SPEC: ``morphevo.physics`` spec, e.g. ``implicitfast@2ms``).
 """
 
 from __future__ import annotations
@@ -409,10 +412,25 @@ class EnsembleRow:
         return self.moving.deficit <= MAX_DEFICIT and self.moving.p >= ALPHA
 
 
+def timed_cpu(sources: list[BodySource], candidates: list[str], bodies: int) -> dict[str, float]:
+    """CPU seconds of paper physics and of each candidate over the same closed loops, timed in one pass
+    here (cached runs carry the times of whenever they ran, on a shared host): replicate 1 of up to
+    ``bodies`` bodies, half random and half evolved, every physics in turn on one body before the next."""
+    random = [s for s in sources if not s.evolved][: bodies - bodies // 2]
+    evolved = [s for s in sources if s.evolved][: bodies // 2]
+    say(f"timing: {len(random) + len(evolved)} bodies x {len(candidates) + 1} physics in this process")
+    cpu = dict.fromkeys([PAPER, *candidates], 0.0)
+    for source in random + evolved:
+        for spec in cpu:
+            cpu[spec] += simulate(source.run(spec, 1)).cpu
+    return cpu
+
+
 def ensembles(
-    sources: list[BodySource], candidates: list[str], k: int, cache: Cache, workers: int
+    sources: list[BodySource], candidates: list[str], k: int, cache: Cache, workers: int, timing: int
 ) -> tuple[dict[str, float], list[EnsembleRow]]:
-    """The reference's facts and one row per candidate (the paper ensembles: replicates 1..K+1)."""
+    """The reference's facts and one row per candidate (the paper ensembles: replicates 1..K+1); the
+    speed-ups from ``timed_cpu`` over ``timing`` bodies (0: from the cached runs' CPU times)."""
     paper_runs = [s.run(PAPER, r) for s in sources for r in range(1, k + 2)]
     candidate_runs = [s.run(c, 1) for c in candidates for s in sources]
     results = run_all(paper_runs + candidate_runs, cache, workers, "ensembles")
@@ -420,7 +438,11 @@ def ensembles(
     medians = np.median(paper[:, 1:], axis=1)
     moving, walking = medians >= MOVING, medians >= WALKING
     creeping = moving & ~walking
-    cpu = {c: sum(results[s.run(c, 1)].cpu for s in sources) for c in [PAPER, *candidates]}
+    cpu = (
+        timed_cpu(sources, candidates, timing)
+        if timing
+        else {c: sum(results[s.run(c, 1)].cpu for s in sources) for c in [PAPER, *candidates]}
+    )
     reference_deviation = (paper[walking, 0] - medians[walking]) / medians[walking]
     facts = {
         "bodies": len(sources),
@@ -635,6 +657,9 @@ def main() -> None:
         "--reevaluations", type=int, default=8, help="replicates per re-evaluation (default 8)"
     )
     parser.add_argument("--workers", type=int, default=2, choices=(1, 2))
+    parser.add_argument(
+        "--timing", type=int, default=8, help="bodies timed in one pass for the speed-ups (0: cached times)"
+    )
     args = parser.parse_args()
     screen = {"random": 16, "evolved": 8, "k": 8} if args.screen else {"random": 24, "evolved": 16, "k": 8}
     for key, value in screen.items():
@@ -648,7 +673,7 @@ def main() -> None:
         for spec in args.evolve:
             evolve(args.data, spec, args.workers)
     sources = bodies(args.data, args.random, args.evolved, args.seed)
-    facts, rows = ensembles(sources, args.candidates, args.k, cache, args.workers)
+    facts, rows = ensembles(sources, args.candidates, args.k, cache, args.workers, args.timing)
     evolution = (
         [] if args.screen else outcomes(args.data, args.evolve, args.reevaluations, cache, args.workers)
     )

@@ -112,9 +112,11 @@ class _BentSnake:
 
 @pytest.fixture(scope="module")
 def snake_runs():
-    """The standard snake's 10-s runs at gains -0.05, 0, +0.05 of the bent gait (default physics)."""
+    """The standard snake's 10-s runs at gains -0.05, 0, +0.05 of the bent gait, in RK4 at 5 ms: a
+    physics named for good, not the moving ``default`` (the direction a bent gait turns is the
+    outcome of a chaotic run, and the scoring is what this tests)."""
     brains = [BentSnakeBrain(g) for g in (-0.05, 0.0, 0.05)]
-    return run_batch(Simulator(standard_body("snake"), "default"), brains, 10.0)
+    return run_batch(Simulator(standard_body("snake"), "RK4@5ms"), brains, 10.0)
 
 
 def test_a_body_steered_by_construction_scores_above_half_its_displacement(snake_runs):

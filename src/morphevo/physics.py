@@ -2,9 +2,9 @@
 control and sample rates.
 
 ``paper`` is the reference: MuJoCo's RK4 at 1 ms with MuJoCo's default constraint solver. ``default`` is
-what evaluations use unless told otherwise: RK4 at 5 ms, the fastest candidate that passed both
-population-level tests against ``paper`` (perturbation ensembles and evolution outcomes,
-docs/physics.md), 4.8x cheaper per evaluation.
+what evaluations use unless told otherwise: RK4 at 6.25 ms (8 steps per control tick), the fastest
+candidate that passed both population-level tests against ``paper`` (perturbation ensembles and
+evolution outcomes, docs/physics.md), 5.1x cheaper per evaluation.
 Besides a preset's name, every function that takes a physics accepts a spec, ``INTEGRATOR@MSms`` with
 optional solver settings, e.g. ``implicitfast@2ms`` or ``implicitfast@2ms,iterations=3``
 (``PhysicsSettings.spec`` writes it, ``physics_settings`` reads it). Experiments and steering runs
@@ -88,7 +88,7 @@ class PhysicsSettings:
 
 PHYSICS_PRESETS: dict[str, PhysicsSettings] = {
     "paper": PhysicsSettings("RK4", 0.001),
-    "default": PhysicsSettings("RK4", 0.005),
+    "default": PhysicsSettings("RK4", 0.00625),
 }
 
 
