@@ -8,8 +8,9 @@ build, closed loop at 20 Hz) on a ``ProcessEvaluator`` of 2 persistent worker pr
 The raw limit is bare ``mj_step(model, data, nstep)`` over the same models, steps and controls (each
 evaluation's recorded and replayed, checked bit for bit), one process on one core, in each physics; a
 2-worker ratio is evaluations/s / (2 x the raw limit's). Genomes: ``--genomes`` random ones and, with
-``--db``, ``--evolved`` distinct ones of that store's final populations (evolved bodies cost more per
-step than random ones, and they are what an evolution evaluates after its first generation). The host
+``--db``, ``--evolved`` ones of distinct phenotypes of those stores' final populations (evolved bodies
+cost more per step than random ones, and they are what an evolution evaluates after its first
+generation). The host
 is shared, so every genome's raw replays are followed by its evaluations in every configuration (2
 copies each, side by side), ``--repeat`` passes, medians of the per-pass rates.
 
@@ -26,7 +27,7 @@ report take seconds and are left out. ``paper`` keeps paper physics for everythi
 default`` moves everything to ``default``. The floor beside it: the same simulated seconds with both
 cores at the raw limit of one (bare ``mj_step``, nothing else): no evaluation path can beat it.
 
-Run: ``python benchmarks/bench_paper.py [--genomes 4] [--db STORE --evolved 4] [--reuse STORE ...]
+Run: ``python benchmarks/bench_paper.py [--genomes 4] [--db STORE ... --evolved 4] [--reuse STORE ...]
 [--repeat 3]``; ends with
 ``projection: paper job X.X h default physics, Y.Y h paper physics (2 workers)``.
 """
@@ -106,16 +107,22 @@ def wall(function, *args) -> float:
     return time.perf_counter() - start
 
 
-def evolved_genomes(db: str, count: int) -> list[GenomeData]:
-    """Up to ``count`` distinct genomes of the final populations of every experiment in ``db``, taken
-    slot by slot across the repetitions."""
-    with stored(db) as session:
-        members = [i for e in experiments(session) for i in final_individuals(session, e.id)]
+def evolved_genomes(dbs: list[str], count: int) -> list[GenomeData]:
+    """Up to ``count`` genomes of distinct phenotypes (``phenotype_key``) of the final populations of every
+    experiment in the stores ``dbs``, taken slot by slot across the repetitions and stores."""
+    members = []
+    for db in dbs:
+        with stored(db) as session:
+            members += [
+                (EvolutionSettings.from_dict(e.settings).dynamics, i.genome)
+                for e in experiments(session)
+                for i in final_individuals(session, e.id)
+            ]
     by_slot = sorted(enumerate(members), key=lambda pair: (pair[0] % 10, pair[0]))
-    distinct: dict[str, GenomeData] = {}
-    for _, individual in by_slot:
-        distinct.setdefault(repr(individual.genome), individual.genome)
-    return list(distinct.values())[:count]
+    distinct: dict[str | None, GenomeData] = {}
+    for _, (dynamics, genome) in by_slot:
+        distinct.setdefault(phenotype_key(genome, "paper", 30.0, dynamics), genome)
+    return [genome for key, genome in distinct.items() if key is not None][:count]
 
 
 #: What makes two evolutions alike for the phenotype cache's share: its population, offspring and
@@ -210,7 +217,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--genomes", type=int, default=4, help="random genomes (default 4)")
     parser.add_argument("--seed", type=int, default=1)
-    parser.add_argument("--db", help="a store whose final populations give the evolved genomes")
+    parser.add_argument("--db", nargs="+", help="stores whose final populations give the evolved genomes")
     parser.add_argument("--evolved", type=int, default=4, help="evolved genomes from --db (default 4)")
     parser.add_argument(
         "--reuse", nargs="+", default=[], help="stores of evolutions shaped as the job's (the cache's share)"

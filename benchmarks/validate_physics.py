@@ -103,19 +103,19 @@ EVOLUTION = {
     "duration": 30.0,
 }
 EVOLUTION_SEED = 13
-#: The candidates: integrator and timestep (up to 5 ms; MuJoCo keeps the model's contact time constant
-#: of 0.02 s up to 10 ms, where it is 2 timesteps), and solver caps on the fastest family.
+#: The candidates: integrator and timestep (up to 10 ms: MuJoCo keeps the model's contact time constant
+#: of 0.02 s up to there, where it is 2 timesteps), and solver caps on the fastest family.
 CANDIDATES = [
     *(f"{integrator}@{ms}ms" for integrator in ("Euler", "implicitfast", "implicit") for ms in ("2", "2.5")),
     "implicitfast@5ms",
     "implicit@5ms",
     "implicitfast@2ms,iterations=2",
     "implicitfast@2.5ms,iterations=2",
-    *(f"RK4@{ms}ms" for ms in ("2", "2.5", "3.125", "5")),
+    *(f"RK4@{ms}ms" for ms in ("2", "2.5", "3.125", "5", "6.25", "8.33333333", "10")),
 ]
-#: The candidates evolved by default: the fastest of the screening pass (docs/physics.md) and the fastest
-#: passing the ensemble test.
-EVOLVED = ["implicitfast@5ms", "RK4@5ms"]
+#: The candidates evolved by default: the fastest of the screening pass and of the RK4 steps
+#: (docs/physics.md), and the two longest RK4 steps passing the ensemble test.
+EVOLVED = ["implicitfast@5ms", "RK4@10ms", "RK4@6.25ms", "RK4@5ms"]
 PAPER = PHYSICS_PRESETS["paper"].spec
 
 
