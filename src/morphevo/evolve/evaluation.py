@@ -323,17 +323,18 @@ class PhenotypeCache:
         """The results of ``genomes``, in their order."""
         keys = [self._key(genome) for genome in genomes]
         results: dict[int, EvaluationResult] = {}
-        first: dict[str, int] = {}
+        first: set[str] = set()
         todo: list[int] = []
         twins: list[int] = []
         for i, key in enumerate(keys):
-            if key is None or (key not in self._known and key not in first):
-                first.update({} if key is None else {key: i})
-                todo.append(i)
-            elif key in self._known:
+            if key is not None and key in self._known:
                 results[i] = self._known[key]
-            else:
+            elif key is not None and key in first:
                 twins.append(i)
+            else:
+                if key is not None:
+                    first.add(key)
+                todo.append(i)
         self._run(genomes, keys, todo, results)
         served = {i: self._known[key] for i in twins if (key := keys[i]) is not None and key in self._known}
         results.update(served)
@@ -348,6 +349,7 @@ class PhenotypeCache:
         todo: list[int],
         results: dict[int, EvaluationResult],
     ) -> None:
+        """Evaluate the genomes at ``todo`` into ``results`` and keep those that did not fail."""
         if not todo:
             return
         for i, result in zip(todo, self.evaluator([genomes[i] for i in todo]), strict=True):
