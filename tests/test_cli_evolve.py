@@ -35,6 +35,9 @@ def test_presets_lists_every_preset(capsys):
     ):
         assert line in out
     assert "quick" in out and "tiny" in out
+    table = out.split("\n\n")[0].splitlines()[1:]
+    column = table[0].index("dynamics")  # every row's dynamics under its header, whatever the physics
+    assert all(row[column:].split()[0] in ("continuous", "paper-code") for row in table[1:])
 
 
 @pytest.mark.parametrize(

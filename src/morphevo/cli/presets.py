@@ -24,20 +24,28 @@ def _evaluations(s: EvolutionSettings) -> int:
 
 def run(args: argparse.Namespace) -> int:
     width = max(len(name) for name in PRESET_NAMES)
+    physics = max(len("physics"), *(len(preset(name).physics) for name in PRESET_NAMES))
     print("evolution presets (morphevo evolve --preset NAME):")
-    print(f"{'name':{width}s}   mu lambda  gens  reps   evals  sim s elitism physics  dynamics    fitness")
+    print(
+        f"{'name':{width}s}   mu lambda  gens  reps   evals  sim s elitism {'physics':{physics}s} "
+        "dynamics    fitness"
+    )
     for name in PRESET_NAMES:
         s = preset(name)
         print(
             f"{name:{width}s} {s.population_size:4d} {s.offspring_size:6d} {s.generations:5d} "
             f"{s.repetitions:5d} {_evaluations(s):7d} {s.duration:6g} {'on' if s.elitism else 'off':7s} "
-            f"{s.physics:8s} {s.dynamics:11s} {s.fitness}"
+            f"{s.physics:{physics}s} {s.dynamics:11s} {s.fitness}"
         )
     print(
         "\njob presets (morphevo paper --preset NAME), every evolution and steering run in the job's physics:"
     )
     width = max(len(name) for name in JOB_PRESET_NAMES)
-    print(f"{'name':{width}s} physics   evals  {'steering':42s} experiments: evolution preset (mu + lambda)")
+    physics = max(len("physics"), *(len(job_preset(name).physics) for name in JOB_PRESET_NAMES))
+    print(
+        f"{'name':{width}s} {'physics':{physics}s}  evals  {'steering':42s} experiments: evolution preset "
+        "(mu + lambda)"
+    )
     for name in JOB_PRESET_NAMES:
         job = job_preset(name)
         evaluations = sum(_evaluations(e.settings) for e in job.experiments)
@@ -49,5 +57,5 @@ def run(args: argparse.Namespace) -> int:
             f"{e.label}: {e.evolution} ({e.settings.population_size} + {e.settings.offspring_size})"
             for e in job.experiments
         )
-        print(f"{name:{width}s} {job.physics:8s} {evaluations:6d}  {steering:42s} {experiments}")
+        print(f"{name:{width}s} {job.physics:{physics}s} {evaluations:6d}  {steering:42s} {experiments}")
     return 0
