@@ -71,7 +71,7 @@ from morphevo.study.groups import (
 )
 from morphevo.study.significance import MIN_EFFECT, RobotSignificance, SteeringVerdict, holm, judge
 from morphevo.study.steer import SteeringSetup, run_steering, stored_replicates, trajectory
-from morphevo.study.trajectories import write_run
+from morphevo.study.trajectories import write_trajectory
 
 #: The fitness settings of each arm, over the common settings.
 ARMS = {
@@ -400,18 +400,7 @@ def export(db: str, arm: str, folder: Path) -> None:
     for agent in loaded.judged:
         for gain, runs in agent.fresh.items():
             for k, run in enumerate(runs):
-                write_run(
-                    folder,
-                    agent.id,
-                    gain,
-                    replicate=k,
-                    t=run.t,
-                    x=run.x,
-                    y=run.y,
-                    heading=run.heading,
-                    measures=agent.measures,
-                    s=run.sample_s(),
-                )
+                write_trajectory(folder, agent.id, gain, run, agent.measures, k)
     say(f"{folder}: {len(loaded.judged)} robots x 3 gains x {FRESH} replicates")
 
 

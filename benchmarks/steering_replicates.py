@@ -50,7 +50,7 @@ from morphevo.study.trajectories import (
     SteeringData,
     read_steering_folder,
     run_file_name,
-    write_run,
+    write_trajectory,
 )
 from morphevo.study.verdicts import lateral_deviation
 
@@ -89,18 +89,7 @@ def run(args: argparse.Namespace) -> None:
                 except EvaluationError as exc:
                     print(f"{robot} gain {gain:g} replicate {replicate}: failed ({exc})", flush=True)
                     continue
-                write_run(
-                    out,
-                    robot,
-                    gain,
-                    replicate=replicate,
-                    t=trajectory.t,
-                    x=trajectory.x,
-                    y=trajectory.y,
-                    heading=trajectory.heading,
-                    measures=measures,
-                    s=trajectory.sample_s(),
-                )
+                write_trajectory(out, robot, gain, trajectory, measures, replicate)
                 print(f"{robot} gain {gain:g} replicate {replicate}: {trajectory.fitness:.2f} m", flush=True)
 
 

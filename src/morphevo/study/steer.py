@@ -48,7 +48,7 @@ from morphevo.store.db import Store, find_experiment
 from morphevo.store.migrate import LEGACY_DYNAMICS
 from morphevo.store.schema import ChosenAgent, Experiment, SteeringRun
 from morphevo.study.choose import chosen_agents
-from morphevo.study.trajectories import FILE_SUFFIX, run_file_name, write_run
+from morphevo.study.trajectories import FILE_SUFFIX, run_file_name, write_trajectory
 
 #: The paper's gains: negative, none, positive (the "division by 20" with a sign).
 DEFAULT_GAINS: tuple[float, ...] = (-0.05, 0.0, 0.05)
@@ -520,16 +520,4 @@ def trajectory(run: SteeringRun) -> Trajectory:
 
 def _write(folder: Path, robot_id: int, run: SteeringRun, measures: dict[str, float]) -> Path:
     """One run as a file of the published layout."""
-    s = trajectory(run).sample_s()
-    return write_run(
-        folder,
-        robot_id,
-        run.gain,
-        replicate=run.replicate,
-        t=run.t,
-        x=run.x,
-        y=run.y,
-        heading=run.heading,
-        measures=measures,
-        s=s,
-    )
+    return write_trajectory(folder, robot_id, run.gain, trajectory(run), measures, run.replicate)

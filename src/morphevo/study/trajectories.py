@@ -29,6 +29,7 @@ import numpy as np
 
 from morphevo.body.measures import PAPER_MEASURES
 from morphevo.errors import MorphevoError
+from morphevo.sim import trajectory as sim
 
 RUN_VALUE_NAMES = ("energy_used_mean", "energy_used_max", "efficiency_mean", "efficiency_max", "fitness")
 """Per-run constants of the published files (not written by our exports)."""
@@ -398,3 +399,27 @@ def write_run(
         writer.writerow(columns)
         writer.writerows(zip(*(map(repr, column.tolist()) for column in columns.values()), strict=True))
     return path
+
+
+def write_trajectory(
+    folder: str | Path,
+    robot_id: str | int,
+    gain: float,
+    trajectory: sim.Trajectory,
+    measures: Mapping[str, float],
+    replicate: int = 0,
+) -> Path:
+    """``write_run`` of a simulator's ``sim.trajectory.Trajectory``: its samples, and s of the latest
+    tick at each."""
+    return write_run(
+        folder,
+        robot_id,
+        gain,
+        replicate=replicate,
+        t=trajectory.t,
+        x=trajectory.x,
+        y=trajectory.y,
+        heading=trajectory.heading,
+        measures=measures,
+        s=trajectory.sample_s(),
+    )
