@@ -19,7 +19,7 @@ from pathlib import Path
 
 from morphevo.store.db import find_experiment, open_store
 from morphevo.store.schema import GotoEvaluation
-from morphevo.study.goto.control import DEFAULT_LAW
+from morphevo.brain.feedback import DEFAULT_LAW
 from morphevo.study.goto.evaluate import GotoDesign, run_goto_eval
 from morphevo.study.goto.report import plot_goto_paths
 

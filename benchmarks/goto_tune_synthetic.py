@@ -21,7 +21,7 @@ from morphevo.body.io import standard_body
 from morphevo.brain.cpg import random_cpg_brain
 from morphevo.physics import CONTROL_RATE
 from morphevo.sim.controller import Sensors
-from morphevo.study.goto.control import DEFAULT_LAW, FeedbackBrain, FeedbackLaw
+from morphevo.brain.feedback import DEFAULT_LAW, FeedbackBrain, FeedbackLaw
 from morphevo.study.goto.path import targets_around
 
 DT = 1.0 / CONTROL_RATE

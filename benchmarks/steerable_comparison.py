@@ -234,7 +234,7 @@ def fresh_fitness(s: EvolutionSettings, agent: Agent) -> float:
     if any(len(agent.fresh[g]) < FRESH for g in fitness.gains):
         return 0.0
     ordered = [agent.fresh[g][r] for r in range(FRESH) for g in fitness.gains]
-    return fitness.score(ordered)
+    return fitness.score(ordered, json.loads(agent.genome))
 
 
 @dataclass

@@ -124,20 +124,20 @@ def test_a_body_steered_by_construction_scores_above_half_its_displacement(snake
     rates = [course_turning_rate(run) for run in (left, zero, right)]
     assert rates[0] > rates[1] + 2 > rates[2] + 4  # +g turns left of the zero-gain run, -g right of it
     steerable = Fitness("steerable")
-    score = steerable.score(snake_runs)
+    score = steerable.score(snake_runs, {})
     assert score == steerable_score(zero.fitness, *rates)
     assert 0.5 * zero.fitness < score < zero.fitness
     m = separation(*rates)
-    assert Fitness("steerable", threshold=m).score(snake_runs) == pytest.approx(0.5 * zero.fitness)
+    assert Fitness("steerable", threshold=m).score(snake_runs, {}) == pytest.approx(0.5 * zero.fitness)
     # the same runs with the gains' roles exchanged: a swapped body scores below half
-    assert steerable.score([left, zero, right]) < 0.5 * zero.fitness
+    assert steerable.score([left, zero, right], {}) < 0.5 * zero.fitness
     # the displacement fitness of the zero-gain run is Eq. 4, whatever the steering
-    assert DISPLACEMENT.score([zero]) == zero.fitness
+    assert DISPLACEMENT.score([zero], {}) == zero.fitness
 
 
 def test_a_body_the_input_does_not_reach_scores_exactly_half_its_displacement(snake_runs):
     _, zero, _ = snake_runs  # a brain that ignores s runs the zero-gain run at every gain
-    assert Fitness("steerable").score([zero, zero, zero]) == 0.5 * zero.fitness
+    assert Fitness("steerable").score([zero, zero, zero], {}) == 0.5 * zero.fitness
 
 
 # --- the runs of an evaluation ---------------------------------------------------------------------------
@@ -238,20 +238,43 @@ def test_settings_stored_before_the_fitness_option_mean_displacement():
 @pytest.mark.parametrize(
     ("changes", "message"),
     [
-        ({"fitness": "speed"}, "unknown fitness 'speed' (fitness: displacement, steerable)"),
+        ({"fitness": "speed"}, "unknown fitness 'speed' (fitness: displacement, steerable, targeted)"),
         ({"fitness": "steerable", "fitness_gain": 0}, "fitness_gain must be a finite number > 0, not 0"),
         ({"fitness": "steerable", "fitness_gain": -0.05}, "fitness_gain must be a finite number > 0"),
         ({"fitness": "steerable", "fitness_gain": math.inf}, "fitness_gain must be a finite number > 0"),
         ({"fitness": "steerable", "fitness_gain": "big"}, "fitness_gain must be a finite number > 0"),
-        ({"fitness_gain": 0.2}, 'fitness_gain = 0.2: only fitness "steerable" steers'),
-        ({"fitness_input_hinge": 2}, 'fitness_input_hinge = 2: only fitness "steerable" steers'),
-        ({"fitness_threshold": 5}, 'fitness_threshold = 5.0: only fitness "steerable" steers'),
+        ({"fitness_gain": 0.2}, 'fitness_gain = 0.2: not a setting of fitness "displacement"'),
+        ({"fitness_input_hinge": 2}, 'fitness_input_hinge = 2: not a setting of fitness "displacement"'),
+        ({"fitness_threshold": 5}, 'fitness_threshold = 5.0: not a setting of fitness "displacement"'),
         ({"fitness": "steerable", "fitness_threshold": -1}, "fitness_threshold must be a finite number"),
         (
             {"fitness": "steerable", "fitness_input_hinge": 29},
             "fitness_input_hinge 29 is above the limit of 28",
         ),
         ({"fitness": "steerable", "duration": 9.8}, 'fitness "steerable" needs a duration of at least 10 s'),
+        ({"fitness": "targeted", "duration": 4.8}, 'fitness "targeted" needs a duration of at least 5 s'),
+        ({"fitness": "targeted", "fitness_targets": 0}, "fitness_targets must be >= 1, not 0"),
+        ({"fitness": "targeted", "fitness_targets": 361}, "fitness_targets 361 is above the limit of 360"),
+        (
+            {"fitness": "targeted", "fitness_distance": 0},
+            "fitness_distance must be a number of m in (0, 1000]",
+        ),
+        ({"fitness": "targeted", "fitness_distance": -1.0}, "fitness_distance must be a number of m"),
+        ({"fitness": "targeted", "fitness_distance": math.nan}, "fitness_distance must be a number of m"),
+        (
+            {"fitness": "targeted", "fitness_threshold": 5},
+            'fitness_threshold = 5.0: not a setting of fitness "targeted"',
+        ),
+        (
+            {"fitness": "steerable", "fitness_targets": 4},
+            'fitness_targets = 4: not a setting of fitness "steerable"',
+        ),
+        ({"fitness_distance": 2.0}, 'fitness_distance = 2.0: not a setting of fitness "displacement"'),
+        ({"sensory_limit": 0}, "sensory_limit must be a number in (0, 1e+06], not 0"),
+        ({"sensory_limit": math.inf}, "sensory_limit must be a number in"),
+        ({"sensory_limit": True}, "sensory_limit must be a number in"),
+        ({"channel": "all"}, "unknown channel 'all' (channel: paper, evolved)"),
+        ({"body": "horse"}, "body 'horse' is not a standard body"),
         ({"fitness_replicates": 0}, "fitness_replicates must be >= 1, not 0"),
         ({"fitness_replicates": 1.5}, "fitness_replicates must be a whole number"),
         ({"fitness_statistic": "median"}, 'fitness_statistic must be "mean" or a quantile in [0, 1]'),

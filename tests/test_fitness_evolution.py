@@ -141,7 +141,7 @@ def test_presets_list_the_steerable_ones(capsys):
 @pytest.mark.parametrize(
     ("lines", "message"),
     [
-        ('fitness = "fastest"', "unknown fitness 'fastest' (fitness: displacement, steerable)"),
+        ('fitness = "fastest"', "unknown fitness 'fastest' (fitness: displacement, steerable, targeted)"),
         ('fitness = "steerable"\nfitness_gain = 0', "fitness_gain must be a finite number > 0, not 0"),
         (
             'fitness = "steerable"\nfitness_gain = -0.05',
@@ -152,7 +152,7 @@ def test_presets_list_the_steerable_ones(capsys):
             'fitness = "steerable"\nfitness_gain = "0.05"',
             "fitness_gain must be a finite number > 0, not '0.05'",
         ),
-        ("fitness_gain = 0.1", 'fitness_gain = 0.1: only fitness "steerable" steers'),
+        ("fitness_gain = 0.1", 'fitness_gain = 0.1: not a setting of fitness "displacement"'),
         ('fitness = "steerable"\nduration = 2.0', 'fitness "steerable" needs a duration of at least 10 s'),
         ("fitness_replicates = 0", "fitness_replicates must be >= 1, not 0"),
         (

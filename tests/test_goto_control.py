@@ -11,12 +11,7 @@ from hypothesis import strategies as st
 
 from morphevo.body.io import standard_body
 from morphevo.brain.cpg import random_cpg_brain
-from morphevo.brain.sensor import sensory_signal
-from morphevo.errors import MorphevoError
-from morphevo.physics import CONTROL_RATE
-from morphevo.sim.controller import Sensors
-from morphevo.sim.simulate import Simulator
-from morphevo.study.goto.control import (
+from morphevo.brain.feedback import (
     DEFAULT_LAW,
     FeedbackBrain,
     FeedbackLaw,
@@ -25,6 +20,11 @@ from morphevo.study.goto.control import (
     time_to_align,
     wrap_angle,
 )
+from morphevo.brain.sensor import sensory_signal
+from morphevo.errors import MorphevoError
+from morphevo.physics import CONTROL_RATE
+from morphevo.sim.controller import Sensors
+from morphevo.sim.simulate import Simulator
 
 DT = 1.0 / CONTROL_RATE
 #: A tilted core's IMU reading: a fixed s per unit gain of Eq. 3 (atan2(1, 2) * 3 = 1.39).

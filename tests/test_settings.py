@@ -12,8 +12,9 @@ from morphevo.evolve.settings import PRESET_NAMES, EvolutionSettings, load_setti
 
 
 def to_toml(data: dict) -> str:
-    """Flat TOML of str, bool, int and float values (what the settings files hold)."""
-    return "".join(f"{key} = {json.dumps(value)}\n" for key, value in data.items())
+    """Flat TOML of str, bool, int and float values (what the settings files hold); a setting that is
+    None (unset) is left out, as TOML has no null."""
+    return "".join(f"{key} = {json.dumps(value)}\n" for key, value in data.items() if value is not None)
 
 
 def test_the_paper_presets_hold_the_paper_settings():

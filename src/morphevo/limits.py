@@ -41,6 +41,10 @@ MAX_WORKERS = 1_024
 #: Steering: gains of one study, replicates per gain.
 MAX_GAINS = 100
 MAX_REPLICATES = 1_000
+#: Targeted fitness: targets per replicate, and their farthest distance from the start (m; no body
+#: walks that far in an evaluation of ``MAX_DURATION``).
+MAX_TARGETS = 360
+MAX_TARGET_DISTANCE = 1000.0
 #: Agents chosen for steering (``select --n``) and candidates scanned (``--top``).
 MAX_CHOSEN = 1_000
 #: Final individuals the selection compares pairwise: n^2 distances, 1.2 GB at this limit.

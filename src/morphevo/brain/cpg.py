@@ -12,9 +12,12 @@ hinge targets:
   ticks), then one RK4 step over the tick of the linear coupling (internal x-y and external x-x
   weights); targets ``tanh(x_i) * pi/3``. Defaults omega = A = 0.5; start x = y = sqrt(2)/2.
 
-Under both, s enters the input hinge as +-s * lambda_i on dx and dy with lambda_i = kappa omega_i A_i:
+Under both, s enters oscillator i as +-v_i s lambda_i on dx and dy with lambda_i = kappa omega_i A_i:
 ``steering_strength`` kappa is the dimensionless shift of the oscillation per unit s; its default 0.4
-is the authors' (lambda = 0.1 with omega = A = 0.5).
+is the authors' (lambda = 0.1 with omega = A = 0.5). The sensory channel v (docs/cpg.md, "Sensory
+channel") is the paper's, v = e_input (s into the input hinge only), or any (n,) weights, such as
+those the CPPN evolves (``input_weights``). An optional saturation s <- S tanh(s / S)
+(``sensory_limit`` S) bounds what enters.
 """
 
 from __future__ import annotations
@@ -55,6 +58,12 @@ _DEFAULTS = {
 DEFAULT_MAX_STEP = 0.025
 #: A state component beyond this magnitude means the integration blew up.
 BLOW_UP = 1e6
+#: Largest |v_i| of a sensory channel: the CPPN's outputs lie in [-1, 1]; a channel given by hand may
+#: weigh up to this (docs/limits.md).
+MAX_INPUT_WEIGHT = 100.0
+#: Largest sensory limit S (docs/limits.md): |s| = |atan2 (Fx + Fy) g| stays far below it at any gain a
+#: run takes, so a larger S would saturate nothing.
+MAX_SENSORY_LIMIT = 1e6
 
 
 def check_dynamics(name: object) -> str:
@@ -126,9 +135,12 @@ class CpgBrain:
     ``paper-code`` the diagonal is each oscillator's internal x-y weight and ``weights[a, b]`` (a < b)
     the pair's external x-x weight (``hopf.coupling_matrix``). ``omega``, ``amplitude``: floats or (n,)
     arrays, ``None`` for the dynamics' defaults; ``oscillator_omega`` and ``oscillator_amplitude`` give
-    the (n,) values used. The sensory signal s (Eq. 3, with ``sensory_gain``) enters oscillator
-    ``input_hinge`` as +s*lambda on dx and -s*lambda on dy, lambda = ``steering_strength`` * omega * A
-    of that oscillator. ``initial_state``: (2, n), rows x and y; ``None`` for the dynamics' start
+    the (n,) values used. The sensory signal s (Eq. 3, with ``sensory_gain``) enters oscillator i as
+    +v_i s lambda_i on dx and -v_i s lambda_i on dy, lambda_i = ``steering_strength`` * omega_i * A_i,
+    with the channel v = ``input_weights`` ((n,), |v_i| <= ``MAX_INPUT_WEIGHT``) or, when that is
+    ``None``, the paper's channel: v = 1 at ``input_hinge``, 0 elsewhere (``channel`` gives the v used).
+    ``sensory_limit`` S > 0 saturates s to S tanh(s / S) before it enters (``None``: no saturation,
+    the paper's Eq. 2). ``initial_state``: (2, n), rows x and y; ``None`` for the dynamics' start
     (``start_state``). ``max_step``: longest RK4 substep under ``continuous``, s. ``dynamics``: one of
     ``DYNAMICS``. Unset fields stay unset, so ``dataclasses.replace(brain, dynamics=...)`` gives the
     other dynamics with its own defaults.
@@ -143,6 +155,8 @@ class CpgBrain:
     initial_state: np.ndarray | None = None
     max_step: float = DEFAULT_MAX_STEP
     dynamics: str = "continuous"
+    input_weights: np.ndarray | None = None
+    sensory_limit: float | None = None
 
     def __post_init__(self) -> None:
         weights = np.asarray(self.weights, dtype=float)
@@ -179,6 +193,19 @@ class CpgBrain:
         for name in ("omega", "amplitude"):
             if getattr(self, name) is not None:
                 fields[name] = fields[f"_{name}"]
+        if self.input_weights is not None:
+            v = np.asarray(self.input_weights, dtype=float)
+            if v.shape != (n,) or not (np.abs(v) <= MAX_INPUT_WEIGHT).all():
+                raise MorphevoError(
+                    f"input_weights must be {n} finite numbers within +-{MAX_INPUT_WEIGHT:g} (one per "
+                    f"hinge), not shape {v.shape} with largest |v| {np.abs(v).max(initial=0)}"
+                )
+            fields["input_weights"] = _read_only(v)
+        if self.sensory_limit is not None:
+            limit = _finite_float("sensory_limit", self.sensory_limit)
+            if not 0 < limit <= MAX_SENSORY_LIMIT:
+                raise MorphevoError(f"sensory_limit must be in (0, {MAX_SENSORY_LIMIT:g}], not {limit!r}")
+            fields["sensory_limit"] = limit
         if self.initial_state is not None:
             state = np.asarray(self.initial_state, dtype=float)
             if state.shape != (2, n) or not np.isfinite(state).all():
@@ -201,6 +228,18 @@ class CpgBrain:
     def oscillator_amplitude(self) -> np.ndarray:
         """The (n,) amplitudes used: ``amplitude`` or the dynamics' default (read-only)."""
         return self._amplitude
+
+    @property
+    def channel(self) -> np.ndarray:
+        """The (n,) channel v: ``input_weights``, or the paper's (1 at ``input_hinge``, 0 elsewhere)."""
+        if self.input_weights is not None:
+            return self.input_weights.copy()
+        return (np.arange(self.num_hinges) == self.input_hinge).astype(float)
+
+    @property
+    def oscillator_lambda(self) -> np.ndarray:
+        """The (n,) lambda_i of Eq. 2: ``steering_strength`` * omega_i * A_i."""
+        return self.steering_strength * self._omega * self._amplitude
 
     @property
     def input_lambda(self) -> float:
@@ -254,15 +293,15 @@ class CpgController:
         self._z, self._inputs = self._network.state, self._network.inputs
         self._x, self._abs = self._z[0], np.zeros((2, n))
         self._amplitude = brain.oscillator_amplitude
-        self._input = np.arange(n) == brain.input_hinge
-        self._lambda = brain.input_lambda
+        self._input_scale = brain.channel * brain.oscillator_lambda  # v_i lambda_i
+        self._limit = brain.sensory_limit
         self._inputs_for: float | None = None  # the s the inputs were made for
         self._propagators: dict[float, np.ndarray] = {}
         self._s = math.nan
 
     @property
     def sensory_value(self) -> float:
-        """The s of Eq. 3 used at the last tick (NaN before the first)."""
+        """The s of Eq. 3 used at the last tick, saturated when the brain says so (NaN before the first)."""
         return self._s
 
     @property
@@ -284,6 +323,8 @@ class CpgController:
         s = sensory_signal(fx, fy, self.sensory_gain)
         if not math.isfinite(s):
             raise EvaluationError(f"sensory signal not finite at t = {sensors.t:.3f} s (IMU {fx}, {fy})")
+        if self._limit is not None:
+            s = self._limit * math.tanh(s / self._limit)
         return self._tick(s, sensors.t, dt)
 
     def plan(self, ticks: int, dt: float) -> tuple[np.ndarray, EvaluationError | None] | None:
@@ -326,11 +367,11 @@ class CpgController:
         return targets
 
     def _set_inputs(self, s: float) -> None:
-        """Rows +s lambda and -s lambda of the input hinge (signed zeros elsewhere), unless made for s."""
+        """Rows +v_i s lambda_i and -v_i s lambda_i (signed zeros where v_i = 0), unless made for s."""
         last = self._inputs_for
         if last is not None and s == last and math.copysign(1.0, s) == math.copysign(1.0, last):
             return
-        np.multiply(self._input, s * self._lambda, out=self._inputs[0])
+        np.multiply(self._input_scale, s, out=self._inputs[0])
         np.negative(self._inputs[0], out=self._inputs[1])
         self._inputs_for = s
 

@@ -6,6 +6,7 @@ import argparse
 import contextlib
 import sys
 
+from morphevo.body.io import standard_body_names
 from morphevo.cli._common import (
     add_db_argument,
     add_executor_arguments,
@@ -32,6 +33,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--name", help="the experiment's name (default: the settings' name)")
     parser.add_argument("--repetitions", type=positive_int, metavar="N", help="override the repetitions")
     parser.add_argument("--generations", type=positive_int, metavar="N", help="override the generations")
+    parser.add_argument(
+        "--body",
+        choices=standard_body_names(),
+        help="evolve brains (and channels) on this standard body instead of evolving bodies too",
+    )
     add_executor_arguments(parser)
     parser.add_argument(
         "--seed", type=seed, help="the random seed (default: a fresh one, or the stored on resume)"
@@ -49,7 +55,7 @@ def continue_command(argv: list[str]) -> str:
 def settings_from_args(args: argparse.Namespace) -> EvolutionSettings:
     """The preset or config file, with the command line's overrides applied (validated)."""
     settings = preset(args.preset) if args.preset is not None else load_settings(args.config)
-    overrides = {key: getattr(args, key) for key in ("name", "repetitions", "generations")}
+    overrides = {key: getattr(args, key) for key in ("name", "repetitions", "generations", "body")}
     return settings.replace(**{key: value for key, value in overrides.items() if value is not None})
 
 

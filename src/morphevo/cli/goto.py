@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from morphevo.brain.cpg import DYNAMICS
+from morphevo.brain.feedback import DEFAULT_LAW, LAW_UNITS, FeedbackLaw
 from morphevo.cli._common import at_most, finite_float, output_file, positive_int, seconds, seed
 from morphevo.cli._phenotype import load_phenotype
 from morphevo.errors import EvaluationError, MorphevoError
@@ -22,7 +23,6 @@ from morphevo.study.goto.agent import (
     phenotype_agent,
     split_agent_spec,
 )
-from morphevo.study.goto.control import DEFAULT_LAW, LAW_UNITS, FeedbackLaw
 from morphevo.study.goto.path import RunSpec, iter_agent, plot_paths, reach_summary, run_brain, write_paths
 
 #: Default arrival radius, as a fraction of the start's distance from the target.

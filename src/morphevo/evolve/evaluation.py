@@ -75,38 +75,47 @@ class EvaluationResult:
 EvaluateFunction = Callable[[GenomeData, str, float, str], EvaluationResult]
 
 
+def _develop(genome: GenomeData, dynamics: str, body: str | None) -> tuple[Any, Any]:
+    """The body and CPG of ``genome``; on the standard body named ``body`` when one is given."""
+    from morphevo.body.io import standard_body
+    from morphevo.genome.genome import develop
+    from morphevo.genome.serialize import genome_from_dict
+
+    return develop(genome_from_dict(genome), dynamics, None if body is None else standard_body(body))
+
+
 def evaluate_genome(
     genome: GenomeData,
     physics: str,
     duration: float,
     dynamics: str = "continuous",
     fitness: Fitness = DISPLACEMENT,
+    body: str | None = None,
 ) -> EvaluationResult:
-    """Develop a genome (``morphevo.genome.serialize`` form) with a CPG of ``dynamics``, measure its body
-    and score it by ``fitness`` (``morphevo.evolve.fitness``; by default one run with s = 0, Eq. 4).
+    """Develop a genome (``morphevo.genome.serialize`` form) with a CPG of ``dynamics`` (on the fixed
+    standard body ``body`` when given), measure its body and score it by ``fitness``
+    (``morphevo.evolve.fitness``; by default one run with s = 0, Eq. 4).
 
     The runs of one body go through ``sim.batch.run_batch`` (threads over one model). The behaviour
-    summary is that of the first zero-gain run (replicate 0: unperturbed). A failing run gives fitness
-    0 with the reason (the measures are kept).
+    summary is that of the fitness's ``summary_run`` (replicate 0: unperturbed). A failing run gives
+    fitness 0 with the reason (the measures are kept).
     """
     from morphevo.body.measures import compute_measures
-    from morphevo.genome.genome import develop
-    from morphevo.genome.serialize import genome_from_dict
     from morphevo.sim.batch import run_batch
     from morphevo.sim.simulate import Simulator
 
-    body, brain = develop(genome_from_dict(genome), dynamics)
-    measures = compute_measures(body)
+    body_, brain = _develop(genome, dynamics, body)
+    measures = compute_measures(body_)
     try:
         brains = fitness.brains(brain, genome)
-        runs = run_batch(Simulator(body, physics=physics), brains, duration)
+        runs = run_batch(Simulator(body_, physics=physics), brains, duration)
         for i, run in enumerate(runs):
             if isinstance(run, Exception):
                 where = "" if len(runs) == 1 else f"{fitness.describe_run(i)}: "
                 return EvaluationResult.failed(f"{where}{type(run).__name__}: {run}", measures)
-        summary = runs[fitness.gains.index(0.0)].summary()
+        summary = runs[fitness.summary_run].summary()
         return EvaluationResult(
-            fitness=fitness.score(runs),
+            fitness=fitness.score(runs, genome),
             final_x=summary["final_x"],
             final_y=summary["final_y"],
             heading=summary["final_heading"],
@@ -118,32 +127,45 @@ def evaluate_genome(
 
 
 def phenotype_key(
-    genome: GenomeData, physics: str, duration: float, dynamics: str, fitness: Fitness = DISPLACEMENT
+    genome: GenomeData,
+    physics: str,
+    duration: float,
+    dynamics: str,
+    fitness: Fitness = DISPLACEMENT,
+    body: str | None = None,
 ) -> str | None:
     """A digest of all that ``evaluate_genome`` gives for ``genome`` depends on: its developed body, the
     brain of every run ``fitness`` makes, the physics, the duration and the fitness; None when the
     genome does not develop (its evaluation reports why)."""
     from morphevo.body.io import body_to_json
-    from morphevo.genome.genome import develop
-    from morphevo.genome.serialize import genome_from_dict
     from morphevo.physics import recorded_physics
 
     try:
-        body, brain = develop(genome_from_dict(genome), dynamics)
+        body_, brain = _develop(genome, dynamics, body)
         brains = fitness.brains(brain, genome)
-        digest = hashlib.sha256(body_to_json(body).encode())
+        digest = hashlib.sha256(body_to_json(body_).encode())
         digest.update(repr((recorded_physics(physics), float(duration), fitness)).encode())
     except Exception:  # a genome that does not develop is evaluated, and fails there
         return None
     for run in brains:
-        for field in dataclasses.fields(run):
-            value = getattr(run, field.name)
-            if isinstance(value, np.ndarray):
-                digest.update(f"{field.name}{value.shape}".encode() + value.tobytes())
-            else:
-                digest.update(f"{field.name}={value!r};".encode())
-        digest.update(np.concatenate(run.start_state()).tobytes())
+        _digest_brain(digest, run)
     return digest.hexdigest()
+
+
+def _digest_brain(digest: Any, brain: Any) -> None:
+    """Feed every field of a brain into ``digest``: arrays by their bits, a brain inside it (the CPG of a
+    feedback brain) field by field, a CPG's start state too."""
+    for field in dataclasses.fields(brain):
+        value = getattr(brain, field.name)
+        if isinstance(value, np.ndarray):
+            digest.update(f"{field.name}{value.shape}".encode() + value.tobytes())
+        elif dataclasses.is_dataclass(value):
+            digest.update(f"{field.name}:".encode())
+            _digest_brain(digest, value)
+        else:
+            digest.update(f"{field.name}={value!r};".encode())
+    if hasattr(brain, "start_state"):
+        digest.update(np.concatenate(brain.start_state()).tobytes())
 
 
 @dataclass(frozen=True)

@@ -1,5 +1,5 @@
-"""What an evaluation scores (docs/evolution.md, "Fitness"): displacement (paper Eq. 4) or steerability,
-over one run or K perturbed replicates.
+"""What an evaluation scores (docs/evolution.md, "Fitness"): displacement (paper Eq. 4), steerability or
+targeted locomotion, over one replicate or K perturbed ones.
 
 - ``displacement``: the core's xy displacement of the zero-gain run, paper Eq. 4.
 - ``steerable``: three runs of one body, at gains -g, 0 and +g (s of Eq. 3 into oscillator
@@ -8,6 +8,10 @@ over one run or K perturbed replicates.
   left positive, ``morphevo.sim.course``), the factor (1 + tanh((m - m0) / ``STEERING_SCALE``)) / 2 in
   (0, 1), 1/2 at the threshold m0. So 0 <= F <= d0, and F grows with m everywhere: +g turning left and
   -g right of the zero-gain run, both, by more.
+- ``targeted``: N runs under the feedback law of ``morphevo.brain.feedback`` (left gain g), each toward
+  one of N targets at distance D and bearings 2 pi / N apart, seeded per genome and replicate; the
+  mean final progress toward them (``morphevo.evolve.targeted``): 0 for an agent that ignores where it
+  is sent.
 - **Replicates**: with K > 1 every replicate r >= 1 runs the brain started off its start state by the
   noise model of ``morphevo.brain.perturb`` (the same draw at every gain: a paired design), drawn from
   ``noise_rng(seed, genome, r)``; replicate 0 is the unperturbed run. The score is the mean of the
@@ -27,23 +31,32 @@ from typing import Any
 import numpy as np
 
 from morphevo.body.body import MAX_MODULES
-from morphevo.brain.cpg import CpgBrain
+from morphevo.brain.cpg import MAX_SENSORY_LIMIT, CpgBrain
+from morphevo.brain.feedback import FeedbackBrain
 from morphevo.brain.perturb import perturbed
 from morphevo.errors import MorphevoError
-from morphevo.limits import MAX_REPLICATES, check_count
+from morphevo.evolve.targeted import target_bearings, target_points, targeted_score
+from morphevo.limits import MAX_REPLICATES, MAX_TARGET_DISTANCE, MAX_TARGETS, check_count
 from morphevo.sim.course import COURSE_WINDOW_S, course_turning_rate
 from morphevo.sim.trajectory import Trajectory
 
 #: The fitness functions an evolution can use.
-FITNESSES = ("displacement", "steerable")
+FITNESSES = ("displacement", "steerable", "targeted")
 #: The paper's steering gain (its runs use -0.05, 0, +0.05): the default g of ``steerable``.
 DEFAULT_GAIN = 0.05
 #: Separation of the turning rates (deg/s) at which the steering factor is (1 + tanh 1) / 2 = 0.88.
 STEERING_SCALE = 5.0
 #: Shortest run ``steerable`` can score: two windows of the course turning rate.
 MIN_STEERABLE_DURATION = 2 * COURSE_WINDOW_S
-#: Spawn-key tag of the evolution's replicate noise, apart from every other stream of an experiment.
+#: Shortest run ``targeted`` can score: the feedback needs a course (1 s) and a few choices (1.5 s apart).
+MIN_TARGETED_DURATION = COURSE_WINDOW_S
+#: The targeted fitness's targets per replicate and their distance from the start (m) by default.
+DEFAULT_TARGETS = 3
+DEFAULT_TARGET_DISTANCE = 1.0
+#: Spawn-key tags of the evolution's replicate noise and of the targeted fitness's bearings, apart from
+#: every other stream of an experiment.
 NOISE_STREAM = 7
+TARGET_STREAM = 8
 
 
 def check_fitness_name(name: Any) -> str:
@@ -64,10 +77,12 @@ def check_statistic(value: Any) -> str | float:
 
 @dataclass(frozen=True)
 class Fitness:
-    """How one individual is scored: ``kind`` (one of ``FITNESSES``), the steering ``gain`` g > 0,
-    ``input_hinge`` and ``threshold`` m0 >= 0 in deg/s (``steerable`` only), ``replicates`` K >= 1
-    aggregated by ``statistic`` ("mean" or a quantile), ``seed`` the experiment's (it seeds the
-    replicates' noise)."""
+    """How one individual is scored: ``kind`` (one of ``FITNESSES``), the steering ``gain`` g > 0 (the
+    feedback's left gain under ``targeted``), ``input_hinge`` (where s enters a brain with the paper's
+    channel), ``threshold`` m0 >= 0 in deg/s (``steerable`` only), ``targets`` N >= 1 and their
+    ``distance`` D > 0 in m (``targeted`` only), ``replicates`` K >= 1 aggregated by ``statistic``
+    ("mean" or a quantile), ``seed`` the experiment's (it seeds the replicates' noise and the targets'
+    bearings), ``sensory_limit`` the saturation S of s in every run (``CpgBrain``; None: none)."""
 
     kind: str = "displacement"
     gain: float = DEFAULT_GAIN
@@ -76,6 +91,9 @@ class Fitness:
     statistic: str | float = "mean"
     seed: int = 0
     threshold: float = 0.0
+    targets: int = DEFAULT_TARGETS
+    distance: float = DEFAULT_TARGET_DISTANCE
+    sensory_limit: float | None = None
 
     def __post_init__(self) -> None:
         check_fitness_name(self.kind)
@@ -91,43 +109,89 @@ class Fitness:
         if isinstance(m0, bool) or not isinstance(m0, int | float) or not (math.isfinite(m0) and m0 >= 0):
             raise MorphevoError(f"fitness_threshold must be a finite number of deg/s >= 0, not {m0!r}")
         object.__setattr__(self, "threshold", float(m0))
+        check_count("fitness_targets", self.targets, MAX_TARGETS)
+        d = self.distance
+        if isinstance(d, bool) or not isinstance(d, int | float) or not 0 < d <= MAX_TARGET_DISTANCE:
+            raise MorphevoError(
+                f"fitness_distance must be a number of m in (0, {MAX_TARGET_DISTANCE:g}], not {d!r}"
+            )
+        object.__setattr__(self, "distance", float(d))
+        limit = self.sensory_limit
+        if limit is not None:
+            number = isinstance(limit, int | float) and not isinstance(limit, bool)
+            if not (number and 0 < limit <= MAX_SENSORY_LIMIT):
+                raise MorphevoError(
+                    f"sensory_limit must be a number in (0, {MAX_SENSORY_LIMIT:g}], not {limit!r}"
+                )
+            object.__setattr__(self, "sensory_limit", float(limit))
 
     @property
     def gains(self) -> tuple[float, ...]:
-        """The gains of one replicate's runs, in run order: (-g, 0, +g) or (0,)."""
+        """The fixed gains of one replicate's runs, in run order: (-g, 0, +g) or (0,); none under
+        ``targeted``, whose runs choose their gains by feedback."""
+        if self.kind == "targeted":
+            return ()
         return (-self.gain, 0.0, self.gain) if self.kind == "steerable" else (0.0,)
 
     @property
-    def runs(self) -> int:
-        """Simulations per evaluation: gains x replicates."""
-        return len(self.gains) * self.replicates
+    def runs_per_replicate(self) -> int:
+        """Simulations per replicate: one per gain, or one per target."""
+        return self.targets if self.kind == "targeted" else len(self.gains)
 
-    def brains(self, brain: CpgBrain, genome: dict[str, Any]) -> list[CpgBrain]:
-        """The brains of every run, replicate by replicate and gain by gain within one (``gains``)."""
-        steerable = self.kind == "steerable"
-        steered = dataclasses.replace(brain, input_hinge=self.input_hinge) if steerable else brain
-        out = []
+    @property
+    def runs(self) -> int:
+        """Simulations per evaluation: runs per replicate x replicates."""
+        return self.runs_per_replicate * self.replicates
+
+    @property
+    def summary_run(self) -> int:
+        """The run whose path the evaluation's behaviour summary describes: replicate 0's zero-gain run,
+        or under ``targeted`` its run toward the first target."""
+        return 0 if self.kind == "targeted" else self.gains.index(0.0)
+
+    def bearings(self, genome: dict[str, Any], replicate: int) -> np.ndarray:
+        """The targets' bearings (rad) of one replicate of ``genome`` under ``targeted``
+        (``morphevo.evolve.targeted.target_bearings``, drawn from ``genome_rng`` of ``TARGET_STREAM``)."""
+        rng = genome_rng(self.seed, genome, TARGET_STREAM, replicate)
+        return target_bearings(rng, self.targets)
+
+    def brains(self, brain: CpgBrain, genome: dict[str, Any]) -> list[CpgBrain | FeedbackBrain]:
+        """The brains of every run, replicate by replicate and, within one, gain by gain (``gains``) or
+        target by target."""
+        steered = dataclasses.replace(brain, sensory_limit=self.sensory_limit)
+        if self.kind != "displacement":
+            steered = dataclasses.replace(steered, input_hinge=self.input_hinge)
+        out: list[CpgBrain | FeedbackBrain] = []
         for r in range(self.replicates):
             start = steered if r == 0 else perturbed(steered, noise_rng(self.seed, genome, r))
-            out += [dataclasses.replace(start, sensory_gain=g) if g else start for g in self.gains]
+            if self.kind == "targeted":
+                points = target_points(self.bearings(genome, r), self.distance)
+                out += [FeedbackBrain(start, point, self.gain) for point in points]
+            else:
+                out += [dataclasses.replace(start, sensory_gain=g) if g else start for g in self.gains]
         return out
 
     def describe_run(self, index: int) -> str:
-        """Which run ``index`` of ``brains`` is, e.g. "gain +0.05, replicate 2"."""
-        replicate, gain = divmod(index, len(self.gains))
-        return f"gain {self.gains[gain]:+g}, replicate {replicate}"
+        """Which run ``index`` of ``brains`` is, e.g. "gain +0.05, replicate 2" or "target 1, replicate 0"."""
+        replicate, run = divmod(index, self.runs_per_replicate)
+        what = f"target {run}" if self.kind == "targeted" else f"gain {self.gains[run]:+g}"
+        return f"{what}, replicate {replicate}"
 
-    def score(self, runs: Sequence[Trajectory]) -> float:
-        """The fitness of an individual from its runs, in the order of ``brains``."""
+    def score(self, runs: Sequence[Trajectory], genome: dict[str, Any]) -> float:
+        """The fitness of ``genome`` from its runs, in the order of ``brains``."""
         if len(runs) != self.runs:
             raise ValueError(f"{len(runs)} runs for a fitness of {self.runs}")
-        width = len(self.gains)
-        per_replicate = [self._replicate_score(runs[i : i + width]) for i in range(0, len(runs), width)]
+        width = self.runs_per_replicate
+        per_replicate = [
+            self._replicate_score(runs[i : i + width], genome, i // width) for i in range(0, len(runs), width)
+        ]
         return aggregate(per_replicate, self.statistic)
 
-    def _replicate_score(self, runs: Sequence[Trajectory]) -> float:
+    def _replicate_score(self, runs: Sequence[Trajectory], genome: dict[str, Any], replicate: int) -> float:
         if self.kind == "displacement":
             return runs[0].fitness
+        if self.kind == "targeted":
+            return targeted_score(runs, list(self.bearings(genome, replicate)))
         right, zero, left = runs
         rates = (course_turning_rate(left), course_turning_rate(zero), course_turning_rate(right))
         return steerable_score(zero.fitness, *rates, threshold=self.threshold)
@@ -164,9 +228,9 @@ def aggregate(scores: Sequence[float], statistic: str | float) -> float:
     return float(values.mean() if statistic == "mean" else np.quantile(values, statistic))
 
 
-def noise_rng(seed: int, genome: dict[str, Any], replicate: int) -> np.random.Generator:
-    """The Generator of replicate ``replicate`` of ``genome`` in an evolution of ``seed``:
-    ``SeedSequence(seed, spawn_key=(NOISE_STREAM, sha256 of the genome's JSON, replicate))``.
+def genome_rng(seed: int, genome: dict[str, Any], stream: int, replicate: int) -> np.random.Generator:
+    """The Generator of ``stream`` for replicate ``replicate`` of ``genome`` in an evolution of ``seed``:
+    ``SeedSequence(seed, spawn_key=(stream, sha256 of the genome's JSON, replicate))``.
 
     It depends on the genome itself, not on where or when it is evaluated: one genome gets one fitness
     whatever the workers, the batch or an interruption; a spawn key of three parts keeps it apart from
@@ -174,4 +238,9 @@ def noise_rng(seed: int, genome: dict[str, Any], replicate: int) -> np.random.Ge
     """
     text = json.dumps(genome, sort_keys=True, separators=(",", ":"))
     digest = int(hashlib.sha256(text.encode()).hexdigest(), 16)
-    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(NOISE_STREAM, digest, replicate)))
+    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(stream, digest, replicate)))
+
+
+def noise_rng(seed: int, genome: dict[str, Any], replicate: int) -> np.random.Generator:
+    """The Generator of the perturbation of replicate ``replicate`` of ``genome`` (``NOISE_STREAM``)."""
+    return genome_rng(seed, genome, NOISE_STREAM, replicate)

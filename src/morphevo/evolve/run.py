@@ -47,6 +47,10 @@ def _random(rng: np.random.Generator) -> GenomeData:
     return genome_to_dict(genomes.random_genome(rng))
 
 
+def _random_with_channel(rng: np.random.Generator) -> GenomeData:
+    return genome_to_dict(genomes.random_genome(rng, with_channel=True))
+
+
 def _crossover(first: GenomeData, second: GenomeData, rng: np.random.Generator) -> GenomeData:
     return genome_to_dict(genomes.crossover(genome_from_dict(first), genome_from_dict(second), rng))
 
@@ -56,8 +60,17 @@ def _mutate(genome: GenomeData, rng: np.random.Generator) -> GenomeData:
     return genome_to_dict(genomes.mutate(genome_from_dict(genome), rng, probability=1.0))
 
 
-#: The genome operators on the serialised form.
+#: The genome operators on the serialised form; with the sensory channel, random genomes get the CPPN's
+#: channel output (mutation and crossover keep what a genome has).
 GENOME_OPERATORS: Operators[GenomeData] = Operators(random=_random, crossover=_crossover, mutate=_mutate)
+CHANNEL_OPERATORS: Operators[GenomeData] = Operators(
+    random=_random_with_channel, crossover=_crossover, mutate=_mutate
+)
+
+
+def genome_operators(settings: EvolutionSettings) -> Operators[GenomeData]:
+    """The operators of an experiment: ``CHANNEL_OPERATORS`` when its channel is evolved."""
+    return CHANNEL_OPERATORS if settings.channel == "evolved" else GENOME_OPERATORS
 
 
 def generation_rng(seed: int, repetition: int, generation: int) -> np.random.Generator:
@@ -101,7 +114,7 @@ def run_experiment(
                 experiment = open_experiment(session, settings, seed, resume, store.url)
                 populations = load_populations(session, experiment.id)
             fitness = settings.fitness_function(experiment.seed)
-            own = partial(evaluate_genome, fitness=fitness)
+            own = partial(evaluate_genome, fitness=fitness, body=settings.body)
             evaluation = Evaluation(evaluate or own, settings.physics, settings.duration, settings.dynamics)
             evaluator: Evaluator = (
                 ExecutorEvaluator(evaluation, executor) if executor else ProcessEvaluator(evaluation, workers)
@@ -113,6 +126,7 @@ def run_experiment(
                     duration=settings.duration,
                     dynamics=settings.dynamics,
                     fitness=fitness,
+                    body=settings.body,
                 )
                 evaluator = PhenotypeCache(evaluator, key)
             try:
@@ -138,7 +152,7 @@ def _evolve(
     progress: bool,
 ) -> None:
     """Advance every repetition to the last generation, one batch of generations at a time."""
-    algorithm = SteadyState(settings, GENOME_OPERATORS)
+    algorithm = SteadyState(settings, genome_operators(settings))
     done = sum(settings.evaluations_until(p.generation) for p in populations.values())
     bar = tqdm(
         total=settings.repetitions * settings.evaluations_until(settings.generations),

@@ -16,9 +16,17 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from morphevo.body.io import standard_body_names
 from morphevo.brain.cpg import check_dynamics
 from morphevo.errors import MorphevoError
-from morphevo.evolve.fitness import DEFAULT_GAIN, MIN_STEERABLE_DURATION, Fitness
+from morphevo.evolve.fitness import (
+    DEFAULT_GAIN,
+    DEFAULT_TARGET_DISTANCE,
+    DEFAULT_TARGETS,
+    MIN_STEERABLE_DURATION,
+    MIN_TARGETED_DURATION,
+    Fitness,
+)
 from morphevo.limits import (
     MAX_EVALUATIONS,
     MAX_GENERATIONS,
@@ -42,6 +50,10 @@ PRESET_NAMES: tuple[str, ...] = tuple(
     sorted(p.name.removesuffix(".toml") for p in _PRESETS.iterdir() if p.name.endswith(".toml"))
 )
 
+
+#: Where the sensory signal enters the CPG (docs/cpg.md, "Sensory channel"): the paper's input hinge, or
+#: the channel the CPPN evolves.
+CHANNELS = ("paper", "evolved")
 
 #: The whole-number settings and their limits (docs/limits.md).
 _MAXIMA = {
@@ -69,11 +81,17 @@ class EvolutionSettings:
     ``dynamics`` is the CPG's (one of ``morphevo.brain.cpg.DYNAMICS``, docs/cpg.md); the paper's presets
     run the authors' ``paper-code``.
     ``fitness`` is one of ``morphevo.evolve.fitness.FITNESSES`` (docs/evolution.md, "Fitness"):
-    ``displacement`` (paper Eq. 4) or ``steerable`` (runs at gains -g, 0, +g, g = ``fitness_gain``, s
+    ``displacement`` (paper Eq. 4), ``steerable`` (runs at gains -g, 0, +g, g = ``fitness_gain``, s
     into hinge ``fitness_input_hinge``, the separation at which its factor is 1/2 ``fitness_threshold``
-    in deg/s; evaluations of at least 10 s); each individual is scored over
-    ``fitness_replicates`` perturbed replicates, aggregated by ``fitness_statistic`` ("mean" or a
-    quantile in [0, 1]).
+    in deg/s; evaluations of at least 10 s) or ``targeted`` (``fitness_targets`` runs under feedback
+    with left gain g toward targets ``fitness_distance`` m away; evaluations of at least 5 s); each
+    individual is scored over ``fitness_replicates`` perturbed replicates, aggregated by
+    ``fitness_statistic`` ("mean" or a quantile in [0, 1]).
+    ``channel`` is where s enters the CPG, one of ``CHANNELS``: the paper's input hinge, or the
+    channel the CPPN evolves (the genomes get the channel output); ``sensory_limit`` saturates s to
+    S tanh(s / S) in every run (None: no saturation, the paper's Eq. 2). ``body`` names a standard body
+    (``morphevo bodies``) that every individual has instead of the one its GRN grows (brains evolved on
+    a fixed body), None for bodies and brains evolved together.
     """
 
     name: str
@@ -94,6 +112,11 @@ class EvolutionSettings:
     fitness_replicates: int = 1
     fitness_statistic: str | float = "mean"
     fitness_threshold: float = 0.0
+    fitness_targets: int = DEFAULT_TARGETS
+    fitness_distance: float = DEFAULT_TARGET_DISTANCE
+    channel: str = "paper"
+    sensory_limit: float | None = None
+    body: str | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not _NAME.match(self.name):
@@ -123,31 +146,49 @@ class EvolutionSettings:
         object.__setattr__(self, "duration", duration)
         object.__setattr__(self, "physics", recorded_physics(self.physics))
         check_dynamics(self.dynamics)
+        if not isinstance(self.channel, str) or self.channel not in CHANNELS:
+            raise MorphevoError(f"unknown channel {self.channel!r} (channel: {', '.join(CHANNELS)})")
+        if self.body is not None and (
+            not isinstance(self.body, str) or self.body not in standard_body_names()
+        ):
+            raise MorphevoError(
+                f"body {self.body!r} is not a standard body ({', '.join(standard_body_names())})"
+            )
         self._check_fitness()
 
     def _check_fitness(self) -> None:
         fitness = self.fitness_function(seed=0)
-        object.__setattr__(self, "fitness_gain", fitness.gain)
-        object.__setattr__(self, "fitness_statistic", fitness.statistic)
-        object.__setattr__(self, "fitness_threshold", fitness.threshold)
-        if fitness.kind == "displacement":
-            unused = [
-                f"{key} = {getattr(self, key)!r}"
-                for key, default in (
-                    ("fitness_gain", DEFAULT_GAIN),
-                    ("fitness_input_hinge", 0),
-                    ("fitness_threshold", 0),
-                )
-                if getattr(self, key) != default
-            ]
-            if unused:
-                raise MorphevoError(
-                    f'{", ".join(unused)}: only fitness "steerable" steers (this fitness is displacement)'
-                )
-        elif self.duration < MIN_STEERABLE_DURATION:
+        for key, value in (
+            ("fitness_gain", fitness.gain),
+            ("fitness_statistic", fitness.statistic),
+            ("fitness_threshold", fitness.threshold),
+            ("fitness_distance", fitness.distance),
+            ("sensory_limit", fitness.sensory_limit),
+        ):
+            object.__setattr__(self, key, value)
+        steering = (("fitness_gain", DEFAULT_GAIN), ("fitness_input_hinge", 0))
+        unused = {
+            "displacement": (*steering, ("fitness_threshold", 0), *_TARGETED),
+            "steerable": _TARGETED,
+            "targeted": (("fitness_threshold", 0),),
+        }[fitness.kind]
+        named = [
+            f"{key} = {getattr(self, key)!r}" for key, default in unused if getattr(self, key) != default
+        ]
+        if named:
+            raise MorphevoError(f'{", ".join(named)}: not a setting of fitness "{fitness.kind}"')
+        shortest = {"steerable": MIN_STEERABLE_DURATION, "targeted": MIN_TARGETED_DURATION}.get(
+            fitness.kind, 0
+        )
+        if self.duration < shortest:
+            why = (
+                "two windows of the course turning rate"
+                if fitness.kind == "steerable"
+                else "a course to steer by"
+            )
             raise MorphevoError(
-                f'fitness "steerable" needs a duration of at least {MIN_STEERABLE_DURATION:g} s (two '
-                f"windows of the course turning rate), not {self.duration:g}"
+                f'fitness "{fitness.kind}" needs a duration of at least {shortest:g} s ({why}), not '
+                f"{self.duration:g}"
             )
 
     def fitness_function(self, seed: int) -> Fitness:
@@ -160,6 +201,9 @@ class EvolutionSettings:
             self.fitness_statistic,
             seed,
             self.fitness_threshold,
+            self.fitness_targets,
+            self.fitness_distance,
+            self.sensory_limit,
         )
 
     @property
@@ -195,6 +239,10 @@ class EvolutionSettings:
             return cls(**data)
         except MorphevoError as exc:
             raise MorphevoError(f"{source}: {exc}") from None
+
+
+#: The targeted fitness's own settings and their defaults.
+_TARGETED = (("fitness_targets", DEFAULT_TARGETS), ("fitness_distance", DEFAULT_TARGET_DISTANCE))
 
 
 def _number(key: str, value: Any) -> float:

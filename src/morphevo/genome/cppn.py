@@ -2,10 +2,13 @@
 
 A feed-forward network with five inputs ``(x1, y1, x2, y2, bias)`` (the grid cells of two hinges and a
 constant 1) and one output with the signed sine activation, so every weight lies in [-1, 1]; hidden
-nodes start as tanh. Nodes and links carry innovation numbers from one counter per genome (a lineage's
-history: the brain is never crossed over, so no shared innovation database is needed). Mutation follows
-MultiNEAT's roulette: one operator per call, drawn with the weights in ``MUTATION_WEIGHTS`` among those
-that apply. Every draw comes from the ``numpy.random.Generator`` passed in (docs/genotypes.md).
+nodes start as tanh. A CPPN made ``with_channel`` has a second sine output, the sensory channel:
+queried with one hinge's cell twice, it gives the weight v_i with which that hinge's oscillator
+receives the sensory signal (docs/cpg.md, "Sensory channel"); the paper's CPPN has none. Nodes and
+links carry innovation numbers from one counter per genome (a lineage's history: the brain is never
+crossed over, so no shared innovation database is needed). Mutation follows MultiNEAT's roulette: one
+operator per call, drawn with the weights in ``MUTATION_WEIGHTS`` among those that apply. Every draw
+comes from the ``numpy.random.Generator`` passed in (docs/genotypes.md).
 """
 
 from __future__ import annotations
@@ -24,6 +27,9 @@ INPUTS = (0, 1, 2, 3, 4)
 BIAS = 4
 #: The output node's id; hidden nodes get ids from the innovation counter.
 OUTPUT = 5
+#: The sensory channel's output node id (a CPPN ``with_channel`` only): below the inputs, so that it
+#: meets no hidden node id of any genome.
+CHANNEL = -1
 #: Links weigh at most this much either way (the reference's MultiNEAT MaxWeight).
 MAX_WEIGHT = 8.0
 #: Initial mutations applied to the fully connected start network.
@@ -72,16 +78,18 @@ class Link:
 
 @dataclass(frozen=True)
 class Cppn:
-    """A feed-forward CPPN: hidden nodes, links, and the next free innovation number.
+    """A feed-forward CPPN: hidden nodes, links, the next free innovation number, and whether it has the
+    sensory channel's output (``with_channel``).
 
     Validated on construction: at most ``MAX_BRAIN_HIDDEN`` hidden nodes and ``MAX_BRAIN_LINKS`` links,
-    ids unique, links between existing nodes, into hidden nodes or the output only, no duplicate or
+    ids unique, links between existing nodes, into hidden nodes or an output only, no duplicate or
     cyclic links, finite weights within +-8, known activations.
     """
 
     hidden: tuple[Node, ...]
     links: tuple[Link, ...]
     next_innovation: int
+    with_channel: bool = False
 
     def __post_init__(self) -> None:
         if len(self.hidden) > MAX_BRAIN_HIDDEN or len(self.links) > MAX_BRAIN_LINKS:
@@ -104,7 +112,9 @@ class Cppn:
                 f"brain: innovation numbers {numbers} must be distinct, above {OUTPUT} and below "
                 f"next_innovation {self.next_innovation}"
             )
-        sources, targets = set(INPUTS) | set(ids), set(ids) | {OUTPUT}
+        if not isinstance(self.with_channel, bool):
+            raise MorphevoError(f"brain: with_channel must be true or false, not {self.with_channel!r}")
+        sources, targets = set(INPUTS) | set(ids), set(ids) | set(self.outputs)
         for link in self.links:
             if link.source not in sources or link.target not in targets or link.source == link.target:
                 raise MorphevoError(f"brain: link {link.innovation} joins {link.source} -> {link.target}")
@@ -114,6 +124,11 @@ class Cppn:
             raise MorphevoError("brain: two links join the same pair of nodes")
         if len(self.order) != len(self.hidden):
             raise MorphevoError("brain: the links form a cycle")
+
+    @property
+    def outputs(self) -> tuple[int, ...]:
+        """The output node ids: ``OUTPUT``, and ``CHANNEL`` when the CPPN has the channel."""
+        return (OUTPUT, CHANNEL) if self.with_channel else (OUTPUT,)
 
     @cached_property
     def order(self) -> tuple[int, ...]:
@@ -148,25 +163,38 @@ class Cppn:
 BrainGenotype = Cppn
 
 
-def query_weights(genotype: Cppn, coords_a: np.ndarray, coords_b: np.ndarray) -> np.ndarray:
-    """The CPPN's output for each pair of grid cells: ``coords_a``, ``coords_b`` (P, 2) -> (P,) in [-1, 1].
-
-    All P pairs are evaluated at once, one vector per node; a node without links sums to 0.
-    """
+def _query(genotype: Cppn, coords_a: np.ndarray, coords_b: np.ndarray, output: int) -> np.ndarray:
+    """Output node ``output`` for each pair of grid cells, (P, 2) and (P, 2) -> (P,) in [-1, 1]: all P
+    pairs at once, one vector per node; a node without links sums to 0."""
     a = np.asarray(coords_a, dtype=float).reshape(-1, 2)
     b = np.asarray(coords_b, dtype=float).reshape(-1, 2)
     if a.shape != b.shape:
         raise ValueError(f"coords_a {a.shape} and coords_b {b.shape} must have the same shape")
     values = {0: a[:, 0], 1: a[:, 1], 2: b[:, 0], 3: b[:, 1], BIAS: np.ones(len(a))}
     activation = {node.id: ACTIVATIONS[node.activation] for node in genotype.hidden}
-    activation[OUTPUT] = np.sin
-    for node in (*genotype.order, OUTPUT):
+    activation[output] = np.sin
+    for node in (*genotype.order, output):
         total = np.zeros(len(a))
         for link in genotype.links:
             if link.target == node:
                 total += link.weight * values[link.source]
         values[node] = activation[node](total)
-    return values[OUTPUT]
+    return values[output]
+
+
+def query_weights(genotype: Cppn, coords_a: np.ndarray, coords_b: np.ndarray) -> np.ndarray:
+    """The CPPN's coupling output for each pair of grid cells: ``coords_a``, ``coords_b`` (P, 2) -> (P,)
+    in [-1, 1]."""
+    return _query(genotype, coords_a, coords_b, OUTPUT)
+
+
+def query_channel(genotype: Cppn, coords: np.ndarray) -> np.ndarray:
+    """The sensory channel v of the hinges at grid cells ``coords`` (P, 2) -> (P,) in [-1, 1]: the
+    channel output queried with each cell twice, as the coupling's diagonal is. ``MorphevoError`` for a
+    CPPN without the channel."""
+    if not genotype.with_channel:
+        raise MorphevoError("this brain genotype has no sensory channel output")
+    return _query(genotype, coords, coords, CHANNEL)
 
 
 def _clip(weight: float) -> float:
@@ -188,7 +216,7 @@ def _open_pairs(cppn: Cppn) -> list[tuple[int, int]]:
     return [
         (s, t)
         for s in (*INPUTS, *hidden)
-        for t in (*hidden, OUTPUT)
+        for t in (*hidden, *cppn.outputs)
         if s != t and (s, t) not in linked and not cppn.reaches(t, s)
     ]
 
@@ -209,7 +237,7 @@ def _add_node(cppn: Cppn, rng: np.random.Generator) -> Cppn:
         Link(n + 1, old.source, n, 1.0),
         Link(n + 2, n, old.target, old.weight),
     )
-    return Cppn((*cppn.hidden, Node(n, HIDDEN_ACTIVATION)), links, n + 3)
+    return Cppn((*cppn.hidden, Node(n, HIDDEN_ACTIVATION)), links, n + 3, cppn.with_channel)
 
 
 def _remove_node(cppn: Cppn, rng: np.random.Generator) -> Cppn:
@@ -265,11 +293,19 @@ def mutate_brain(genotype: Cppn, rng: np.random.Generator) -> Cppn:
     return _OPERATORS[name][1](genotype, rng)
 
 
-def random_brain_genotype(rng: np.random.Generator, mutations: int = INITIAL_MUTATIONS) -> Cppn:
-    """Every input linked to the output with a uniform weight in [-1, 1], then ``mutations`` mutations."""
-    weights = rng.uniform(-1.0, 1.0, len(INPUTS))
-    links = tuple(Link(OUTPUT + 1 + i, i, OUTPUT, float(w)) for i, w in enumerate(weights))
-    cppn = Cppn((), links, OUTPUT + 1 + len(INPUTS))
+def random_brain_genotype(
+    rng: np.random.Generator, mutations: int = INITIAL_MUTATIONS, *, with_channel: bool = False
+) -> Cppn:
+    """Every input linked to the output (and, ``with_channel``, then to the channel output) with a
+    uniform weight in [-1, 1], then ``mutations`` mutations. Without the channel the draws are the
+    paper's CPPN's, so a seed gives the genomes it always gave."""
+    outputs = (OUTPUT, CHANNEL) if with_channel else (OUTPUT,)
+    pairs = [(i, output) for output in outputs for i in INPUTS]
+    weights = rng.uniform(-1.0, 1.0, len(pairs))
+    links = tuple(
+        Link(OUTPUT + 1 + k, i, o, float(w)) for k, ((i, o), w) in enumerate(zip(pairs, weights, strict=True))
+    )
+    cppn = Cppn((), links, OUTPUT + 1 + len(pairs), with_channel)
     for _ in range(mutations):
         cppn = mutate_brain(cppn, rng)
     return cppn

@@ -8,7 +8,7 @@ import numpy as np
 
 from morphevo.body.body import Body
 from morphevo.brain.cpg import CpgBrain, check_dynamics, hinge_neighbourhood
-from morphevo.genome.cppn import Cppn, mutate_brain, query_weights, random_brain_genotype
+from morphevo.genome.cppn import Cppn, mutate_brain, query_channel, query_weights, random_brain_genotype
 from morphevo.genome.grn import BodyGenotype, crossover_body, develop_body, mutate_body, random_body_genotype
 
 #: Probability that a child is mutated (docs/paper-notes.md section 2).
@@ -23,10 +23,10 @@ class Genome:
     brain: Cppn
 
 
-def random_genome(rng: np.random.Generator) -> Genome:
+def random_genome(rng: np.random.Generator, *, with_channel: bool = False) -> Genome:
     """A random body genotype (resampled until its body has a hinge, see ``random_body_genotype``), then
-    a random brain genotype, both from ``rng``."""
-    return Genome(random_body_genotype(rng), random_brain_genotype(rng))
+    a random brain genotype (``with_channel``: with the sensory channel output), both from ``rng``."""
+    return Genome(random_body_genotype(rng), random_brain_genotype(rng, with_channel=with_channel))
 
 
 def mutate(genome: Genome, rng: np.random.Generator, probability: float = MUTATION_PROBABILITY) -> Genome:
@@ -52,9 +52,20 @@ def cpg_weights(brain: Cppn, body: Body) -> np.ndarray:
     return weights
 
 
-def develop(genome: Genome, dynamics: str = "continuous") -> tuple[Body, CpgBrain]:
-    """The phenotype: the body the GRN grows and a CPG brain whose weights the CPPN gives, running
-    ``dynamics`` (one of ``morphevo.brain.cpg.DYNAMICS``; docs/cpg.md)."""
+def sensory_channel(brain: Cppn, body: Body) -> np.ndarray | None:
+    """The (n,) sensory channel v, v_i the CPPN's channel output at hinge i's grid cell (given twice),
+    or None for a CPPN without the channel (the paper's: s enters the input hinge only)."""
+    if not brain.with_channel:
+        return None
+    cells = np.array([hinge.cell for hinge in body.hinges], dtype=float).reshape(-1, 2)
+    return query_channel(brain, cells)
+
+
+def develop(genome: Genome, dynamics: str = "continuous", body: Body | None = None) -> tuple[Body, CpgBrain]:
+    """The phenotype: the body the GRN grows (or ``body``, a fixed one, whatever the GRN says) and a CPG
+    brain whose weights (and, for a CPPN with the channel, sensory channel) the CPPN gives on it,
+    running ``dynamics`` (one of ``morphevo.brain.cpg.DYNAMICS``; docs/cpg.md)."""
     dynamics = check_dynamics(dynamics)
-    body = develop_body(genome.body)
-    return body, CpgBrain(cpg_weights(genome.brain, body), dynamics=dynamics)
+    body = develop_body(genome.body) if body is None else body
+    channel = sensory_channel(genome.brain, body)
+    return body, CpgBrain(cpg_weights(genome.brain, body), dynamics=dynamics, input_weights=channel)

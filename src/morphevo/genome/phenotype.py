@@ -7,12 +7,14 @@ Version 1::
      "brain": {"weights": [[0.3, -0.1], [0.2, 0.0]],       # every field of CpgBrain: arrays as lists
                "omega": null, "amplitude": null, "input_hinge": 0, "sensory_gain": 0.0,
                "steering_strength": 0.4, "initial_state": null, "max_step": 0.025,
-               "dynamics": "continuous"}}
+               "dynamics": "continuous", "input_weights": null, "sensory_limit": null}}
 
 Floats keep Python's shortest round-trip repr, so ``phenotype_from_dict(phenotype_to_dict(b, c))``
 gives the same body and brain, and a simulation of either is identical. The brain takes every field of
 ``CpgBrain``; a file may leave out any but ``weights`` (a reader of a later version, whose brain has
-more fields, reads it with their defaults). ``null`` is an unset field (the dynamics' default).
+more fields, reads it with their defaults: a file written before the sensory channel,
+``input_weights``, and its saturation, ``sensory_limit``, existed reads as the paper's channel without
+saturation). ``null`` is an unset field (the dynamics' default).
 """
 
 from __future__ import annotations
@@ -33,7 +35,7 @@ PHENOTYPE_FORMAT = "morphevo-phenotype"
 VERSION = 1
 READABLE_VERSIONS = (1,)
 #: The brain's array fields and their dimensions.
-_ARRAYS = {"weights": 2, "omega": 1, "amplitude": 1, "initial_state": 2}
+_ARRAYS = {"weights": 2, "omega": 1, "amplitude": 1, "initial_state": 2, "input_weights": 1}
 
 
 def _plain(value: Any) -> Any:

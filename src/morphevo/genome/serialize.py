@@ -8,8 +8,13 @@ Version 1::
                "links": [{"innovation": 6, "source": 0, "target": 5, "weight": -0.31}],
                "next_innovation": 14}}
 
+Version 2 is version 1 whose brain has the sensory channel output (``morphevo.genome.cppn``,
+``with_channel``): its brain object holds one more key, ``"channel": true``, and its links may target
+the channel output, node -1. A genome without the channel is written as version 1, byte for byte as
+before, so every stored genome and its seeds stay as they were.
+
 Floats are written with Python's shortest round-trip repr, so ``genome_from_json(genome_to_json(g)) == g``
-exactly. A reader of a later version keeps reading version 1; an unknown version is refused.
+exactly. A reader of a later version keeps reading the earlier ones; an unknown version is refused.
 """
 
 from __future__ import annotations
@@ -26,26 +31,31 @@ from morphevo.genome.grn import BodyGenotype
 
 #: The ``format`` field that marks a genome file.
 GENOME_FORMAT = "morphevo-genome"
-#: The version this code writes; the versions it reads.
+#: The version this code writes for a genome without the sensory channel, and with it; the versions it
+#: reads.
 VERSION = 1
-READABLE_VERSIONS = (1,)
+CHANNEL_VERSION = 2
+READABLE_VERSIONS = (1, 2)
 
 
 def genome_to_dict(genome: Genome) -> dict[str, Any]:
     """The JSON form of a genome."""
     brain = genome.brain
+    fields: dict[str, Any] = {
+        "hidden": [{"id": n.id, "activation": n.activation} for n in brain.hidden],
+        "links": [
+            {"innovation": k.innovation, "source": k.source, "target": k.target, "weight": k.weight}
+            for k in brain.links
+        ],
+        "next_innovation": brain.next_innovation,
+    }
+    if brain.with_channel:
+        fields["channel"] = True
     return {
         "format": GENOME_FORMAT,
-        "version": VERSION,
+        "version": CHANNEL_VERSION if brain.with_channel else VERSION,
         "body": {"genes": list(genome.body.genes)},
-        "brain": {
-            "hidden": [{"id": n.id, "activation": n.activation} for n in brain.hidden],
-            "links": [
-                {"innovation": k.innovation, "source": k.source, "target": k.target, "weight": k.weight}
-                for k in brain.links
-            ],
-            "next_innovation": brain.next_innovation,
-        },
+        "brain": fields,
     }
 
 
@@ -88,7 +98,12 @@ def genome_from_dict(data: Any) -> Genome:
         )
     body = _object(top["body"], "body", {"genes"})
     genes = tuple(_float(g, f"body gene {i}") for i, g in enumerate(_list(body["genes"], "body genes")))
-    brain = _object(top["brain"], "brain", {"hidden", "links", "next_innovation"})
+    keys = {"hidden", "links", "next_innovation"} | (
+        {"channel"} if top["version"] == CHANNEL_VERSION else set()
+    )
+    brain = _object(top["brain"], "brain", keys)
+    if brain.get("channel", True) is not True:
+        raise MorphevoError(f"brain channel must be true in a version-2 genome, not {brain['channel']!r}")
     hidden = []
     for i, node in enumerate(_list(brain["hidden"], "brain hidden")):
         node = _object(node, f"brain hidden node {i}", {"id", "activation"})
@@ -110,7 +125,8 @@ def genome_from_dict(data: Any) -> Genome:
             )
         )
     next_innovation = _int(brain["next_innovation"], "brain next_innovation")
-    return Genome(BodyGenotype(genes), Cppn(tuple(hidden), tuple(links), next_innovation))
+    cppn = Cppn(tuple(hidden), tuple(links), next_innovation, with_channel="channel" in brain)
+    return Genome(BodyGenotype(genes), cppn)
 
 
 def genome_to_json(genome: Genome) -> str:

@@ -27,6 +27,7 @@ from sqlalchemy import select
 from sqlalchemy.orm import Session
 from tqdm import tqdm
 
+from morphevo.brain.feedback import DEFAULT_LAW, FeedbackLaw
 from morphevo.errors import EvaluationError, MorphevoError
 from morphevo.limits import MAX_CHOSEN, MAX_REPLICATES, check_count, check_duration
 from morphevo.sim.batch import check_threads
@@ -44,7 +45,6 @@ from morphevo.study.goto.agent import (
     no_calibration,
     stored_agent,
 )
-from morphevo.study.goto.control import DEFAULT_LAW, FeedbackLaw
 from morphevo.study.goto.path import RunSpec, iter_agent, reaches, targets_around
 
 #: Target directions, 45 deg apart from +x.

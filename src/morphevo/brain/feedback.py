@@ -1,8 +1,9 @@
 """Steering to a target by feedback (docs/goto.md): the feedback law and the Brain / Controller pair.
 
-The paper's Eq. 3 signal s = atan2(Fy, Fx) (Fx + Fy) g stays the carrier into the input hinge's
-oscillator (Eq. 2); at every control tick the feedback only chooses the gain g = u x ``magnitude`` x
-the agent's left gain, with the turn command u in {-1, 0, +1}. From the core's positions it measures
+The paper's Eq. 3 signal s = atan2(Fy, Fx) (Fx + Fy) g stays the carrier into the CPG through its
+sensory channel (Eq. 2: the input hinge's oscillator, or an evolved channel's weights); at every
+control tick the feedback only chooses the gain g = u x ``magnitude`` x the agent's left gain, with
+the turn command u in {-1, 0, +1}. From the core's positions it measures
 the course (the direction of the displacement over the last ``window`` seconds) and the bearing error
 e = wrap(bearing to the target - course), left positive. It learns the course turning rate r_u each
 command gives (an exponential average over ``tau`` seconds, starting from the calibration's promise
@@ -137,8 +138,8 @@ class FeedbackBrain:
     """A ``CpgBrain`` steered to ``target`` (world x, y in m) by ``law``.
 
     ``left_gain``: the signed gain of Eq. 3 that turns this agent left (its calibrated gain, with the
-    sign that gives a left turn); the brain's own ``sensory_gain`` is ignored, its ``input_hinge``
-    used as it is.
+    sign that gives a left turn, or an evolved channel's gain); the brain's own ``sensory_gain`` is
+    ignored, its sensory channel (``CpgBrain.channel``) and saturation used as they are.
     """
 
     cpg: CpgBrain

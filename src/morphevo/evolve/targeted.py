@@ -1,0 +1,48 @@
+"""The targeted fitness's targets and score (docs/evolution.md, "Targeted locomotion").
+
+One replicate of an evaluation sends the agent, under the feedback law of ``morphevo.brain.feedback``,
+toward N targets at distance D from the start, one run each, at the bearings
+theta_k = theta_0 + 2 pi k / N (k = 0..N-1), theta_0 uniform in [0, 2 pi) drawn per genome and
+replicate. Its score is the mean progress toward them::
+
+    F = (1/N) sum_k (p_k(T) - p_k(0)) . (cos theta_k, sin theta_k)
+
+the final displacement of run k projected on the bearing of its target, in metres. The N unit
+vectors sum to zero (N >= 2), so an agent whose path does not depend on where it is sent, straight in
+any direction or circling, scores exactly 0 whatever its speed: only an agent that is steered toward
+its targets scores above 0.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from morphevo.sim.trajectory import Trajectory
+
+
+def target_bearings(rng: np.random.Generator, count: int) -> np.ndarray:
+    """The (count,) bearings theta_k = theta_0 + 2 pi k / count in rad, theta_0 one uniform draw of
+    ``rng`` in [0, 2 pi)."""
+    start = rng.uniform(0.0, 2 * math.pi)
+    return start + 2 * math.pi * np.arange(count) / count
+
+
+def target_points(bearings: np.ndarray, distance: float) -> list[tuple[float, float]]:
+    """The targets (x, y) in m at ``distance`` from the start (the origin) along each bearing."""
+    return [(distance * math.cos(b), distance * math.sin(b)) for b in bearings]
+
+
+def progress(run: Trajectory, bearing: float) -> float:
+    """The run's final displacement projected on ``bearing`` (rad), m: how far it came toward a target
+    that lies that way."""
+    return (run.x[-1] - run.x[0]) * math.cos(bearing) + (run.y[-1] - run.y[0]) * math.sin(bearing)
+
+
+def targeted_score(runs: Sequence[Trajectory], bearings: Sequence[float]) -> float:
+    """F = the mean of ``progress`` over the runs toward each bearing (one run per bearing), m."""
+    if len(runs) != len(bearings) or not runs:
+        raise ValueError(f"{len(runs)} runs for {len(bearings)} targets")
+    return float(np.mean([progress(run, b) for run, b in zip(runs, bearings, strict=True)]))
