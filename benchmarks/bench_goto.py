@@ -18,9 +18,9 @@ import numpy as np
 
 from morphevo.body.io import standard_body
 from morphevo.brain.cpg import random_cpg_brain
+from morphevo.goto.control import FeedbackBrain
 from morphevo.physics import CONTROL_RATE
 from morphevo.sim.simulate import Simulator
-from morphevo.study.goto.control import FeedbackBrain
 
 
 def raw(simulator: Simulator, duration: float) -> None:

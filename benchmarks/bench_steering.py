@@ -1,7 +1,7 @@
 """Batched steering: one body's runs (gains x replicates) in ``run_batch`` with 2 threads against the same
 runs one by one, beside raw MuJoCo stepping of the same runs one by one and two at once.
 
-The steering study's path (``study.steer``): per body, the brains of ``run_brain`` for the paper's gains
+The steering study's path (``steering.steer``): per body, the brains of ``run_brain`` for the paper's gains
 -0.05, 0, 0.05 and replicates 0..K-1 (the stated noise model), one ``Simulator``. The raw reference is
 bare ``mj_step(model, data, nstep)`` at the same physics over the same model and steps, with the controls
 each run applied (recorded, replayed: the same final state, checked bit for bit): one by one in this
@@ -27,7 +27,7 @@ from morphevo.brain.cpg import CpgBrain, random_cpg_brain
 from morphevo.genome.genome import develop, random_genome
 from morphevo.sim.batch import run_batch
 from morphevo.sim.simulate import Simulator
-from morphevo.study.steer import DEFAULT_GAINS, run_brain
+from morphevo.steering.steer import DEFAULT_GAINS, run_brain
 
 
 def wall(function, *args) -> float:

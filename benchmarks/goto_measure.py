@@ -17,11 +17,11 @@ import argparse
 import dataclasses
 from pathlib import Path
 
+from morphevo.goto.control import DEFAULT_LAW
+from morphevo.goto.evaluate import GotoDesign, run_goto_eval
+from morphevo.report.goto import plot_goto_paths
 from morphevo.store.db import find_experiment, open_store
 from morphevo.store.schema import GotoEvaluation
-from morphevo.study.goto.control import DEFAULT_LAW
-from morphevo.study.goto.evaluate import GotoDesign, run_goto_eval
-from morphevo.study.goto.report import plot_goto_paths
 
 
 def main() -> None:

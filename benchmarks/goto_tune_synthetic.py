@@ -19,10 +19,10 @@ import numpy as np
 
 from morphevo.body.io import standard_body
 from morphevo.brain.cpg import random_cpg_brain
+from morphevo.goto.control import DEFAULT_LAW, FeedbackBrain, FeedbackLaw
+from morphevo.goto.path import targets_around
 from morphevo.physics import CONTROL_RATE
 from morphevo.sim.controller import Sensors
-from morphevo.study.goto.control import DEFAULT_LAW, FeedbackBrain, FeedbackLaw
-from morphevo.study.goto.path import targets_around
 
 DT = 1.0 / CONTROL_RATE
 SCENARIOS = ((0.0, 10.0), (5.0, 10.0), (10.0, 10.0), (0.0, 5.0), (-8.0, 12.0))

@@ -1,4 +1,4 @@
-"""Evolving for steerability against evolving for displacement, judged on fresh replicates (issue 12).
+"""Evolving for steerability against evolving for displacement, on fresh replicates (docs/evolution.md).
 
 Five arms, one experiment each, with the same sizes, seed (so the same initial populations), physics,
 dynamics and duration; they differ in the fitness only (docs/evolution.md, "Fitness"):
@@ -21,7 +21,7 @@ arm's agents; an agent with a failed fresh run counts as not "as intended"), the
 and the separation m, the zero-gain displacement (the cost), and each arm's own fitness recomputed
 on them (K = FRESH, a failed run needed by it scores 0 as in the evolution) over the stored one: the
 share of the fitness that survives, per agent with a stored fitness > 0. ``analyse`` compares each
-arm with the displacement arm (``morphevo.study.groups``: Fisher's exact test for shares, Mann-Whitney
+arm with the displacement arm (``morphevo.analysis.groups``: Fisher's exact test for shares, Mann-Whitney
 U for medians, each against its minimum effect in ``QUANTITIES``; and the exact permutation test over
 the repetitions).
 
@@ -52,16 +52,7 @@ import numpy as np
 from scipy import stats
 from sqlalchemy import func, select
 
-from morphevo.body.measures import PAPER_MEASURES
-from morphevo.errors import MorphevoError
-from morphevo.evolve.evaluation import default_workers
-from morphevo.evolve.run import run_experiment
-from morphevo.evolve.settings import EvolutionSettings, preset
-from morphevo.sim.trajectory import Trajectory
-from morphevo.store.db import final_individuals, find_experiment, open_store
-from morphevo.store.schema import Generation, Repetition, RunLog
-from morphevo.study.choose import choose_agents, chosen_agents
-from morphevo.study.groups import (
+from morphevo.analysis.groups import (
     Difference,
     clopper_pearson,
     median_difference,
@@ -69,9 +60,18 @@ from morphevo.study.groups import (
     permutation_p,
     share_difference,
 )
-from morphevo.study.significance import MIN_EFFECT, RobotSignificance, SteeringVerdict, holm, judge
-from morphevo.study.steer import SteeringSetup, run_steering, stored_replicates, trajectory
-from morphevo.study.trajectories import write_trajectory
+from morphevo.analysis.significance import MIN_EFFECT, RobotSignificance, SteeringVerdict, holm, judge
+from morphevo.analysis.trajectories import write_trajectory
+from morphevo.body.measures import PAPER_MEASURES
+from morphevo.errors import MorphevoError
+from morphevo.evolve.evaluation import default_workers
+from morphevo.evolve.run import run_experiment
+from morphevo.evolve.settings import EvolutionSettings, preset
+from morphevo.sim.trajectory import Trajectory
+from morphevo.steering.choose import choose_agents, chosen_agents
+from morphevo.steering.steer import SteeringSetup, run_steering, stored_replicates, trajectory
+from morphevo.store.db import final_individuals, find_experiment, open_store
+from morphevo.store.schema import Generation, Repetition, RunLog
 
 #: The fitness settings of each arm, over the common settings.
 ARMS = {

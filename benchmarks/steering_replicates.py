@@ -1,7 +1,7 @@
 """Real steering replicates for docs/steering-analysis.md: the null spread of the steering measures and
 the effect of the gain, on the standard bodies and a few random genomes.
 
-``run`` writes a trajectory folder with replicates (``morphevo.study.trajectories``): per agent, gain
+``run`` writes a trajectory folder with replicates (``morphevo.analysis.trajectories``): per agent, gain
 and replicate r one 30-s run under the noise model of the steering runs (``brain.perturb``): replicate
 0 starts the CPG in its usual start state, r >= 1 adds N(0, (1e-3 A)^2) to every component, drawn for
 (seed, agent index, r), the same perturbation at every gain (a paired design). Files already written
@@ -30,6 +30,22 @@ from pathlib import Path
 
 import numpy as np
 
+from morphevo.analysis.dose import dose_response, fitness
+from morphevo.analysis.significance import (
+    ALPHA,
+    MIN_EFFECT,
+    SteeringVerdict,
+    course_turning_rate,
+    steering_significance,
+)
+from morphevo.analysis.trajectories import (
+    FILE_SUFFIX,
+    SteeringData,
+    read_steering_folder,
+    run_file_name,
+    write_trajectory,
+)
+from morphevo.analysis.verdicts import lateral_deviation
 from morphevo.body.io import standard_body
 from morphevo.body.measures import PAPER_MEASURES, compute_measures
 from morphevo.brain.cpg import DYNAMICS, random_cpg_brain
@@ -37,29 +53,13 @@ from morphevo.brain.perturb import replicate_brain
 from morphevo.errors import EvaluationError
 from morphevo.genome.genome import develop, random_genome
 from morphevo.sim.simulate import Simulator
-from morphevo.study.dose import dose_response, fitness
-from morphevo.study.significance import (
-    ALPHA,
-    MIN_EFFECT,
-    SteeringVerdict,
-    course_turning_rate,
-    steering_significance,
-)
-from morphevo.study.trajectories import (
-    FILE_SUFFIX,
-    SteeringData,
-    read_steering_folder,
-    run_file_name,
-    write_trajectory,
-)
-from morphevo.study.verdicts import lateral_deviation
 
 STANDARD = ("spider", "snake", "gecko")
 GAINS = (-0.5, -0.2, -0.05, 0.0, 0.05, 0.2, 0.5)
 
 
 def agents(n_random: int, hinges: tuple[int, int] = (4, 12)) -> dict[str, tuple]:
-    """Robot id -> (body, brain): the standard bodies with random CPG brains (seed 3, as in issue 11),
+    """Robot id -> (body, brain): the standard bodies with random CPG brains (seed 3),
     then the first ``n_random`` random genomes (seeds 0, 1, ...) whose body has 4 to 12 hinges (a
     larger body costs minutes per run on a shared laptop)."""
     found = {name: standard_body(name) for name in STANDARD}

@@ -25,15 +25,15 @@ import pytest
 from hypothesis import strategies as st
 from sqlalchemy import create_engine, make_url, select
 
+from morphevo.analysis.trajectories import write_run
 from morphevo.body.measures import PAPER_MEASURES
 from morphevo.evolve.run import run_experiment
 from morphevo.evolve.settings import preset
 from morphevo.sim.controller import Sensors
+from morphevo.steering.choose import choose_agents
+from morphevo.steering.steer import run_steering
 from morphevo.store.db import open_store
 from morphevo.store.schema import RESULT_TABLES, Base
-from morphevo.study.choose import choose_agents
-from morphevo.study.steer import run_steering
-from morphevo.study.trajectories import write_run
 
 # --- services -------------------------------------------------------------------------------------------
 

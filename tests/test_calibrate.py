@@ -14,14 +14,14 @@ from pathlib import Path
 import pytest
 from sqlalchemy import select
 
+from morphevo.analysis.significance import GainEffect
 from morphevo.cli import main
 from morphevo.errors import MorphevoError
 from morphevo.genome.genome import develop
 from morphevo.genome.serialize import genome_from_dict
+from morphevo.steering.calibrate import Candidate, Design, choose
 from morphevo.store.db import final_individuals, open_store
 from morphevo.store.schema import Calibration, ChosenAgent, SteeringRun
-from morphevo.study.calibrate import Candidate, Design, choose
-from morphevo.study.significance import GainEffect
 from tests.conftest import EXPERIMENT, copy_store, digest, result_rows, tiny_store
 
 DURATION = "10.4"

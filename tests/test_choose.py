@@ -19,10 +19,10 @@ from sqlalchemy import func, select
 from morphevo.body.measures import PAPER_MEASURES
 from morphevo.cli import main
 from morphevo.errors import MorphevoError
+from morphevo.steering.choose import choose_agents, chosen_agents
+from morphevo.steering.select import scale
 from morphevo.store.db import final_individuals, open_store
 from morphevo.store.schema import ChosenAgent, Experiment
-from morphevo.study.choose import choose_agents, chosen_agents
-from morphevo.study.select import scale
 from tests.conftest import EXPERIMENT, copy_store, digest, tiny_store
 
 

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 from matplotlib.image import imread
 
+from morphevo.analysis.dose import displacement_kept, dose_response, plot_dose_response
+from morphevo.analysis.trajectories import read_steering_folder, write_run
 from morphevo.cli import main
 from morphevo.errors import MorphevoError
-from morphevo.study.dose import displacement_kept, dose_response, plot_dose_response
-from morphevo.study.trajectories import read_steering_folder, write_run
 from tests.conftest import PAPER_DATA, arc, measures_of
 
 GAINS = (-0.1, -0.05, 0.0, 0.05, 0.1)

@@ -169,7 +169,7 @@ def _body_cases(seed: int = SEED) -> list[bytes]:
     rng = np.random.default_rng(seed)
     bodies = [body_to_json(standard_body(name)) for name in standard_body_names()]
     bodies += [body_to_json(develop(random_genome(np.random.default_rng(s)))[0]) for s in range(4)]
-    hinges = 496  # the chain of 496 hinges (json.dumps cannot even write it)
+    hinges = 496  # a chain of 496 hinges (json.dumps cannot even write it)
     chain = '{"type": "hinge", "children": {"front": ' * hinges + "{}" + "}}" * hinges
     extremes = [f'{{"type": "core", "children": {{"front": {chain}}}}}'.encode(), b"\xff", b""]
     return extremes + _mutated(bodies, BODY_CASES, rng)

@@ -12,7 +12,7 @@ from morphevo.body.io import save_body, standard_body
 from morphevo.cli import main
 from morphevo.genome.genome import develop, random_genome
 from morphevo.genome.serialize import save_genome
-from morphevo.study.goto.agent import split_agent_spec
+from morphevo.goto.agent import split_agent_spec
 from tests.conftest import EXPERIMENT, chosen_store, copy_store, digest
 
 

@@ -1,4 +1,4 @@
-"""The feedback law of goto (study/goto/control.py) on synthetic sensor sequences, and in real MuJoCo."""
+"""The feedback law of goto (goto/control.py) on synthetic sensor sequences, and in real MuJoCo."""
 
 from __future__ import annotations
 
@@ -13,10 +13,7 @@ from morphevo.body.io import standard_body
 from morphevo.brain.cpg import random_cpg_brain
 from morphevo.brain.sensor import sensory_signal
 from morphevo.errors import MorphevoError
-from morphevo.physics import CONTROL_RATE
-from morphevo.sim.controller import Sensors
-from morphevo.sim.simulate import Simulator
-from morphevo.study.goto.control import (
+from morphevo.goto.control import (
     DEFAULT_LAW,
     FeedbackBrain,
     FeedbackLaw,
@@ -25,6 +22,9 @@ from morphevo.study.goto.control import (
     time_to_align,
     wrap_angle,
 )
+from morphevo.physics import CONTROL_RATE
+from morphevo.sim.controller import Sensors
+from morphevo.sim.simulate import Simulator
 
 DT = 1.0 / CONTROL_RATE
 #: A tilted core's IMU reading: a fixed s per unit gain of Eq. 3 (atan2(1, 2) * 3 = 1.39).

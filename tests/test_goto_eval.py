@@ -15,11 +15,11 @@ import numpy as np
 import pytest
 
 from morphevo.cli import main
+from morphevo.goto.agent import Choice
+from morphevo.goto.evaluate import DIRECTIONS, GotoDesign, compare, run_goto_eval
+from morphevo.report.goto import evaluations, goto_section
 from morphevo.store.db import open_store
 from morphevo.store.schema import Calibration
-from morphevo.study.goto.agent import Choice
-from morphevo.study.goto.evaluate import DIRECTIONS, GotoDesign, compare, run_goto_eval
-from morphevo.study.goto.report import evaluations, goto_section
 from tests.conftest import EXPERIMENT, chosen_store, copy_store, digest
 
 #: Short runs: D over 1 s, 1-s runs, every agent counted however little it moves.

@@ -201,7 +201,7 @@ def test_crossover_of_long_parents_stays_within_the_bound_and_keeps_whole_genes(
 
 
 def test_evolution_by_mutation_and_crossover_alone_stays_bounded():
-    """The issue's unbounded growth (8,881 values): 3,000 rounds of crossover then mutation between
+    """The unbounded growth once seen (8,881 values): 3,000 rounds of crossover then mutation between
     members of a small population, always keeping the longest, never leave the bound."""
     rng = np.random.default_rng(5)
     population = [random_body_genotype(rng, tries=1) for _ in range(4)]

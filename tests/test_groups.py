@@ -1,4 +1,4 @@
-"""Two groups compared (morphevo.study.groups): intervals against published and closed-form values, the
+"""Two groups compared (morphevo.analysis.groups): intervals against published and closed-form values, the
 exact permutation test by hand, the calls against a minimum effect, properties of the difference of
 medians, bad input."""
 
@@ -11,8 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from morphevo.errors import MorphevoError
-from morphevo.study.groups import (
+from morphevo.analysis.groups import (
     Call,
     call,
     clopper_pearson,
@@ -22,6 +21,7 @@ from morphevo.study.groups import (
     share_difference,
     wilson,
 )
+from morphevo.errors import MorphevoError
 
 
 def test_intervals_of_shares_match_newcombe_1998_and_closed_forms():

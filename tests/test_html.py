@@ -10,7 +10,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
-from morphevo.study.html import Figure, Section, Table, anchors, figure_html, number, table_html, write_page
+from morphevo.report.html import Figure, Section, Table, anchors, figure_html, number, table_html, write_page
 from tests.browser import check_page
 from tests.html_check import check_html
 

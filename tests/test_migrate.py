@@ -14,14 +14,14 @@ import numpy as np
 import pytest
 from sqlalchemy import create_engine, inspect, select
 
+from morphevo.analysis.trajectories import read_steering_folder
 from morphevo.errors import MorphevoError
+from morphevo.report.page import write_report
+from morphevo.steering.choose import chosen_agents
+from morphevo.steering.steer import SteeringSetup, export_runs, run_steering, stored_runs
 from morphevo.store.db import find_experiment, open_store
 from morphevo.store.migrate import LEGACY_DYNAMICS
 from morphevo.store.schema import SCHEMA_VERSION, Base, SteeringRun
-from morphevo.study.choose import chosen_agents
-from morphevo.study.report import write_report
-from morphevo.study.steer import SteeringSetup, export_runs, run_steering, stored_runs
-from morphevo.study.trajectories import read_steering_folder
 from tests.conftest import digest
 
 V0 = Path(__file__).parent / "data" / "store-v0.sqlite"

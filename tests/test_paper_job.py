@@ -26,6 +26,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from sqlalchemy import select
 
+from morphevo.analysis.significance import SteeringVerdict, steering_significance
+from morphevo.analysis.trajectories import read_steering_folder, run_file_name
 from morphevo.cli import main
 from morphevo.errors import MorphevoError
 from morphevo.genome.genome import develop
@@ -33,12 +35,10 @@ from morphevo.genome.serialize import genome_from_dict
 from morphevo.job.estimate import calibration_runs, estimate_job
 from morphevo.job.settings import JOB_PRESET_NAMES, JobSettings, job_preset, load_job
 from morphevo.physics import PHYSICS_PRESETS, recorded_physics
+from morphevo.report.replicates import effect_cell
+from morphevo.steering.choose import chosen_agents
 from morphevo.store.db import experiments, open_store, population_fitness
 from morphevo.store.schema import Calibration, SteeringRun
-from morphevo.study.choose import chosen_agents
-from morphevo.study.report_replicates import effect_cell
-from morphevo.study.significance import SteeringVerdict, steering_significance
-from morphevo.study.trajectories import read_steering_folder, run_file_name
 from tests.browser import check_page
 from tests.conftest import committed_generations, result_rows
 

@@ -23,7 +23,7 @@ from morphevo.physics import (
 )
 from morphevo.sim.simulate import Simulator
 from morphevo.sim.sine import SineBrain
-from morphevo.study.steer import SteeringSetup
+from morphevo.steering.steer import SteeringSetup
 
 #: Whole numbers of physics steps in the 0.05 s control period.
 _STEPS = (1, 2, 4, 5, 10, 20, 25, 40, 50, 100)

@@ -11,18 +11,18 @@ from collections import Counter
 import numpy as np
 from sqlalchemy import delete
 
+from morphevo.analysis.trajectories import read_steering_folder, write_run
+from morphevo.analysis.verdicts import Verdict, steering_verdicts
 from morphevo.body.measures import PAPER_MEASURES
 from morphevo.cli import main
 from morphevo.job.settings import job_preset
+from morphevo.report.page import write_report
+from morphevo.report.steering import SetupDigest, analyse_setup
+from morphevo.report.terms import SINGLE_RUN, VERDICT_MEANINGS
+from morphevo.steering.choose import chosen_agents
+from morphevo.steering.steer import run_steering
 from morphevo.store.db import open_store
 from morphevo.store.schema import SteeringRun
-from morphevo.study.choose import chosen_agents
-from morphevo.study.report import write_report
-from morphevo.study.report_steering import SetupDigest, analyse_setup
-from morphevo.study.report_terms import SINGLE_RUN, VERDICT_MEANINGS
-from morphevo.study.steer import run_steering
-from morphevo.study.trajectories import read_steering_folder, write_run
-from morphevo.study.verdicts import Verdict, steering_verdicts
 from tests.browser import check_page
 from tests.conftest import EXPERIMENT, GAINS, chosen_store, copy_store, digest, steered_store, tiny_store
 from tests.html_check import check_html

@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from morphevo.errors import MorphevoError
-from morphevo.study.select import diversity, scale, select_diverse
+from morphevo.steering.select import diversity, scale, select_diverse
 
 #: One measure per agent. Mean distances to the others, by hand:
 #: a 25.3/4 = 6.325, b 25.0/4 = 6.25, c 20.1/4 = 5.025, d 25.1/4 = 6.275, e 25.7/4 = 6.425.

@@ -12,12 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import stats
 
-from morphevo.body.io import standard_body
-from morphevo.brain.cpg import random_cpg_brain
-from morphevo.brain.perturb import replicate_brain
-from morphevo.errors import MorphevoError
-from morphevo.sim.simulate import Simulator
-from morphevo.study.significance import (
+from morphevo.analysis.significance import (
     ALPHA,
     SteeringVerdict,
     course_turning_rate,
@@ -27,7 +22,12 @@ from morphevo.study.significance import (
     steering_significance,
     welch,
 )
-from morphevo.study.trajectories import Trajectory, read_steering_folder, write_run
+from morphevo.analysis.trajectories import Trajectory, read_steering_folder, write_run
+from morphevo.body.io import standard_body
+from morphevo.brain.cpg import random_cpg_brain
+from morphevo.brain.perturb import replicate_brain
+from morphevo.errors import MorphevoError
+from morphevo.sim.simulate import Simulator
 from tests.conftest import arc, measures_of
 
 DT = 0.2  # 5-Hz samples

@@ -11,10 +11,7 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from scipy import stats
 
-from morphevo.body.measures import PAPER_MEASURES
-from morphevo.cli import main
-from morphevo.errors import MorphevoError
-from morphevo.study.statistics import (
+from morphevo.analysis.statistics import (
     cascade_to_csv,
     cascade_to_json,
     cascade_to_markdown,
@@ -24,7 +21,10 @@ from morphevo.study.statistics import (
     pearson,
     robot_correlations,
 )
-from morphevo.study.trajectories import read_steering_folder
+from morphevo.analysis.trajectories import read_steering_folder
+from morphevo.body.measures import PAPER_MEASURES
+from morphevo.cli import main
+from morphevo.errors import MorphevoError
 from tests.conftest import PAPER_DATA, measures_of, write_robot, write_synthetic_folder
 
 # Table I of the paper (the paper, "TABLE I: Correlation cascade analysis"), copied as

@@ -22,19 +22,19 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from sqlalchemy import delete, select, update
 
+from morphevo.analysis.statistics import correlation_cascade
+from morphevo.analysis.trajectories import read_steering_folder
+from morphevo.analysis.verdicts import steering_verdicts
 from morphevo.body.measures import PAPER_MEASURES
 from morphevo.cli import main
 from morphevo.genome.genome import develop
 from morphevo.genome.serialize import genome_from_dict
 from morphevo.sim.simulate import Simulator
+from morphevo.steering import steer
+from morphevo.steering.choose import choose_agents, chosen_agents
+from morphevo.steering.steer import run_steering
 from morphevo.store.db import find_experiment, open_store
 from morphevo.store.schema import Individual, SteeringRun
-from morphevo.study import steer
-from morphevo.study.choose import choose_agents, chosen_agents
-from morphevo.study.statistics import correlation_cascade
-from morphevo.study.steer import run_steering
-from morphevo.study.trajectories import read_steering_folder
-from morphevo.study.verdicts import steering_verdicts
 from tests.conftest import (
     DURATION,
     EXPERIMENT,

@@ -11,9 +11,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import stats
 
-from morphevo.cli import main
-from morphevo.study.trajectories import Trajectory, read_steering_folder, write_run
-from morphevo.study.verdicts import (
+from morphevo.analysis.trajectories import Trajectory, read_steering_folder, write_run
+from morphevo.analysis.verdicts import (
     CRITERIA,
     Verdict,
     classify,
@@ -23,6 +22,7 @@ from morphevo.study.verdicts import (
     multinomial_p,
     steering_verdicts,
 )
+from morphevo.cli import main
 from tests.conftest import PAPER_DATA, arc, measures_of, write_robot, write_synthetic_folder
 
 
@@ -124,7 +124,8 @@ def test_the_chance_test_of_the_published_data(capsys):
 
 
 def test_exact_multinomial_p_values():
-    # issue 11: 2 / 7 / 8 of 17 against 1/4, 1/4, 1/2 gives p = 0.24; the paper's 4 / 2 / 12 of 18, 0.32
+    # docs/steering-analysis.md, "The chance test": 2 / 7 / 8 of 17 against 1/4, 1/4, 1/2 gives
+    # p = 0.24; the paper's 4 / 2 / 12 of 18, 0.32
     assert multinomial_p([2, 7, 8], [0.25, 0.25, 0.5]) == pytest.approx(0.2371, abs=1e-4)
     assert multinomial_p([4, 2, 12], [0.25, 0.25, 0.5]) == pytest.approx(0.3218, abs=1e-4)
     assert multinomial_p([1, 1, 2], [0.25, 0.25, 0.5]) == pytest.approx(1.0)  # the most probable outcome

@@ -239,7 +239,7 @@ class CpgController:
     The overflow of a state that blows up is caught by the check after each tick (NumPy may warn of it
     first; the simulator turns those warnings off). ``sensory_gain`` (settable) is the gain of Eq. 3 from
     the next tick on; it starts at the brain's. A feedback controller sets it per tick
-    (``morphevo.study.goto``).
+    (``morphevo.goto``).
     """
 
     def __init__(self, brain: CpgBrain) -> None:

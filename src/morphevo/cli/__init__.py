@@ -5,7 +5,8 @@ adds its parser and sets ``func`` (taking the parsed arguments, returning the ex
 command that an interrupted run continues, ``continue_with`` (the command line as given -> the command
 that continues it). Modules are found by name (command ``export-mjcf`` lives in ``export_mjcf.py``),
 so adding a command never touches this file, and a command imports only its own module (start-up
-stays fast).
+stays fast). Each module names the stage of the flow its command belongs to (``GROUP``, one of
+``GROUPS``); ``morphevo --help`` lists the commands by stage.
 
 Every bad input, a usage error included, prints one ``error: ...`` line on stderr and exits 2.
 """
@@ -16,12 +17,17 @@ import argparse
 import importlib
 import os
 import pkgutil
+import shutil
 import sys
+import textwrap
 from collections.abc import Sequence
 from typing import NoReturn
 
 from morphevo import __version__
 from morphevo.errors import MorphevoError
+
+#: The stages of the flow, in the order ``morphevo --help`` lists their commands (README, "Each stage").
+GROUPS = ("bodies and brains", "evolution", "steering study", "targeted locomotion", "report")
 
 
 def _command_modules() -> list[str]:
@@ -36,18 +42,55 @@ class _Parser(argparse.ArgumentParser):
         raise MorphevoError(f"{message} (`{self.prog} --help` shows the options)")
 
 
+class _Commands(argparse._SubParsersAction):
+    """argparse's sub-parsers, keeping the one-line help of every command added (for the listing)."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.helps: dict[str, str] = {}
+
+    def add_parser(self, name: str, **kwargs) -> argparse.ArgumentParser:
+        self.helps[name] = kwargs.get("help", "")
+        return super().add_parser(name, **kwargs)
+
+
+def _listing(helps: dict[str, str], groups: dict[str, str]) -> str:
+    """The commands by stage: a heading per stage of ``GROUPS``, then its commands with their help."""
+    width = max(shutil.get_terminal_size().columns - 2, 40)
+    column = max(len(name) for name in helps) + 4
+    blocks = []
+    for group in GROUPS:
+        lines = [f"{group}:"]
+        for name in sorted(n for n in helps if groups[n] == group):
+            text = textwrap.wrap(helps[name], max(width - column, 20)) or [""]
+            lines.append(f"  {name:<{column - 2}}{text[0]}")
+            lines += [" " * column + more for more in text[1:]]
+        blocks.append("\n".join(lines))
+    return "\n\n".join(blocks)
+
+
 def build_parser(command: str | None = None) -> argparse.ArgumentParser:
-    """The parser with sub-command ``command`` registered, or every one (for help and unknown names)."""
-    parser = _Parser(
-        prog="morphevo",
-        description="Evolve modular creatures in MuJoCo and steer them with sensory input.",
-    )
+    """The parser with sub-command ``command`` registered, or every one (for help and unknown names),
+    whose help then lists the commands by stage."""
+    parser = _Parser(prog="morphevo", usage="%(prog)s [-h] [--version] COMMAND ...")
     parser.add_argument("--version", action="version", version=f"morphevo {__version__}")
-    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
+    subparsers = parser.add_subparsers(
+        prog="morphevo", dest="command", metavar="COMMAND", action=_Commands, help=argparse.SUPPRESS
+    )
     modules = _command_modules()
     wanted = command.replace("-", "_") if command else None
+    groups = {}
     for name in [wanted] if wanted in modules else modules:
-        importlib.import_module(f"{__name__}.{name}").register(subparsers)
+        module = importlib.import_module(f"{__name__}.{name}")
+        module.register(subparsers)
+        if module.GROUP not in GROUPS:
+            raise ValueError(f"{module.__name__}.GROUP {module.GROUP!r} is none of {GROUPS}")
+        groups[name.replace("_", "-")] = module.GROUP
+    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    parser.description = (
+        "Evolve modular creatures in MuJoCo and steer them with sensory input.\n\n"
+        + _listing(subparsers.helps, groups)
+    )
     return parser
 
 

@@ -6,6 +6,8 @@ import argparse
 
 from morphevo.body.io import standard_body, standard_body_names
 
+GROUP = "bodies and brains"
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser("bodies", help="list the standard bodies shipped with morphevo")

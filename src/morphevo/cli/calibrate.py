@@ -9,8 +9,7 @@ import sys
 from tqdm import tqdm
 
 from morphevo.cli._common import add_db_argument, add_experiment_argument
-from morphevo.store.db import open_store
-from morphevo.study.calibrate import (
+from morphevo.steering.calibrate import (
     DEFAULT_CALIBRATION_REPLICATES,
     DEFAULT_DURATION,
     DEFAULT_HELD_OUT_REPLICATES,
@@ -19,6 +18,9 @@ from morphevo.study.calibrate import (
     Design,
     run_calibration,
 )
+from morphevo.store.db import open_store
+
+GROUP = "steering study"
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

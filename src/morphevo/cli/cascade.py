@@ -6,10 +6,12 @@ import argparse
 
 import numpy as np
 
+from morphevo.analysis.statistics import CASCADE_FORMATS, ENCODINGS, correlation_cascade
+from morphevo.analysis.trajectories import read_steering_folder
 from morphevo.cli._common import at_most, seed
 from morphevo.limits import MAX_BOOTSTRAP
-from morphevo.study.statistics import CASCADE_FORMATS, ENCODINGS, correlation_cascade
-from morphevo.study.trajectories import read_steering_folder
+
+GROUP = "steering study"
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

@@ -31,6 +31,9 @@ def add_oscillator_arguments(parser: argparse.ArgumentParser, *, by_dynamics: bo
     parser.add_argument("--lam", type=finite_float, default=0.1, help="sensory input coefficient lambda")
 
 
+GROUP = "bodies and brains"
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "cpg-demo", help="one Hopf oscillator (Eq. 2) with sensory input s on during [t-on, t-off)"

@@ -19,6 +19,8 @@ from morphevo.cli._common import at_most, output_file, positive_float
 from morphevo.cli.cpg_demo import add_oscillator_arguments
 from morphevo.limits import MAX_SWEEP_POINTS
 
+GROUP = "bodies and brains"
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(

@@ -11,6 +11,8 @@ from morphevo.genome.genome import develop
 from morphevo.genome.phenotype import phenotype_to_dict
 from morphevo.genome.serialize import load_genome
 
+GROUP = "bodies and brains"
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(

@@ -6,10 +6,13 @@ import argparse
 import json
 import math
 
-from morphevo.study.dose import dose_response, dose_to_json, plot_dose_response
-from morphevo.study.trajectories import read_steering_folder
+from morphevo.analysis.dose import dose_response, dose_to_json, plot_dose_response
+from morphevo.analysis.trajectories import read_steering_folder
 
 FORMATS = ("markdown", "json")
+
+
+GROUP = "steering study"
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

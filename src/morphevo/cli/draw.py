@@ -12,6 +12,8 @@ from morphevo.cli._phenotype import load_phenotype
 from morphevo.cli.simulate import add_body_argument
 from morphevo.files import check_output
 
+GROUP = "bodies and brains"
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(

@@ -17,6 +17,8 @@ from morphevo.cli._common import (
 from morphevo.evolve.run import run_experiment
 from morphevo.evolve.settings import PRESET_NAMES, EvolutionSettings, load_settings, preset
 
+GROUP = "evolution"
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(

@@ -11,6 +11,8 @@ from morphevo.cli._phenotype import load_phenotype
 from morphevo.cli.simulate import add_body_argument, add_physics_argument
 from morphevo.errors import MorphevoError
 
+GROUP = "bodies and brains"
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(

@@ -12,18 +12,18 @@ from morphevo.cli._common import at_most, finite_float, output_file, positive_in
 from morphevo.cli._phenotype import load_phenotype
 from morphevo.errors import EvaluationError, MorphevoError
 from morphevo.files import check_output
-from morphevo.limits import MAX_REPLICATES, MAX_VIDEO_DURATION, check_duration
-from morphevo.physics import PHYSICS_PRESETS
-from morphevo.sim.simulate import control_ticks
-from morphevo.study.goto.agent import (
+from morphevo.goto.agent import (
     Choice,
     SteeredAgent,
     load_stored_agent,
     phenotype_agent,
     split_agent_spec,
 )
-from morphevo.study.goto.control import DEFAULT_LAW, LAW_UNITS, FeedbackLaw
-from morphevo.study.goto.path import RunSpec, iter_agent, plot_paths, reach_summary, run_brain, write_paths
+from morphevo.goto.control import DEFAULT_LAW, LAW_UNITS, FeedbackLaw
+from morphevo.goto.path import RunSpec, iter_agent, plot_paths, reach_summary, run_brain, write_paths
+from morphevo.limits import MAX_REPLICATES, MAX_VIDEO_DURATION, check_duration
+from morphevo.physics import PHYSICS_PRESETS
+from morphevo.sim.simulate import control_ticks
 
 #: Default arrival radius, as a fraction of the start's distance from the target.
 DEFAULT_RADIUS = 0.25
@@ -75,6 +75,9 @@ def choice_from_args(args: argparse.Namespace, stored: bool) -> Choice | None:
             "--left-gain needs --input-joint for a stored agent (or give neither: calibration)"
         )
     return Choice(0 if args.input_joint is None else args.input_joint, args.left_gain, "given")
+
+
+GROUP = "targeted locomotion"
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

@@ -15,11 +15,14 @@ from morphevo.cli._common import (
     seconds,
 )
 from morphevo.cli.goto import add_choice_arguments, add_law_arguments, choice_from_args, law_from_args
+from morphevo.goto.evaluate import GotoDesign, GotoSummary, run_goto_eval
 from morphevo.limits import MAX_REPLICATES
 from morphevo.store.db import open_store
-from morphevo.study.goto.evaluate import GotoDesign, GotoSummary, run_goto_eval
 
 _DEFAULT = GotoDesign()
+
+
+GROUP = "targeted locomotion"
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

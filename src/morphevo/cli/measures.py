@@ -8,6 +8,8 @@ import json
 from morphevo.body.measures import PAPER_MEASURES, compute_measures
 from morphevo.cli._phenotype import load_phenotype
 
+GROUP = "bodies and brains"
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(

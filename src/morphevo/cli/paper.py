@@ -16,6 +16,9 @@ from morphevo.physics import PHYSICS_PRESETS
 DEFAULT_PRESET = "quick"
 
 
+GROUP = "steering study"
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "paper",

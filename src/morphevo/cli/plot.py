@@ -9,6 +9,8 @@ from morphevo.errors import MorphevoError
 from morphevo.evolve.fitness_plot import fitness_curves, plot_fitness
 from morphevo.store.db import experiments, find_experiment, open_store
 
+GROUP = "report"
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser("plot", help="figures from a database (kinds: fitness)")

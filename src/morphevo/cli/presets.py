@@ -7,6 +7,8 @@ import argparse
 from morphevo.evolve.settings import PRESET_NAMES, EvolutionSettings, preset
 from morphevo.job.settings import JOB_PRESET_NAMES, job_preset
 
+GROUP = "evolution"
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(

@@ -11,6 +11,8 @@ from morphevo.genome.genome import random_genome
 from morphevo.genome.grn import develop_body
 from morphevo.genome.serialize import save_genome
 
+GROUP = "bodies and brains"
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(

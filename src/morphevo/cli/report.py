@@ -6,8 +6,10 @@ import argparse
 import sys
 
 from morphevo.cli._common import add_db_argument, add_experiment_argument, output_folder, seed
+from morphevo.report.page import write_report
 from morphevo.store.db import open_store
-from morphevo.study.report import write_report
+
+GROUP = "report"
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

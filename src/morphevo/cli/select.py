@@ -7,10 +7,12 @@ import argparse
 from morphevo.body.measures import PAPER_MEASURES
 from morphevo.cli._common import add_db_argument, add_experiment_argument, at_most, finite_float
 from morphevo.limits import MAX_CHOSEN
+from morphevo.steering.choose import Selection, choose_agents
+from morphevo.steering.select import SCALINGS
 from morphevo.store.db import find_experiment, open_store
 from morphevo.store.lock import check_unlocked
-from morphevo.study.choose import Selection, choose_agents
-from morphevo.study.select import SCALINGS
+
+GROUP = "steering study"
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

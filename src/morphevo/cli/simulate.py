@@ -90,6 +90,9 @@ def evaluation_failed(error: EvaluationError) -> int:
     return 1
 
 
+GROUP = "bodies and brains"
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "simulate",

@@ -7,8 +7,10 @@ import sys
 
 from morphevo.cli._common import add_db_argument, add_experiment_argument
 from morphevo.limits import MAX_DURATION, MAX_GAINS, MAX_REPLICATES
+from morphevo.steering.steer import DEFAULT_DURATION, DEFAULT_GAINS, SteeringSummary, run_steering
 from morphevo.store.db import open_store
-from morphevo.study.steer import DEFAULT_DURATION, DEFAULT_GAINS, SteeringSummary, run_steering
+
+GROUP = "steering study"
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

@@ -6,10 +6,12 @@ import argparse
 
 import numpy as np
 
+from morphevo.analysis.statistics import ENCODINGS
+from morphevo.analysis.trajectories import read_steering_folder
 from morphevo.cli._common import output_folder, seed
-from morphevo.study.figures import steering_figures
-from morphevo.study.statistics import ENCODINGS
-from morphevo.study.trajectories import read_steering_folder
+from morphevo.report.figures import steering_figures
+
+GROUP = "report"
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

@@ -8,6 +8,8 @@ from morphevo.cli._common import add_db_argument
 from morphevo.store.db import open_store
 from morphevo.store.lock import clear_lock
 
+GROUP = "evolution"
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(

@@ -1,9 +1,10 @@
 """``morphevo verdicts``: the steering verdict of every robot in a trajectory folder.
 
-A folder with replicates gets the statistical verdict (``morphevo.study.significance``): "as intended",
+A folder with replicates gets the statistical verdict (``morphevo.analysis.significance``): "as intended",
 "swapped" or "no effect". A folder with one run per gain (the paper's protocol, the published data), or
 any folder with ``--single-run`` (its replicate 0), gets the single-run verdict
-(``morphevo.study.verdicts``): "as intended", "swapped" or "not bounded", and the chance test of the counts.
+(``morphevo.analysis.verdicts``): "as intended", "swapped" or "not bounded", and the chance test of the
+counts.
 """
 
 from __future__ import annotations
@@ -16,10 +17,9 @@ import json
 import math
 from collections.abc import Sequence
 
-from morphevo.errors import MorphevoError
-from morphevo.study.significance import ALPHA, MIN_EFFECT, RobotSignificance, steering_significance
-from morphevo.study.trajectories import SteeringData, read_steering_folder
-from morphevo.study.verdicts import (
+from morphevo.analysis.significance import ALPHA, MIN_EFFECT, RobotSignificance, steering_significance
+from morphevo.analysis.trajectories import SteeringData, read_steering_folder
+from morphevo.analysis.verdicts import (
     CRITERIA,
     CRITERION_UNITS,
     PAPER_VERDICTS,
@@ -29,9 +29,13 @@ from morphevo.study.verdicts import (
     chance_test,
     steering_verdicts,
 )
+from morphevo.errors import MorphevoError
 
 FORMATS = ("markdown", "csv", "json")
 Row = dict[str, object]
+
+
+GROUP = "steering study"
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

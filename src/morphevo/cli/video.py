@@ -9,6 +9,8 @@ from morphevo.cli.simulate import add_phenotype_arguments, evaluation_failed, ph
 from morphevo.errors import EvaluationError
 from morphevo.limits import MAX_VIDEO_DURATION
 
+GROUP = "bodies and brains"
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(

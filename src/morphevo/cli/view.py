@@ -18,6 +18,9 @@ class _ViewerClosed(Exception):
     """The person closed the viewer's window."""
 
 
+GROUP = "bodies and brains"
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "view",

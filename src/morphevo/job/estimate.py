@@ -24,7 +24,7 @@ from morphevo.evolve.evaluation import evaluate_genome
 from morphevo.genome.genome import develop, random_genome
 from morphevo.genome.serialize import genome_to_dict
 from morphevo.job.settings import JobSettings
-from morphevo.study.calibrate import PAPER_GAIN, PAPER_HINGE
+from morphevo.steering.calibrate import PAPER_GAIN, PAPER_HINGE
 
 #: Cost of an evolved body's simulated second over a random one's, measured here (docs/paper-job.md):
 #: the ``quick`` job's evolution and steering took 0.19 core-s per simulated s, random genomes 0.10.
@@ -105,7 +105,7 @@ def time_evaluations(sample: int, physics: str, duration: float, rng: np.random.
 
 def calibration_runs(job: JobSettings, hinges: int) -> int:
     """The most runs the calibration of one agent of ``hinges`` hinges adds to the job's steering runs
-    (0 without a calibration): its runs (``study.calibrate``: the zero-gain replicates under hinge 0,
+    (0 without a calibration): its runs (``steering.calibrate``: the zero-gain replicates under hinge 0,
     every hinge with both signs of every magnitude on the calibration replicates, the paper's protocol on
     the held-out ones) less those the steering stage stores with the same key (same duration), plus the
     choice's 2 Kh held-out runs (none when the choice is the paper's protocol)."""

@@ -22,22 +22,22 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from morphevo.analysis.significance import SteeringVerdict, steering_significance
+from morphevo.analysis.trajectories import read_steering_folder
+from morphevo.analysis.verdicts import Verdict, steering_verdicts
 from morphevo.errors import MorphevoError
 from morphevo.evolve.evaluation import default_workers
 from morphevo.evolve.run import run_experiment
 from morphevo.job.estimate import estimate_job
 from morphevo.job.folder import JobFolder, check_folder, prepare_folder
 from morphevo.job.settings import JobExperiment, JobSettings
+from morphevo.report.calibration import held_out_counts
+from morphevo.report.page import write_report
+from morphevo.steering.calibrate import CalibrationResult, run_calibration
+from morphevo.steering.choose import choose_agents, chosen_agents
+from morphevo.steering.steer import Export, SteeringSummary, run_steering
 from morphevo.store.db import Store, find_experiment, open_store, population_fitness
 from morphevo.store.lock import writing
-from morphevo.study.calibrate import CalibrationResult, run_calibration
-from morphevo.study.choose import choose_agents, chosen_agents
-from morphevo.study.report import write_report
-from morphevo.study.report_calibration import held_out_counts
-from morphevo.study.significance import SteeringVerdict, steering_significance
-from morphevo.study.steer import Export, SteeringSummary, run_steering
-from morphevo.study.trajectories import read_steering_folder
-from morphevo.study.verdicts import Verdict, steering_verdicts
 
 #: Where the stage messages go (a no-op, or a printer to stderr).
 Say = Callable[[str], None]

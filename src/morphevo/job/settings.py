@@ -12,19 +12,19 @@ A job file (presets in ``morphevo/job/presets/<name>.toml``)::
     evolution = "quick"             # an evolution preset (``morphevo presets``)
     overrides = { generations = 8 } # any of its fields but its name and physics
 
-    [selection]                     # ``study.choose.choose_agents`` (docs/steering-study.md)
+    [selection]                     # ``steering.choose.choose_agents`` (docs/steering-study.md)
     n = 5
     top = 30
     min_distance = 0.5
     scaling = "raw"
 
-    [steering]                      # ``study.steer.run_steering`` (docs/steering-study.md)
+    [steering]                      # ``steering.steer.run_steering`` (docs/steering-study.md)
     gains = [-0.05, 0.0, 0.05]
     input_hinge = 0
     duration = 12.0
     replicates = 6                  # runs per agent and gain (``steer --replicates``; 1: the paper's)
 
-    [calibration]                   # ``study.calibrate.run_calibration``; no table: no calibration
+    [calibration]                   # ``steering.calibrate.run_calibration``; no table: no calibration
     magnitudes = [0.05]             # gain magnitudes, each tried with both signs at every hinge
     calibration_replicates = 3      # replicates 0..Kc-1 choose
     held_out_replicates = 3         # replicates Kc..Kc+Kh-1 judge
@@ -65,15 +65,15 @@ from morphevo.limits import (
     check_duration,
 )
 from morphevo.physics import recorded_physics
-from morphevo.study.calibrate import (
+from morphevo.steering.calibrate import (
     DEFAULT_CALIBRATION_REPLICATES,
     DEFAULT_HELD_OUT_REPLICATES,
     DEFAULT_MAGNITUDES,
     Design,
     check_measurable,
 )
-from morphevo.study.select import SCALINGS
-from morphevo.study.steer import DEFAULT_DURATION, DEFAULT_GAINS, SteeringSetup, check_gains
+from morphevo.steering.select import SCALINGS
+from morphevo.steering.steer import DEFAULT_DURATION, DEFAULT_GAINS, SteeringSetup, check_gains
 from morphevo.tomlfile import read_toml
 
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]{0,49}$")

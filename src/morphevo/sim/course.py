@@ -1,6 +1,6 @@
 """The course turning rate of a run: how fast its direction of travel turns, deg/s, left positive.
 
-The measure of the statistical steering verdict (``morphevo.study.significance``,
+The measure of the statistical steering verdict (``morphevo.analysis.significance``,
 docs/steering-analysis.md) and of the steerable fitness (``morphevo.evolve.fitness``), defined once
 here, below both. The course at sample k is the direction of the chord of the path from k to
 ``COURSE_WINDOW_S`` seconds later (five periods of a 1-Hz gait: the undulation averages out); the rate

@@ -229,7 +229,7 @@ class SteeringRun(Base):
 
 
 class Calibration(Base):
-    """The steering setting chosen for one agent by ``study.calibrate`` on its calibration replicates.
+    """The steering setting chosen for one agent by ``steering.calibrate`` on its calibration replicates.
 
     ``design`` names what the choice depends on besides the agent and the setup (``dynamics``,
     ``physics``, ``duration``): the gain magnitudes tried and the calibration replicates (JSON text).
@@ -274,7 +274,7 @@ event.listen(
 
 
 class GotoEvaluation(Base):
-    """One design of the goto evaluation of an experiment's agents (``study.goto.evaluate``).
+    """One design of the goto evaluation of an experiment's agents (``goto.evaluate``).
 
     ``design`` is the design as canonical JSON text (duration, arrival radius, distance rule, fixed
     gains, feedback law, dynamics, physics); the number of replicates is not part of it, so more

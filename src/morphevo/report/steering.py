@@ -3,7 +3,7 @@
 Each part is a level-3 section with a caption that explains its figure; ``analyse_setup`` also returns
 a ``SetupDigest`` (verdict counts per criterion, the strongest correlations of Table I) for the summary
 at the top of the report. With replicates, all of this is replicate 0's (the paper's protocol view);
-``study.report_replicates`` adds the statistical verdict and dose-response after it.
+``report.replicates`` adds the statistical verdict and dose-response after it.
 """
 
 from __future__ import annotations
@@ -15,22 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from morphevo.body.measures import PAPER_MEASURES
-from morphevo.study.figures import (
-    MIN_ROBOTS_FOR_INTERVAL,
-    plot_cascade,
-    plot_paths,
-    plot_robot_correlations,
-    plot_sensory_input,
-)
-from morphevo.study.html import Figure, Section, Table, number
-from morphevo.study.report_terms import (
-    PRIMARY_CRITERION,
-    criterion_definitions,
-    interval_note,
-    verdict_definitions,
-)
-from morphevo.study.statistics import (
+from morphevo.analysis.statistics import (
     METRIC_LABELS,
     CascadeCell,
     CascadeTable,
@@ -39,8 +24,23 @@ from morphevo.study.statistics import (
     correlation_cascade,
     robot_correlations,
 )
-from morphevo.study.trajectories import SteeringData
-from morphevo.study.verdicts import CRITERION_UNITS, Verdict, steering_verdicts
+from morphevo.analysis.trajectories import SteeringData
+from morphevo.analysis.verdicts import CRITERION_UNITS, Verdict, steering_verdicts
+from morphevo.body.measures import PAPER_MEASURES
+from morphevo.report.figures import (
+    MIN_ROBOTS_FOR_INTERVAL,
+    plot_cascade,
+    plot_paths,
+    plot_robot_correlations,
+    plot_sensory_input,
+)
+from morphevo.report.html import Figure, Section, Table, number
+from morphevo.report.terms import (
+    PRIMARY_CRITERION,
+    criterion_definitions,
+    interval_note,
+    verdict_definitions,
+)
 
 #: Bootstrap resamples of Table I's intervals.
 N_BOOTSTRAP = 1000

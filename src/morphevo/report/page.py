@@ -1,9 +1,9 @@
 """The study's report: one self-contained HTML page of the whole study, from the store alone.
 
-First a summary (``study.report_summary``): what ran, how long, the verdict counts per experiment and
+First a summary (``report.summary``): what ran, how long, the verdict counts per experiment and
 the headline correlations, every verdict word defined. Then per experiment: its settings with units,
 Fig. 5 (fitness), the chosen agents (Figs. 8-9, bodies drawn to one scale), then per steering setup
-(input hinge, physics, duration) the runs and their analysis (``study.report_steering``: Figs. 6, 10-13,
+(input hinge, physics, duration) the runs and their analysis (``report.steering``: Figs. 6, 10-13,
 Table I, verdicts). The steering runs go through the analysis of the published data: they are exported
 as a trajectory folder (kept in the output folder) and read back with ``read_steering_folder``. A part
 whose data are not there yet (no choice, no steering runs, gains without 0 or without both signs) says
@@ -22,24 +22,24 @@ from sqlalchemy.orm import Session
 from tqdm import tqdm
 
 from morphevo import __version__
+from morphevo.analysis.trajectories import FILE_SUFFIX, SteeringData, read_steering_folder
 from morphevo.body.draw import DPI as BODY_DPI
 from morphevo.body.draw import draw_bodies
 from morphevo.errors import MorphevoError
 from morphevo.evolve.fitness_plot import fitness_curves, plot_fitness
 from morphevo.genome.genome import develop
 from morphevo.genome.serialize import genome_from_dict
+from morphevo.report.calibration import calibration_sections
+from morphevo.report.html import Figure, Section, Table, write_page
+from morphevo.report.replicates import dose_section, significance_section
+from morphevo.report.steering import SetupDigest, analyse_setup
+from morphevo.report.summary import ExperimentDigest, summary_sections
+from morphevo.report.terms import describe_physics, describe_setup, setting_rows
+from morphevo.steering.choose import chosen_agents
+from morphevo.steering.steer import Export, SteeringSetup, export_runs, stored_runs
 from morphevo.store.db import Store, find_experiment, population_fitness
 from morphevo.store.db import experiments as all_experiments
 from morphevo.store.schema import ChosenAgent, Experiment, Generation, Repetition, RunLog, SteeringRun
-from morphevo.study.choose import chosen_agents
-from morphevo.study.html import Figure, Section, Table, write_page
-from morphevo.study.report_calibration import calibration_sections
-from morphevo.study.report_replicates import dose_section, significance_section
-from morphevo.study.report_steering import SetupDigest, analyse_setup
-from morphevo.study.report_summary import ExperimentDigest, summary_sections
-from morphevo.study.report_terms import describe_physics, describe_setup, setting_rows
-from morphevo.study.steer import Export, SteeringSetup, export_runs, stored_runs
-from morphevo.study.trajectories import FILE_SUFFIX, SteeringData, read_steering_folder
 
 
 def _settings_section(experiment: Experiment) -> Section:

@@ -16,7 +16,7 @@ Verdict: "as intended" if every positive gain deviates left (> 0) and every nega
 final window without displacement).
 
 This verdict is for folders with one run per gain (the paper's protocol; replicated folders get
-``morphevo.study.significance``). ``chance_test`` compares a folder's verdict counts with what
+``morphevo.analysis.significance``). ``chance_test`` compares a folder's verdict counts with what
 independent fair coins for the signs of the deviations give (1/4 as intended, 1/4 swapped, 1/2 not
 bounded with two steered gains): an exact multinomial test.
 """
@@ -32,8 +32,8 @@ from typing import Literal
 import numpy as np
 from scipy.special import gammaln
 
+from morphevo.analysis.trajectories import SteeringData, Trajectory
 from morphevo.errors import MorphevoError
-from morphevo.study.trajectories import SteeringData, Trajectory
 
 Criterion = Literal["lateral", "heading", "course"]
 CRITERIA: tuple[Criterion, ...] = ("lateral", "heading", "course")

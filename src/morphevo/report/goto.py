@@ -11,10 +11,10 @@ from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from morphevo.errors import MorphevoError
+from morphevo.goto.evaluate import ANY_DIRECTION, DIRECTIONS, GotoDesign, goto_results
+from morphevo.goto.path import draw_target, targets_around
+from morphevo.report import html
 from morphevo.store.schema import GotoAgent, GotoEvaluation, GotoRun
-from morphevo.study import html
-from morphevo.study.goto.evaluate import ANY_DIRECTION, DIRECTIONS, GotoDesign, goto_results
-from morphevo.study.goto.path import draw_target, targets_around
 
 #: Agents per row of the figure.
 AGENTS_PER_ROW = 3

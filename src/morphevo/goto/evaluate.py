@@ -28,14 +28,7 @@ from sqlalchemy.orm import Session
 from tqdm import tqdm
 
 from morphevo.errors import EvaluationError, MorphevoError
-from morphevo.limits import MAX_CHOSEN, MAX_REPLICATES, check_count, check_duration
-from morphevo.sim.batch import check_threads
-from morphevo.sim.simulate import Simulator, control_ticks
-from morphevo.sim.trajectory import Trajectory
-from morphevo.store.db import Store, find_experiment
-from morphevo.store.schema import Experiment, GotoAgent, GotoEvaluation, GotoRun
-from morphevo.study.choose import chosen_agents
-from morphevo.study.goto.agent import (
+from morphevo.goto.agent import (
     Choice,
     SteeredAgent,
     calibrated_choice,
@@ -44,8 +37,15 @@ from morphevo.study.goto.agent import (
     no_calibration,
     stored_agent,
 )
-from morphevo.study.goto.control import DEFAULT_LAW, FeedbackLaw
-from morphevo.study.goto.path import RunSpec, iter_agent, reaches, targets_around
+from morphevo.goto.control import DEFAULT_LAW, FeedbackLaw
+from morphevo.goto.path import RunSpec, iter_agent, reaches, targets_around
+from morphevo.limits import MAX_CHOSEN, MAX_REPLICATES, check_count, check_duration
+from morphevo.sim.batch import check_threads
+from morphevo.sim.simulate import Simulator, control_ticks
+from morphevo.sim.trajectory import Trajectory
+from morphevo.steering.choose import chosen_agents
+from morphevo.store.db import Store, find_experiment
+from morphevo.store.schema import Experiment, GotoAgent, GotoEvaluation, GotoRun
 
 #: Target directions, 45 deg apart from +x.
 DIRECTIONS = 8

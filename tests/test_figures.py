@@ -9,10 +9,12 @@ import numpy as np
 import pytest
 from matplotlib import image as mpimg
 
+from morphevo.analysis.statistics import correlation_cascade, robot_correlations
+from morphevo.analysis.trajectories import read_steering_folder
 from morphevo.body.modules import ActiveHinge, Brick, Core
 from morphevo.cli import main
 from morphevo.errors import MorphevoError
-from morphevo.study.figures import (
+from morphevo.report.figures import (
     DPI,
     GAIN_STYLES,
     METRIC_STYLES,
@@ -24,8 +26,6 @@ from morphevo.study.figures import (
     steering_figures,
     two_robot_share,
 )
-from morphevo.study.statistics import correlation_cascade, robot_correlations
-from morphevo.study.trajectories import read_steering_folder
 from tests.conftest import PAPER_DATA, write_synthetic_folder
 
 

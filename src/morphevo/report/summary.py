@@ -11,11 +11,14 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from morphevo.study.figures import MIN_ROBOTS_FOR_INTERVAL
-from morphevo.study.html import Section, Table
-from morphevo.study.report_calibration import HELD_OUT_WORDS, CalibrationDigest, rates_sentence
-from morphevo.study.report_steering import SetupDigest
-from morphevo.study.report_terms import (
+from morphevo.analysis.significance import SteeringVerdict
+from morphevo.analysis.statistics import METRIC_LABELS
+from morphevo.analysis.verdicts import Verdict
+from morphevo.report.calibration import HELD_OUT_WORDS, CalibrationDigest, rates_sentence
+from morphevo.report.figures import MIN_ROBOTS_FOR_INTERVAL
+from morphevo.report.html import Section, Table
+from morphevo.report.steering import SetupDigest
+from morphevo.report.terms import (
     HELD_OUT,
     PRIMARY_CRITERION,
     SINGLE_RUN,
@@ -25,9 +28,6 @@ from morphevo.study.report_terms import (
     interval_note,
     verdict_definitions,
 )
-from morphevo.study.significance import SteeringVerdict
-from morphevo.study.statistics import METRIC_LABELS
-from morphevo.study.verdicts import Verdict
 
 
 @dataclass

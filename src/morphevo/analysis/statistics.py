@@ -29,9 +29,9 @@ from typing import Literal
 
 import numpy as np
 
+from morphevo.analysis.trajectories import RobotRuns, SteeringData
 from morphevo.body.measures import PAPER_MEASURES
 from morphevo.errors import MorphevoError
-from morphevo.study.trajectories import RobotRuns, SteeringData
 
 Encoding = Literal["numeric", "paper"]
 ENCODINGS: tuple[Encoding, ...] = ("numeric", "paper")

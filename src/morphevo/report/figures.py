@@ -20,9 +20,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
-from morphevo.body.measures import PAPER_MEASURES
-from morphevo.errors import MorphevoError
-from morphevo.study.statistics import (
+from morphevo.analysis.statistics import (
     CASCADE_FORMATS,
     METRIC_LABELS,
     CascadeTable,
@@ -31,7 +29,9 @@ from morphevo.study.statistics import (
     metric_names,
     robot_correlations,
 )
-from morphevo.study.trajectories import SteeringData
+from morphevo.analysis.trajectories import SteeringData
+from morphevo.body.measures import PAPER_MEASURES
+from morphevo.errors import MorphevoError
 
 #: Okabe and Ito's colour-blind safe palette (Color Universal Design, 2008).
 OKABE_ITO = {

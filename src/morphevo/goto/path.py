@@ -20,12 +20,12 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
 from morphevo.errors import MorphevoError
+from morphevo.goto.agent import SteeredAgent
+from morphevo.goto.control import DEFAULT_LAW, FeedbackBrain, FeedbackLaw
 from morphevo.sim.batch import Outcome, iter_batch
 from morphevo.sim.controller import Brain
 from morphevo.sim.simulate import Simulator
 from morphevo.sim.trajectory import Trajectory
-from morphevo.study.goto.agent import SteeredAgent
-from morphevo.study.goto.control import DEFAULT_LAW, FeedbackBrain, FeedbackLaw
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,4 @@
-"""A statistical steering verdict from replicated runs (docs/steering-analysis.md, issue 11).
+"""A statistical steering verdict from replicated runs (docs/steering-analysis.md).
 
 The gaits are chaotic: where a robot goes in 30 s changes with a 1e-9 change of its start. So the
 measure does not look at where it goes but at how its course turns, and the steered runs are compared
@@ -39,9 +39,9 @@ from enum import StrEnum
 import numpy as np
 from scipy import stats
 
+from morphevo.analysis.trajectories import SteeringData
 from morphevo.errors import MorphevoError
 from morphevo.sim.course import Track, course_turning_rate
-from morphevo.study.trajectories import SteeringData
 
 ALPHA = 0.05
 """Family-wise error rate of the verdicts of one folder (Holm across robots)."""

@@ -1,7 +1,7 @@
-"""Dose-response of steering and its cost (issue 11 item 4), from a replicated trajectory folder.
+"""Dose-response of steering and its cost (docs/steering-analysis.md), from a replicated trajectory folder.
 
 Per robot and gain g: the effect on the course turning rate against the zero-gain replicates
-(``morphevo.study.significance.gain_effects``: mean difference, deg/s, Welch's interval), and the
+(``morphevo.analysis.significance.gain_effects``: mean difference, deg/s, Welch's interval), and the
 displacement kept, mean fitness at g / mean fitness at 0 (fitness: the core's displacement from the
 first to the last sample, paper Eq. 4; the paper's "efficiency of movement"), with a delta-method
 interval on its logarithm: var(log R) = s_g^2 / (n_g m_g^2) + s_0^2 / (n_0 m_0^2), R * exp(+-t sd),
@@ -20,9 +20,9 @@ import numpy as np
 from matplotlib.figure import Figure
 from scipy import stats
 
+from morphevo.analysis.significance import ALPHA, MIN_EFFECT, Track, course_turning_rate, gain_effects
+from morphevo.analysis.trajectories import SteeringData
 from morphevo.errors import MorphevoError
-from morphevo.study.significance import ALPHA, MIN_EFFECT, Track, course_turning_rate, gain_effects
-from morphevo.study.trajectories import SteeringData
 
 OKABE_ITO = ("#0072B2", "#E69F00", "#009E73", "#D55E00", "#CC79A7", "#56B4E9", "#000000", "#F0E442")
 """Okabe and Ito's colour-blind-safe palette (yellow, faint on white, last); with the markers, every

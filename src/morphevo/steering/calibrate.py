@@ -34,13 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from sqlalchemy import select
 
-from morphevo.errors import MorphevoError
-from morphevo.limits import MAX_REPLICATES, check_count
-from morphevo.sim.batch import check_threads
-from morphevo.sim.course import COURSE_WINDOW_S
-from morphevo.store.db import Store, find_experiment
-from morphevo.store.schema import Calibration, SteeringRun
-from morphevo.study.significance import (
+from morphevo.analysis.significance import (
     ALPHA,
     MIN_EFFECT,
     GainEffect,
@@ -50,7 +44,11 @@ from morphevo.study.significance import (
     judge,
     welch,
 )
-from morphevo.study.steer import (
+from morphevo.errors import MorphevoError
+from morphevo.limits import MAX_REPLICATES, check_count
+from morphevo.sim.batch import check_threads
+from morphevo.sim.course import COURSE_WINDOW_S
+from morphevo.steering.steer import (
     Agent,
     PlannedRun,
     SteeringSetup,
@@ -61,6 +59,8 @@ from morphevo.study.steer import (
     stored_replicates,
     trajectory,
 )
+from morphevo.store.db import Store, find_experiment
+from morphevo.store.schema import Calibration, SteeringRun
 
 #: Gain magnitudes tried at every hinge, each with both signs: the paper's and four times it.
 DEFAULT_MAGNITUDES: tuple[float, ...] = (0.05, 0.2)

@@ -11,10 +11,10 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from morphevo.analysis.trajectories import read_steering_folder, run_file_name, write_run
 from morphevo.body.measures import PAPER_MEASURES
 from morphevo.cli import main
 from morphevo.errors import MorphevoError
-from morphevo.study.trajectories import read_steering_folder, run_file_name, write_run
 from tests.conftest import PAPER_DATA, arc, measures_of, write_synthetic_folder
 
 GAINS = (-0.05, 0.0, 0.05)

@@ -1,9 +1,9 @@
 """The report's parts for a steering setup with replicates: the statistical verdict and dose-response.
 
-``significance_section`` judges a replicated trajectory folder with ``study.significance`` (the course
+``significance_section`` judges a replicated trajectory folder with ``analysis.significance`` (the course
 turning rate, Welch per gain, Holm across robots, minimum effect) and tabulates per robot its verdict,
 its p before and after Holm's correction and every steered gain's effect with its interval;
-``dose_section`` draws ``study.dose``'s figure (effect and displacement kept against the gain) of a
+``dose_section`` draws ``analysis.dose``'s figure (effect and displacement kept against the gain) of a
 folder, possibly one with more gains than the verdict's (e.g. a calibration's magnitudes at hinge 0).
 Both say, in their text, what was measured and tested, at which alpha and minimum effect.
 """
@@ -13,19 +13,19 @@ from __future__ import annotations
 from collections import Counter
 from pathlib import Path
 
-from morphevo.errors import MorphevoError
-from morphevo.sim.course import COURSE_WINDOW_S
-from morphevo.study.dose import dose_response, plot_dose_response
-from morphevo.study.html import Figure, Section, Table
-from morphevo.study.report_terms import STATISTICAL, verdict_definitions
-from morphevo.study.significance import (
+from morphevo.analysis.dose import dose_response, plot_dose_response
+from morphevo.analysis.significance import (
     ALPHA,
     MIN_EFFECT,
     GainEffect,
     SteeringVerdict,
     steering_significance,
 )
-from morphevo.study.trajectories import SteeringData
+from morphevo.analysis.trajectories import SteeringData
+from morphevo.errors import MorphevoError
+from morphevo.report.html import Figure, Section, Table
+from morphevo.report.terms import STATISTICAL, verdict_definitions
+from morphevo.sim.course import COURSE_WINDOW_S
 
 #: The measure, the test and the levels of the statistical verdict, in words.
 METHOD = (

@@ -18,9 +18,9 @@ from sqlalchemy.orm import Session, selectinload
 
 from morphevo.body.measures import MEASURES, PAPER_MEASURES
 from morphevo.errors import MorphevoError
+from morphevo.steering.select import SCALINGS, Scaling, diversity, scale, select_diverse
 from morphevo.store.db import Store, final_individuals, find_experiment
 from morphevo.store.schema import ChosenAgent, Experiment, Individual, SteeringRun
-from morphevo.study.select import SCALINGS, Scaling, diversity, scale, select_diverse
 
 
 @dataclass(frozen=True)

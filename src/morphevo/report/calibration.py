@@ -1,5 +1,5 @@
 """The report's calibration part: per agent the calibrated choice and both held-out verdicts, and the
-rates "as intended" under the paper's protocol and after calibration (``study.calibrate``).
+rates "as intended" under the paper's protocol and after calibration (``steering.calibrate``).
 
 Everything comes from the store: each stored choice (``calibration`` table) and the held-out runs,
 judged again by ``calibrate.stored_calibration`` (nothing is simulated or written). A choice depends on
@@ -19,9 +19,11 @@ from typing import Any
 
 from sqlalchemy import select
 
-from morphevo.store.db import Store
-from morphevo.store.schema import Calibration, ChosenAgent, Experiment, SteeringRun
-from morphevo.study.calibrate import (
+from morphevo.analysis.significance import SteeringVerdict
+from morphevo.report.html import Section, Table
+from morphevo.report.replicates import METHOD, effect_cell
+from morphevo.report.terms import FAILED, HELD_OUT, QUALIFIED_MEANING, verdict_definitions
+from morphevo.steering.calibrate import (
     PAPER_GAIN,
     PAPER_HINGE,
     AgentCalibration,
@@ -31,11 +33,9 @@ from morphevo.study.calibrate import (
     held_out_keys,
     stored_calibration,
 )
-from morphevo.study.html import Section, Table
-from morphevo.study.report_replicates import METHOD, effect_cell
-from morphevo.study.report_terms import FAILED, HELD_OUT, QUALIFIED_MEANING, verdict_definitions
-from morphevo.study.significance import SteeringVerdict
-from morphevo.study.steer import SteeringSetup
+from morphevo.steering.steer import SteeringSetup
+from morphevo.store.db import Store
+from morphevo.store.schema import Calibration, ChosenAgent, Experiment, SteeringRun
 
 #: The held-out verdict words, in the order the report counts them.
 HELD_OUT_WORDS: tuple[str, ...] = (*(str(v) for v in SteeringVerdict), FAILED)

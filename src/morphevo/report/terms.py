@@ -2,9 +2,9 @@
 
 Every verdict word the report prints is defined here and shown beside the table that uses it. Verdicts
 come in families, each with its own words (``VERDICT_MEANINGS``: family -> word -> meaning): the
-single-run verdicts of ``study.verdicts`` (the paper's protocol, one run per gain), the statistical
-verdict over replicates of ``study.significance``, and the held-out verdict of a calibration
-(``study.calibrate``). A word two families share ("as intended") is defined by each in its own terms.
+single-run verdicts of ``analysis.verdicts`` (the paper's protocol, one run per gain), the statistical
+verdict over replicates of ``analysis.significance``, and the held-out verdict of a calibration
+(``steering.calibrate``). A word two families share ("as intended") is defined by each in its own terms.
 The single-run family names its criteria in ``CRITERION_MEANINGS``; the ``PRIMARY_CRITERION`` is the
 one the summary counts.
 """
@@ -14,13 +14,13 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping
 from typing import Any
 
+from morphevo.analysis.significance import ALPHA, MIN_EFFECT, SteeringVerdict
+from morphevo.analysis.verdicts import COURSE_WINDOW_S, Verdict
 from morphevo.errors import MorphevoError
 from morphevo.physics import CONTROL_RATE, physics_settings
-from morphevo.study.calibrate import MIN_KEPT, PAPER_GAIN, PAPER_HINGE
-from morphevo.study.figures import MIN_ROBOTS_FOR_INTERVAL, two_robot_share
-from morphevo.study.significance import ALPHA, MIN_EFFECT, SteeringVerdict
-from morphevo.study.steer import SteeringSetup
-from morphevo.study.verdicts import COURSE_WINDOW_S, Verdict
+from morphevo.report.figures import MIN_ROBOTS_FOR_INTERVAL, two_robot_share
+from morphevo.steering.calibrate import MIN_KEPT, PAPER_GAIN, PAPER_HINGE
+from morphevo.steering.steer import SteeringSetup
 
 #: The verdict families, by what they judge.
 SINGLE_RUN = "one run per gain"

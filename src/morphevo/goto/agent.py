@@ -25,9 +25,9 @@ from morphevo.errors import MorphevoError
 from morphevo.genome.genome import develop
 from morphevo.genome.serialize import genome_from_dict
 from morphevo.physics import physics_settings
+from morphevo.steering.steer import experiment_dynamics
 from morphevo.store.db import Store, find_experiment, open_store
 from morphevo.store.schema import Calibration, Experiment, Individual, Repetition
-from morphevo.study.steer import experiment_dynamics
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,7 @@ fitness 0 and its reason, reported as failed whenever it is asked for again, and
 skipped with a note.
 
 ``export_runs`` writes stored runs as a trajectory folder in the published layout
-(``morphevo.study.trajectories``), so our runs and the paper's go through one analysis.
+(``morphevo.analysis.trajectories``), so our runs and the paper's go through one analysis.
 """
 
 from __future__ import annotations
@@ -32,6 +32,7 @@ from sqlalchemy import ColumnElement, select
 from sqlalchemy.orm import Session
 from tqdm import tqdm
 
+from morphevo.analysis.trajectories import FILE_SUFFIX, run_file_name, write_trajectory
 from morphevo.body.body import Body
 from morphevo.body.measures import PAPER_MEASURES
 from morphevo.brain.cpg import DYNAMICS, CpgBrain
@@ -44,11 +45,10 @@ from morphevo.physics import SAMPLE_RATE, recorded_physics
 from morphevo.sim.batch import check_threads, iter_batch
 from morphevo.sim.simulate import Simulator
 from morphevo.sim.trajectory import Trajectory
+from morphevo.steering.choose import chosen_agents
 from morphevo.store.db import Store, find_experiment
 from morphevo.store.migrate import LEGACY_DYNAMICS
 from morphevo.store.schema import ChosenAgent, Experiment, SteeringRun
-from morphevo.study.choose import chosen_agents
-from morphevo.study.trajectories import FILE_SUFFIX, run_file_name, write_trajectory
 
 #: The paper's gains: negative, none, positive (the "division by 20" with a sign).
 DEFAULT_GAINS: tuple[float, ...] = (-0.05, 0.0, 0.05)

@@ -1,1 +1,0 @@
-"""The steering study: agent selection, steering runs, statistics, verdicts, figures, report."""
