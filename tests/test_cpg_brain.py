@@ -184,6 +184,50 @@ def test_without_coupling_the_sensory_input_reaches_only_the_input_hinge():
     assert free.sensory_value == 0.0 and pushed.sensory_value == sensory_signal(2.0, 5.0, 0.05)
 
 
+def test_the_paper_channel_is_the_weighted_channel_with_v_the_unit_vector_bit_for_bit():
+    weights = np.where(hinge_neighbourhood(TEST_BODY), np.random.default_rng(5).uniform(-1, 1, (4, 4)), 0.0)
+    paper = CpgBrain(weights, input_hinge=2, sensory_gain=0.05)
+    unit = dataclasses.replace(paper, input_weights=np.array([0.0, 0.0, 1.0, 0.0]))
+    np.testing.assert_array_equal(paper.channel, unit.channel)
+    readings = np.random.default_rng(6).normal(0, 3, (60, 3))
+    a, b = paper.controller(), unit.controller()
+    for k, reading in enumerate(readings):
+        np.testing.assert_array_equal(
+            a.control(_sensors(k * 0.05, reading, 4), 0.05), b.control(_sensors(k * 0.05, reading, 4), 0.05)
+        )
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.floats(-1, 1), min_size=4, max_size=4), st.floats(-8, 8), st.floats(-8, 8))
+def test_each_oscillator_receives_its_weight_of_the_input_bit_for_bit(v, fx, fy):
+    weights = np.where(hinge_neighbourhood(TEST_BODY), np.random.default_rng(8).uniform(-1, 1, (4, 4)), 0.0)
+    brain = CpgBrain(
+        weights, sensory_gain=0.2, input_weights=np.array(v), omega=np.array([5.0, 6.0, 7.0, 8.0])
+    )
+    controller = brain.controller()
+    x, y = brain.start_state()
+    for tick in range(3):
+        controller.control(_sensors(tick * 0.05, [fx, fy, 9.81], n=4), 0.05)
+        s = sensory_signal(fx, fy, 0.2)
+        s_lambda = np.array(v) * brain.oscillator_lambda * s
+        x, y = integrate(x, y, 0.05, 2, brain.oscillator_omega, brain.oscillator_amplitude, weights, s_lambda)
+        np.testing.assert_array_equal(controller.state[0], x)
+        np.testing.assert_array_equal(controller.state[1], y)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.floats(-1e3, 1e3), st.floats(0.01, 100))
+def test_the_saturation_bounds_what_enters_by_its_limit_and_keeps_small_signals(fx, limit):
+    brain = CpgBrain(np.zeros((4, 4)), sensory_gain=1.0, sensory_limit=limit)
+    controller = brain.controller()
+    controller.control(_sensors(0.0, [fx, 2.0, 9.81], n=4), 0.05)
+    s = sensory_signal(fx, 2.0, 1.0)
+    assert controller.sensory_value == limit * math.tanh(s / limit)
+    assert abs(controller.sensory_value) <= limit
+    if abs(s) < 1e-3 * limit:
+        assert controller.sensory_value == pytest.approx(s, rel=1e-6)
+
+
 def test_a_controller_reports_nan_before_its_first_tick_and_is_a_controller():
     controller = random_cpg_brain(TEST_BODY, np.random.default_rng(0)).controller()
     assert isinstance(controller, Controller) and isinstance(controller, CpgController)
@@ -251,6 +295,13 @@ def test_a_non_finite_imu_reading_raises_evaluation_error():
         ({"initial_state": np.zeros((4, 2))}, "initial_state"),
         ({"initial_state": np.full((2, 4), math.nan)}, "initial_state"),
         ({"max_step": 0.0}, "max_step"),
+        ({"input_weights": np.ones(3)}, r"input_weights must be 4 finite numbers within \+-100"),
+        ({"input_weights": np.array([0.0, math.nan, 0.0, 0.0])}, "input_weights"),
+        ({"input_weights": np.array([0.0, 101.0, 0.0, 0.0])}, "largest |v| 101"),
+        ({"sensory_limit": 0.0}, r"sensory_limit must be in \(0, 1e\+06\]"),
+        ({"sensory_limit": -1.0}, "sensory_limit"),
+        ({"sensory_limit": math.inf}, "sensory_limit"),
+        ({"sensory_limit": 1e7}, "sensory_limit"),
     ],
 )
 def test_bad_brains_are_refused(changes, message):

@@ -1,4 +1,4 @@
-"""The feedback law of goto (goto/control.py) on synthetic sensor sequences, and in real MuJoCo."""
+"""The feedback law of goto (brain/feedback.py) on synthetic sensor sequences, and in real MuJoCo."""
 
 from __future__ import annotations
 

@@ -5,7 +5,9 @@ its axis as a black bar across the joint; a hinge that swings in the plane (vert
 circled dot at the joint. Each hinge carries its depth-first index (its oscillator and actuator); where
 the labels would overlap (long chains drawn small) only every 2nd, 5th, 10th, ... hinge is numbered, and
 the last one. Marks scale with the drawing; ticks (m) and faint grid lines every 0.1 m give the scale;
-``draw_bodies`` draws several bodies to one common scale where they fit.
+``draw_bodies`` draws several bodies to one common scale where they fit. With a sensory channel v
+(docs/cpg.md, "Sensory channel"), each hinge whose oscillator listens is ringed in red (v_i > 0) or blue
+(v_i < 0), the ring's area growing with |v_i|.
 """
 
 from __future__ import annotations
@@ -59,9 +61,24 @@ _DECOR = (0.6, 0.45, 0.15, 0.35)
 _LEGEND_ROW = 0.35
 _LEGEND_ABOVE = 8.5
 _LEGEND_BESIDE = 2.6
+#: Colours of the sensory channel's rings (v_i > 0, v_i < 0), the largest ring's radius (m) at |v_i| = 1,
+#: and the smallest |v_i| ringed.
+CHANNEL_COLOURS = ("tab:red", "tab:blue")
+_RING_RADIUS = 0.03
+_MIN_RING = 0.01
 #: Width of a page of drawings, inches (1100 pixels at 100 dpi: shown at full size in the report).
 PAGE_WIDTH = 11.0
 DPI = 100
+
+
+def channel_handles() -> list:
+    """Legend entries of the sensory channel's rings."""
+    return [
+        Line2D(
+            [], [], ls="", marker="o", mfc=colour, mec="none", alpha=0.45, ms=9, label=f"channel v {sign} 0"
+        )
+        for colour, sign in zip(CHANNEL_COLOURS, (">", "<"), strict=True)
+    ]
 
 
 def legend_handles() -> list:
@@ -123,12 +140,13 @@ def draw_body(
     *,
     points_per_metre: float | None = None,
     limits: tuple[np.ndarray, np.ndarray] | None = None,
+    channel: np.ndarray | None = None,
 ) -> None:
     """Draw ``body`` seen from above into ``ax`` (x right, y up, metres; the core's front is +x).
 
     ``points_per_metre`` is the drawing's scale on paper (None: from the axes' current size); it sizes
     the hinge marks and decides which hinges are numbered. ``limits`` (low, high corners, m) default to
-    the body's extent.
+    the body's extent. ``channel``: the (n,) sensory channel v, ringed at each hinge (module docstring).
     """
     lay = layout(body)
     low, high = limits if limits is not None else _extent(lay)
@@ -143,6 +161,8 @@ def draw_body(
             Rectangle((cx - hx, cy - hy), 2 * hx, 2 * hy, facecolor=module.COLOR, edgecolor="black", lw=0.5)
         )
     hinges = lay.bodies[1:]
+    if channel is not None:
+        _draw_channel(ax, [r.joint_position[:2] for r in hinges], np.asarray(channel, dtype=float), scale)
     marker = float(np.clip(2 * _SWING_RADIUS * scale, 2.5, 7.0))
     bar = float(np.clip(0.006 * scale, 0.8, 2.5))
     for rigid in hinges:
@@ -190,6 +210,18 @@ def draw_body(
         ax.legend(handles=legend_handles(), loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8)
 
 
+def _draw_channel(ax: Axes, joints: Sequence[np.ndarray], channel: np.ndarray, scale: float) -> None:
+    """A translucent disc under each listening hinge's joint: colour by the sign of v_i, area by |v_i|."""
+    if len(channel) != len(joints):
+        raise MorphevoError(f"a channel of {len(channel)} weights for a body of {len(joints)} hinges")
+    for (jx, jy), v in zip(joints, channel, strict=True):
+        if abs(v) < _MIN_RING:
+            continue
+        size = 2 * _RING_RADIUS * min(abs(v), 1.0) ** 0.5 * scale
+        colour = CHANNEL_COLOURS[0 if v > 0 else 1]
+        ax.plot(jx, jy, ls="", marker="o", mfc=colour, mec="none", ms=size, alpha=0.45, zorder=4)
+
+
 @dataclass(frozen=True)
 class _Panel:
     body: Body
@@ -197,6 +229,7 @@ class _Panel:
     low: np.ndarray
     high: np.ndarray
     scale: float  # inches per metre
+    channel: np.ndarray | None = None
 
     @property
     def axes_size(self) -> np.ndarray:
@@ -208,26 +241,36 @@ class _Panel:
         return self.axes_size + np.array([left + right, bottom + top])
 
 
-def _panels(bodies: Sequence[tuple[Body, str]]) -> tuple[list[_Panel], float]:
+def _panels(
+    bodies: Sequence[tuple[Body, str]], channels: Sequence[np.ndarray | None]
+) -> tuple[list[_Panel], float]:
     """Every body with its limits and scale: one common scale where they fit (``MIN_SCALE`` at least)."""
     extents = [extent(body) for body, _ in bodies]
     fits = [float(np.min(np.array(_MAX_AXES) / (high - low))) for low, high in extents]
     common = max(MIN_SCALE, min(MAX_SCALE, *fits))
     panels = []
-    for (body, title), (low, high), fit in zip(bodies, extents, fits, strict=True):
+    for (body, title), (low, high), fit, channel in zip(bodies, extents, fits, channels, strict=True):
         scale = min(common, fit)
         pad = np.maximum(_MIN_AXES / scale - (high - low), 0.0) / 2
-        panels.append(_Panel(body, title, low - pad, high + pad, scale))
+        panels.append(_Panel(body, title, low - pad, high + pad, scale, channel))
     return panels, common
 
 
-def draw_bodies(bodies: Sequence[tuple[Body, str]], width: float = PAGE_WIDTH) -> Figure:
+def draw_bodies(
+    bodies: Sequence[tuple[Body, str]],
+    width: float = PAGE_WIDTH,
+    channels: Sequence[np.ndarray | None] | None = None,
+) -> Figure:
     """One figure of ``(body, title)`` pairs from above, packed in rows ``width`` inches wide, with one
     legend above them (beside a narrow drawing), all to one scale (a body too large for it is drawn
-    smaller and says so in its title)."""
+    smaller and says so in its title); ``channels`` (one per body, or None) rings their sensory
+    channels."""
     if not bodies:
         raise MorphevoError("no bodies to draw")
-    panels, common = _panels(bodies)
+    channels = [None] * len(bodies) if channels is None else list(channels)
+    if len(channels) != len(bodies):
+        raise MorphevoError(f"{len(channels)} channels for {len(bodies)} bodies")
+    panels, common = _panels(bodies, channels)
     rows: list[list[_Panel]] = [[]]
     for panel in panels:
         if rows[-1] and sum(p.size[0] for p in rows[-1]) + panel.size[0] > width:
@@ -261,21 +304,26 @@ def draw_bodies(bodies: Sequence[tuple[Body, str]], width: float = PAGE_WIDTH) -
                 legend=False,
                 points_per_metre=panel.scale * 72.0,
                 limits=(panel.low, panel.high),
+                channel=panel.channel,
             )
             x += panel.size[0]
         y -= height
+    handles = legend_handles() + (channel_handles() if any(c is not None for c in channels) else [])
     place = (
         {"loc": "center left", "ncols": 1, "bbox_to_anchor": (content_width / figure_width, 0.5)}
         if beside
-        else {"loc": "upper center", "ncols": 5, "bbox_to_anchor": (0.5, 1.0)}
+        else {"loc": "upper center", "ncols": len(handles), "bbox_to_anchor": (0.5, 1.0)}
     )
-    figure.legend(handles=legend_handles(), fontsize=8, frameon=False, **place)
+    figure.legend(handles=handles, fontsize=8, frameon=False, **place)
     return figure
 
 
-def save_body_drawing(body: Body, path: str | Path, title: str | None = None) -> None:
-    """Write a top-view drawing of ``body`` (PNG, SVG or PDF by the file's suffix)."""
-    figure = draw_bodies([(body, "" if title is None else title)])
+def save_body_drawing(
+    body: Body, path: str | Path, title: str | None = None, channel: np.ndarray | None = None
+) -> None:
+    """Write a top-view drawing of ``body`` (PNG, SVG or PDF by the file's suffix), its sensory
+    ``channel`` ringed when given."""
+    figure = draw_bodies([(body, "" if title is None else title)], channels=[channel])
     try:
         figure.savefig(path, dpi=150)
     except (OSError, ValueError) as exc:

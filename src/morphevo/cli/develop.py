@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+import numpy as np
+
 from morphevo.body.io import save_body
 from morphevo.errors import MorphevoError
 from morphevo.files import check_output, json_text, write_text
@@ -30,6 +32,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=run)
 
 
+def describe_channel(channel: np.ndarray) -> str:
+    """Which oscillators an evolved sensory channel feeds and how strongly: ``sensory channel: hinge 0
+    +0.93, hinge 1 -0.67, ...`` (v_i with |v_i| >= 0.01; docs/cpg.md)."""
+    listening = [f"hinge {i} {v:+.2f}" for i, v in enumerate(channel) if abs(v) >= 0.01]
+    quiet = len(channel) - len(listening)
+    rest = f"; {quiet} hinge(s) below 0.01" if quiet else ""
+    return f"sensory channel (v_i): {', '.join(listening) or 'none'}{rest}"
+
+
 def run(args: argparse.Namespace) -> int:
     if not args.out and not args.out_body:
         raise MorphevoError("name what to write: --out PHENOTYPE.json (body and brain), --out-body BODY.json")
@@ -42,6 +53,8 @@ def run(args: argparse.Namespace) -> int:
     if args.out:
         write_text(args.out, json_text(phenotype_to_dict(body, brain)), "phenotype file")
         print(f"{args.out}: {shape}")
+    if brain.input_weights is not None:
+        print(describe_channel(brain.input_weights))
     if args.out_body:
         save_body(body, args.out_body)
         kept = f"; the brain is in {args.out}" if args.out else " (the brain is not kept: add --out P.json)"

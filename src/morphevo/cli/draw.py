@@ -9,6 +9,7 @@ import argparse
 
 from morphevo.cli._common import PICTURES, positive_int
 from morphevo.cli._phenotype import load_phenotype
+from morphevo.cli.develop import describe_channel
 from morphevo.cli.simulate import add_body_argument
 from morphevo.files import check_output
 
@@ -19,7 +20,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "draw",
         help="draw a body from above (Matplotlib) or render it in MuJoCo (--render)",
-        description="Top-view drawing of a body: modules by kind, hinge axes, hinge numbers.",
+        description="Top-view drawing of a body: modules by kind, hinge axes, hinge numbers; for a genome "
+        "or phenotype with an evolved sensory channel, which hinges' oscillators receive the sensory input "
+        "and how strongly (docs/cpg.md, 'Sensory channel').",
     )
     add_body_argument(parser)
     parser.add_argument("--out", required=True, metavar="body.png", help="the picture to write")
@@ -36,7 +39,8 @@ SUFFIXES = {"drawing": PICTURES, "render": (".png",)}
 
 def run(args: argparse.Namespace) -> int:
     check_output(args.out, "picture", SUFFIXES["render" if args.render else "drawing"])
-    body, _ = load_phenotype(args.body)
+    body, brain = load_phenotype(args.body)
+    channel = None if brain is None else brain.input_weights
     if args.render:
         from morphevo.render import render_body
 
@@ -44,6 +48,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         from morphevo.body.draw import save_body_drawing
 
-        save_body_drawing(body, args.out, title=args.body if args.title is None else args.title)
+        save_body_drawing(body, args.out, args.body if args.title is None else args.title, channel)
     print(f"{args.out}: {body.num_modules} modules, {len(body.hinges)} hinges")
+    if channel is not None:
+        print(describe_channel(channel))
     return 0

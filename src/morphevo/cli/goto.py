@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import sys
 from pathlib import Path
@@ -24,6 +25,7 @@ from morphevo.goto.path import RunSpec, iter_agent, plot_paths, reach_summary, r
 from morphevo.limits import MAX_REPLICATES, MAX_VIDEO_DURATION, check_duration
 from morphevo.physics import PHYSICS_PRESETS
 from morphevo.sim.simulate import control_ticks
+from morphevo.steering.steer import EVOLVED_CHANNEL, describe_input
 
 #: Default arrival radius, as a fraction of the start's distance from the target.
 DEFAULT_RADIUS = 0.25
@@ -64,7 +66,8 @@ def law_from_args(args: argparse.Namespace) -> FeedbackLaw:
 def choice_from_args(args: argparse.Namespace, stored: bool) -> Choice | None:
     """The given choice; None (take the calibration) when neither option is given for a stored agent.
 
-    A stored agent takes both options or neither; a file needs ``--left-gain`` (input joint default 0).
+    A stored agent takes both options or neither; a file needs ``--left-gain`` (input joint default:
+    the genome's evolved channel if it has one, else 0).
     """
     if args.left_gain is None and args.input_joint is None:
         return None
@@ -74,7 +77,7 @@ def choice_from_args(args: argparse.Namespace, stored: bool) -> Choice | None:
         raise MorphevoError(
             "--left-gain needs --input-joint for a stored agent (or give neither: calibration)"
         )
-    return Choice(0 if args.input_joint is None else args.input_joint, args.left_gain, "given")
+    return Choice(EVOLVED_CHANNEL if args.input_joint is None else args.input_joint, args.left_gain, "given")
 
 
 GROUP = "targeted locomotion"
@@ -127,6 +130,8 @@ def _agent(args: argparse.Namespace) -> SteeredAgent:
         return load_stored_agent(*parts, choice_from_args(args, stored=True))
     body, brain = load_phenotype(args.agent)
     choice = choice_from_args(args, stored=False)
+    if choice is not None and choice.input_hinge == EVOLVED_CHANNEL and brain and brain.input_weights is None:
+        choice = dataclasses.replace(choice, input_hinge=0)  # no channel of its own: the paper's hinge 0
     name = Path(args.agent).stem
     return phenotype_agent(
         name, body, brain, choice, dynamics=args.dynamics, physics=args.physics, seed=args.seed
@@ -181,7 +186,8 @@ def run(args: argparse.Namespace) -> int:
         record_video(agent.body, run_brain(agent, specs[0], law), video, duration, physics=agent.physics)
     write_paths(out, paths, target)
     choice = agent.choice
-    title = f"{agent.name}: hinge {choice.input_hinge}, left gain {choice.left_gain:g} ({choice.source})"
+    entry = describe_input(choice.input_hinge)
+    title = f"{agent.name}: {entry}, left gain {choice.left_gain:g} ({choice.source})"
     plot_paths(picture, paths, target, radius, title)
     print(f"wrote {out}, {picture}" + ("" if video is None else f", {video}"))
     return 0

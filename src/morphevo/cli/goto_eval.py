@@ -17,6 +17,7 @@ from morphevo.cli._common import (
 from morphevo.cli.goto import add_choice_arguments, add_law_arguments, choice_from_args, law_from_args
 from morphevo.goto.evaluate import GotoDesign, GotoSummary, run_goto_eval
 from morphevo.limits import MAX_REPLICATES
+from morphevo.steering.steer import EVOLVED_CHANNEL
 from morphevo.store.db import open_store
 
 _DEFAULT = GotoDesign()
@@ -72,6 +73,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=run)
 
 
+def _hinge(input_hinge: int) -> str:
+    """The input hinge, or ``chan`` for an evolved sensory channel."""
+    return "chan" if input_hinge == EVOLVED_CHANNEL else str(input_hinge)
+
+
 def _print(summary: GotoSummary) -> None:
     data = summary.as_dict()
     cost = data["cost"]
@@ -89,7 +95,8 @@ def _print(summary: GotoSummary) -> None:
             else f"{agent['best_fixed_successes']} ({agent['best_fixed_gain']:g})"
         )
         print(
-            f"{agent['robot']:>5}  {agent['input_hinge']:>5}  {agent['left_gain']:>9g}  {distance:>5}  "
+            f"{agent['robot']:>5}  {_hinge(agent['input_hinge']):>5}  {agent['left_gain']:>9g}  "
+            f"{distance:>5}  "
             f"{agent['successes']:>6}/8  {agent['baseline_successes']:>7}/8  {best}"
             + (f"  ({agent['note']})" if agent["note"] else "")
         )

@@ -43,9 +43,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--input-joint",
         type=int,
-        default=0,
         metavar="K",
-        help="the hinge (depth-first index) whose oscillator gets the input (default 0)",
+        help="the hinge (depth-first index) whose oscillator gets the input (default: the experiment's "
+        "evolved sensory channel if it evolved one, else hinge 0)",
     )
     parser.add_argument(
         "--dynamics",

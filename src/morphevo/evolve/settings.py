@@ -16,8 +16,9 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from morphevo.body.io import standard_body_names
-from morphevo.brain.cpg import check_dynamics
+from morphevo.body.body import Body
+from morphevo.body.io import standard_body, standard_body_names
+from morphevo.brain.cpg import CpgBrain, check_dynamics
 from morphevo.errors import MorphevoError
 from morphevo.evolve.fitness import (
     DEFAULT_GAIN,
@@ -27,6 +28,8 @@ from morphevo.evolve.fitness import (
     MIN_TARGETED_DURATION,
     Fitness,
 )
+from morphevo.genome.genome import develop
+from morphevo.genome.serialize import genome_from_dict
 from morphevo.limits import (
     MAX_EVALUATIONS,
     MAX_GENERATIONS,
@@ -205,6 +208,14 @@ class EvolutionSettings:
             self.fitness_distance,
             self.sensory_limit,
         )
+
+    def develop(self, genome: dict[str, Any], dynamics: str | None = None) -> tuple[Body, CpgBrain]:
+        """An individual's phenotype in this experiment: its genome (``morphevo.genome.serialize`` form)
+        developed on the experiment's body (the fixed ``body``, or the one its GRN grows), its CPG in
+        ``dynamics`` (None: the experiment's) with the experiment's ``sensory_limit``."""
+        fixed = None if self.body is None else standard_body(self.body)
+        body, brain = develop(genome_from_dict(genome), dynamics or self.dynamics, fixed)
+        return body, dataclasses.replace(brain, sensory_limit=self.sensory_limit)
 
     @property
     def simulated_seconds_per_evaluation(self) -> float:

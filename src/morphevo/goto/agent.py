@@ -3,9 +3,11 @@ and the seeds of its replicates.
 
 An agent comes from a store as ``DB_URL:EXPERIMENT:ROBOT`` (split at the last two ':', since URLs hold
 ':'; ROBOT is the individual's id, as in the trajectory folders) or from a genome or phenotype file.
-A stored agent runs in its experiment's dynamics and physics and takes its calibrated input hinge and
-gain (``morphevo calibrate``) unless both are given; a file carries no calibration, so its gain must be
-given.
+A stored agent runs in its experiment's dynamics and physics and takes, unless both are given, its
+evolved sensory channel with the experiment's gain (an experiment that evolved its channel: docs/cpg.md,
+"Sensory channel"; no calibration needed) or its calibrated input hinge and gain (``morphevo
+calibrate``); a file carries no calibration, so its gain must be given (a genome with an evolved channel
+feeds s through it).
 """
 
 from __future__ import annotations
@@ -22,18 +24,17 @@ from morphevo.body.body import Body
 from morphevo.brain.cpg import CpgBrain, check_dynamics
 from morphevo.brain.perturb import replicate_brain
 from morphevo.errors import MorphevoError
-from morphevo.genome.genome import develop
-from morphevo.genome.serialize import genome_from_dict
 from morphevo.physics import physics_settings
-from morphevo.steering.steer import experiment_dynamics
+from morphevo.steering.steer import EVOLVED_CHANNEL, experiment_dynamics, experiment_settings, with_input
 from morphevo.store.db import Store, find_experiment, open_store
 from morphevo.store.schema import Calibration, Experiment, Individual, Repetition
 
 
 @dataclass(frozen=True)
 class Choice:
-    """Where s enters (``input_hinge``) and the signed gain that turns the agent left (``left_gain``);
-    ``source`` says where they come from ("calibrated", "given" or "paper protocol")."""
+    """Where s enters (``input_hinge``, or ``EVOLVED_CHANNEL``) and the signed gain that turns the agent
+    left (``left_gain``); ``source`` says where they come from ("calibrated", "given", "evolved channel"
+    or "paper protocol")."""
 
     input_hinge: int
     left_gain: float
@@ -41,7 +42,7 @@ class Choice:
 
     def __post_init__(self) -> None:
         hinge = self.input_hinge
-        if isinstance(hinge, bool) or not isinstance(hinge, int) or hinge < 0:
+        if isinstance(hinge, bool) or not isinstance(hinge, int) or hinge < EVOLVED_CHANNEL:
             raise MorphevoError(f"input hinge must be a hinge index >= 0, not {hinge!r}")
         gain = float(self.left_gain)
         if not math.isfinite(gain) or gain == 0:
@@ -74,11 +75,14 @@ class SteeredAgent:
                 f"{self.name}: input hinge {self.choice.input_hinge} does not exist (the body has "
                 f"{hinges} hinge{'s' if hinges > 1 else ''}, numbered from 0 in depth-first order)"
             )
+        if self.choice.input_hinge == EVOLVED_CHANNEL and self.cpg.input_weights is None:
+            raise MorphevoError(f"{self.name}: the brain has no evolved sensory channel: give an input hinge")
         physics_settings(self.physics)
 
     def replicate(self, replicate: int) -> CpgBrain:
-        """The CPG of one replicate, its input at the chosen hinge and no gain of its own."""
-        brain = dataclasses.replace(self.cpg, input_hinge=self.choice.input_hinge, sensory_gain=0.0)
+        """The CPG of one replicate, its input at the chosen hinge (or its evolved channel) and no gain of
+        its own."""
+        brain = dataclasses.replace(with_input(self.cpg, self.choice.input_hinge), sensory_gain=0.0)
         return replicate_brain(brain, self.seed, self.individual_id, replicate)
 
 
@@ -121,6 +125,16 @@ def experiment_individual(session: Session, experiment: Experiment, robot: int |
     return individual
 
 
+def evolved_choice(experiment: Experiment) -> Choice | None:
+    """The choice of an experiment that evolved its sensory channel: that channel, with the targeted
+    fitness's gain as the left gain (the feedback learns what each command does: docs/goto.md); None for
+    an experiment with the paper's channel."""
+    settings = experiment_settings(experiment)
+    if settings.channel != "evolved":
+        return None
+    return Choice(EVOLVED_CHANNEL, settings.fitness_gain, "evolved channel")
+
+
 def experiment_setup(experiment: Experiment) -> tuple[str, str]:
     """The CPG dynamics and the physics preset an experiment's agents run in."""
     return check_dynamics(experiment_dynamics(experiment)), experiment.settings.get("physics", "paper")
@@ -140,13 +154,15 @@ def stored_agent(
     session: Session, experiment: Experiment, individual: Individual, choice: Choice | None
 ) -> SteeredAgent:
     """The agent of a stored individual in its experiment's dynamics and physics; ``choice`` None takes
-    its calibration (``MorphevoError`` when it has none)."""
+    its evolved channel or else its calibration (``MorphevoError`` when it has none)."""
     dynamics, physics = experiment_setup(experiment)
-    choice = choice or calibrated_choice(session, individual.id, dynamics, physics)
+    choice = (
+        choice or evolved_choice(experiment) or calibrated_choice(session, individual.id, dynamics, physics)
+    )
     if choice is None:
         raise no_calibration(experiment, [individual.id])
     try:
-        body, cpg = develop(genome_from_dict(individual.genome), dynamics=dynamics)
+        body, cpg = experiment_settings(experiment).develop(individual.genome, dynamics)
     except MorphevoError as exc:
         raise MorphevoError(f"robot {individual.id}: cannot develop its genome: {exc}") from None
     name = f"{experiment.name}:{individual.id}"

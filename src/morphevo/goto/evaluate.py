@@ -33,6 +33,7 @@ from morphevo.goto.agent import (
     Choice,
     SteeredAgent,
     calibrated_choice,
+    evolved_choice,
     experiment_individual,
     experiment_setup,
     no_calibration,
@@ -44,6 +45,7 @@ from morphevo.sim.batch import check_threads
 from morphevo.sim.simulate import Simulator, control_ticks
 from morphevo.sim.trajectory import Trajectory
 from morphevo.steering.choose import chosen_agents
+from morphevo.steering.steer import EVOLVED_CHANNEL
 from morphevo.store.db import Store, find_experiment
 from morphevo.store.schema import Experiment, GotoAgent, GotoEvaluation, GotoRun
 
@@ -191,6 +193,7 @@ class AgentResult:
         return {
             "robot": self.robot,
             "input_hinge": self.choice.input_hinge,
+            "channel": "evolved" if self.choice.input_hinge == EVOLVED_CHANNEL else "paper",
             "left_gain": self.choice.left_gain,
             "source": self.choice.source,
             "distance": self.distance,
@@ -273,8 +276,10 @@ def _agents(
 ) -> tuple[list[SteeredAgent], list[int]]:
     """The agents to evaluate and the chosen agents left out for want of a qualified calibration.
 
-    ``robots`` (individual ids) must all be calibrated (or ``choice`` given); of the chosen agents those
-    without a calibration are left out, unless none has one. Everything is checked before any run.
+    ``choice`` None takes each agent's evolved channel (an experiment that evolved it: no calibration
+    needed), else its calibration: ``robots`` (individual ids) must then all be calibrated; of the chosen
+    agents those without a calibration are left out, unless none has one. Everything is checked before
+    any run.
     """
     if robots is None:
         individuals = [c.individual for c in chosen_agents(session, experiment.id)]
@@ -289,7 +294,11 @@ def _agents(
     dynamics, physics = experiment_setup(experiment)
     agents, uncalibrated, problems = [], [], []
     for individual in individuals:
-        own = choice or calibrated_choice(session, individual.id, dynamics, physics)
+        own = (
+            choice
+            or evolved_choice(experiment)
+            or calibrated_choice(session, individual.id, dynamics, physics)
+        )
         if own is None:
             uncalibrated.append(individual.id)
             continue

@@ -2,7 +2,8 @@
 
 For every chosen agent (docs/steering-study.md, "calibrate"):
 
-1. **Calibration** on replicates 0..Kc-1: every hinge h as the input, every magnitude m of
+1. **Calibration** on replicates 0..Kc-1: every hinge h as the input (an agent with an evolved sensory
+   channel: that channel only, docs/cpg.md), every magnitude m of
    ``magnitudes`` with both signs, against the zero-gain replicates. A candidate (h, m) steers when both
    +m and -m change the course turning rate (``significance.course_turning_rate``, deg/s, left
    positive) significantly (Welch, two-sided, p < ``ALPHA`` each, not corrected: the held-out test is
@@ -49,6 +50,7 @@ from morphevo.limits import MAX_REPLICATES, check_count
 from morphevo.sim.batch import check_threads
 from morphevo.sim.course import COURSE_WINDOW_S
 from morphevo.steering.steer import (
+    EVOLVED_CHANNEL,
     Agent,
     PlannedRun,
     SteeringSetup,
@@ -258,10 +260,22 @@ def _key(hinge: int, gain: float, replicate: int) -> tuple[int, float, int]:
     return (hinge if gain != 0 else PAPER_HINGE, gain, replicate)
 
 
-def _stored(store: Store, individual: int, setup: SteeringSetup, hinges: int) -> _Runs:
+def tried_inputs(agent: Agent) -> list[int]:
+    """Where a calibration tries the input: the agent's evolved channel when it has one, else every
+    hinge."""
+    assert agent.body is not None and agent.brain is not None
+    if agent.brain.input_weights is not None:
+        return [EVOLVED_CHANNEL]
+    return list(range(len(agent.body.hinges)))
+
+
+def _stored(store: Store, agent: Agent, setup: SteeringSetup) -> _Runs:
+    """Every stored run of the agent under ``setup``'s dynamics, physics and duration, at the inputs it
+    is calibrated at and at the paper's hinge (the zero-gain runs, the paper's protocol)."""
     runs: _Runs = {}
     with store.session() as session:
-        for hinge in range(hinges):
+        for hinge in sorted({PAPER_HINGE, *tried_inputs(agent)}):
+            individual = agent.chosen.individual_id
             own = stored_replicates(session, [individual], SteeringSetup(hinge, *_rest(setup)))
             runs.update({(hinge, gain, r): run for (_, gain, r), run in own.items()})
     return runs
@@ -283,8 +297,7 @@ def _simulate(
 ) -> _Runs:
     """Simulate the runs of ``wanted`` (hinge, gain, replicate) not stored yet, in that order; return
     every run of the agent under ``setup``'s dynamics, physics and duration."""
-    hinges = len(agent.body.hinges) if agent.body is not None else 1
-    done = _stored(store, agent.chosen.individual_id, setup, hinges)
+    done = _stored(store, agent, setup)
     keys = list(dict.fromkeys(_key(*k) for k in wanted))
     todo = [k for k in keys if k not in done]
     result.already_stored += len(keys) - len(todo)
@@ -311,16 +324,16 @@ def _effect(gain: float, steered: Sequence[SteeringRun], zero: Sequence[Steering
     return GainEffect(gain, effect, low, high, p, len(steered), len(zero))
 
 
-def candidates(runs: _Runs, hinges: int, design: Design) -> tuple[list[Candidate], list[str]]:
-    """Every (hinge, magnitude) with its calibration effects, and a note per candidate left out
-    because a run failed. ``MorphevoError`` when a zero-gain run failed (nothing to compare with)."""
+def candidates(runs: _Runs, hinges: Sequence[int], design: Design) -> tuple[list[Candidate], list[str]]:
+    """Every (input of ``hinges``, magnitude) with its calibration effects, and a note per candidate left
+    out because a run failed. ``MorphevoError`` when a zero-gain run failed (nothing to compare with)."""
     replicates = design.calibration_replicates
     zero = _group(runs, PAPER_HINGE, 0.0, replicates)
     if zero is None:
         raise MorphevoError("a zero-gain calibration run failed")
     walked = float(np.mean([run.fitness for run in zero]))
     found, notes = [], []
-    for hinge in range(hinges):
+    for hinge in hinges:
         for m in design.magnitudes:
             plus, minus = _group(runs, hinge, m, replicates), _group(runs, hinge, -m, replicates)
             if plus is None or minus is None:
@@ -361,7 +374,7 @@ def _choice(
     if stored is not None:
         return stored
     assert agent.body is not None
-    found, left_out = candidates(runs, len(agent.body.hinges), design)
+    found, left_out = candidates(runs, tried_inputs(agent), design)
     notes += [f"individual {individual}, {note}" for note in left_out]
     best = choose(found)
     choice = Calibration(
@@ -448,7 +461,7 @@ def run_calibration(
         hinges = len(agent.body.hinges)
         wanted = [(0, 0.0, r) for r in design.calibration_replicates] + [
             (h, sign * m, r)
-            for h in range(hinges)
+            for h in tried_inputs(agent)
             for m in design.magnitudes
             for sign in (1, -1)
             for r in design.calibration_replicates
@@ -512,7 +525,7 @@ def stored_calibration(
         if agent.body is None or choice is None:
             result.notes.append(f"individual {individual}: no calibration stored")
             continue
-        own = _stored(store, individual, setup, len(agent.body.hinges))
+        own = _stored(store, agent, setup)
         held = held_out_keys(choice.input_hinge, choice.gain, design.held_out_replicates)
         missing = [key for key in held if key not in own]
         if missing:

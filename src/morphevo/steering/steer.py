@@ -2,12 +2,15 @@
 
 The sensory signal s (paper Eq. 3, scaled by the gain) enters the oscillator of hinge ``input_hinge``
 (depth-first order; 0 is "the first joint attached to the core") through Eq. 2 (or the authors' map,
-``dynamics``). Replicate 0 is the paper's unperturbed run; replicate r >= 1 starts the CPG a seeded 1e-3
-step off (``morphevo.brain.perturb``), the same step at every gain. A run is identified by its
-individual, gain, replicate and ``SteeringSetup`` (input hinge, dynamics, physics, duration); one already
-stored is not run again, so an interrupted ``run_steering`` resumes where it stopped and stores the very
-rows (ids included) an uninterrupted one does: runs are committed one by one, in a fixed order (agent by
-rank, replicate, gain as given). The runs of one body go through ``sim.batch.iter_batch`` (threads).
+``dynamics``), or, with ``input_hinge`` ``EVOLVED_CHANNEL``, every oscillator with the weight of the
+agent's evolved sensory channel (docs/cpg.md, "Sensory channel"). Agents are developed as their
+experiment made them (``EvolutionSettings.develop``: a fixed body, the sensory limit). Replicate 0 is the
+paper's unperturbed run; replicate r >= 1 starts the CPG a seeded 1e-3 step off
+(``morphevo.brain.perturb``), the same step at every gain. A run is identified by its individual, gain,
+replicate and ``SteeringSetup`` (input hinge, dynamics, physics, duration); one already stored is not run
+again, so an interrupted ``run_steering`` resumes where it stopped and stores the very rows (ids
+included) an uninterrupted one does: runs are committed one by one, in a fixed order (agent by rank,
+replicate, gain as given). The runs of one body go through ``sim.batch.iter_batch`` (threads).
 
 A run that fails (diverging physics, a brain that blows up, a genome that cannot develop) is stored with
 fitness 0 and its reason, reported as failed whenever it is asked for again, and run again only with
@@ -38,8 +41,7 @@ from morphevo.body.measures import PAPER_MEASURES
 from morphevo.brain.cpg import DYNAMICS, CpgBrain
 from morphevo.brain.perturb import replicate_brain
 from morphevo.errors import EvaluationError, MorphevoError
-from morphevo.genome.genome import develop
-from morphevo.genome.serialize import genome_from_dict
+from morphevo.evolve.settings import EvolutionSettings
 from morphevo.limits import MAX_GAINS, MAX_REPLICATES, check_at_most, check_count, check_duration
 from morphevo.physics import SAMPLE_RATE, recorded_physics
 from morphevo.sim.batch import check_threads, iter_batch
@@ -58,12 +60,32 @@ DEFAULT_DURATION = 30.0
 MAX_REASON = 1000
 #: A run within a setup: (individual id, gain, replicate).
 RunKey = tuple[int, float, int]
+#: The ``input_hinge`` of a setup (and of a stored run) whose s enters through the agent's evolved
+#: sensory channel instead of one hinge.
+EVOLVED_CHANNEL = -1
+
+
+def experiment_settings(experiment: Experiment) -> EvolutionSettings:
+    """The settings an experiment evolved with (those a store made before a setting existed take its
+    default)."""
+    return EvolutionSettings.from_dict(experiment.settings, f"experiment {experiment.name!r}")
 
 
 def experiment_dynamics(experiment: Experiment) -> str:
     """The CPG dynamics an experiment evolved with: its settings' ``dynamics``, "continuous" when absent
     (stores made before the option existed)."""
     return experiment.settings.get("dynamics", "continuous")
+
+
+def default_input(experiment: Experiment) -> int:
+    """Where s enters unless told: ``EVOLVED_CHANNEL`` for an experiment that evolved its channel, else
+    the paper's hinge 0."""
+    return EVOLVED_CHANNEL if experiment.settings.get("channel") == "evolved" else 0
+
+
+def describe_input(input_hinge: int) -> str:
+    """``input hinge 3``, or ``the evolved channel``."""
+    return "the evolved channel" if input_hinge == EVOLVED_CHANNEL else f"input hinge {input_hinge}"
 
 
 @dataclass(frozen=True)
@@ -79,8 +101,10 @@ class SteeringSetup:
 
     def __post_init__(self) -> None:
         hinge = self.input_hinge
-        if isinstance(hinge, bool) or not isinstance(hinge, int) or hinge < 0:
-            raise MorphevoError(f"input hinge must be a hinge index >= 0, not {hinge!r}")
+        if isinstance(hinge, bool) or not isinstance(hinge, int) or hinge < EVOLVED_CHANNEL:
+            raise MorphevoError(
+                f"input hinge must be a hinge index >= 0 (or the evolved channel), not {hinge!r}"
+            )
         object.__setattr__(self, "physics", recorded_physics(self.physics))
         periods = self.duration * SAMPLE_RATE
         if not (math.isfinite(periods) and periods >= 1 - 1e-9 and abs(periods - round(periods)) < 1e-6):
@@ -103,7 +127,7 @@ class SteeringSetup:
     def describe(self) -> str:
         """A one-line description, e.g. ``input hinge 0, dynamics 'continuous', physics 'paper', 30 s``."""
         return (
-            f"input hinge {self.input_hinge}, dynamics {self.dynamics!r}, physics {self.physics!r}, "
+            f"{describe_input(self.input_hinge)}, dynamics {self.dynamics!r}, physics {self.physics!r}, "
             f"{self.duration:g} s"
         )
 
@@ -192,12 +216,16 @@ def check_new_runs(setup: SteeringSetup) -> None:
 
 
 def new_runs_setup(
-    experiment: Experiment, input_hinge: int, physics: str | None, duration: float, dynamics: str | None
+    experiment: Experiment,
+    input_hinge: int | None,
+    physics: str | None,
+    duration: float,
+    dynamics: str | None,
 ) -> SteeringSetup:
-    """The setup of new runs of ``experiment`` (``physics`` and ``dynamics`` None: the experiment's),
-    checked as ``check_new_runs`` does."""
+    """The setup of new runs of ``experiment`` (``input_hinge``, ``physics`` and ``dynamics`` None: the
+    experiment's, ``default_input`` for the input), checked as ``check_new_runs`` does."""
     setup = SteeringSetup(
-        input_hinge,
+        default_input(experiment) if input_hinge is None else input_hinge,
         physics or experiment.settings.get("physics", "paper"),
         duration,
         dynamics or experiment_dynamics(experiment),
@@ -210,9 +238,9 @@ def _reason(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {exc}"[:MAX_REASON]
 
 
-def _phenotype(chosen: ChosenAgent, dynamics: str) -> Agent:
+def _phenotype(chosen: ChosenAgent, settings: EvolutionSettings, dynamics: str) -> Agent:
     try:
-        body, brain = develop(genome_from_dict(chosen.individual.genome), dynamics=dynamics)
+        body, brain = settings.develop(chosen.individual.genome, dynamics)
     except Exception as exc:
         return Agent(chosen, None, None, f"cannot develop the genome: {_reason(exc)}")
     return Agent(chosen, body, brain, None)
@@ -223,7 +251,8 @@ def steerable_agents(
 ) -> tuple[list[Agent], list[str]]:
     """The chosen agents that can be steered, and a note for each body without hinges.
 
-    ``MorphevoError`` when there is no choice yet or a body with hinges lacks ``setup.input_hinge``.
+    ``MorphevoError`` when there is no choice yet, a body with hinges lacks ``setup.input_hinge``, or
+    the setup's input is the evolved channel and the experiment has none.
     """
     chosen = chosen_agents(session, experiment.id)
     if not chosen:
@@ -231,8 +260,14 @@ def steerable_agents(
             f"experiment {experiment.name!r} has no chosen agents: run "
             f"`morphevo select --experiment {experiment.name}` first"
         )
+    settings = experiment_settings(experiment)
+    if setup.input_hinge == EVOLVED_CHANNEL and settings.channel != "evolved":
+        raise MorphevoError(
+            f"experiment {experiment.name!r} did not evolve a sensory channel (its channel is "
+            f"{settings.channel!r}): give an input hinge"
+        )
     agents, notes, lacking = [], [], []
-    for agent in (_phenotype(c, setup.dynamics) for c in chosen):
+    for agent in (_phenotype(c, settings, setup.dynamics) for c in chosen):
         hinges = None if agent.body is None else len(agent.body.hinges)
         if hinges == 0:
             notes.append(
@@ -268,13 +303,23 @@ def stored_runs(
     return {(individual, gain): run for (individual, gain, replicate), run in runs.items() if replicate == 0}
 
 
+def with_input(brain: CpgBrain, input_hinge: int) -> CpgBrain:
+    """``brain`` with s entering ``input_hinge`` (the paper's channel), or through its own evolved
+    channel for ``EVOLVED_CHANNEL``."""
+    if input_hinge == EVOLVED_CHANNEL:
+        if brain.input_weights is None:
+            raise MorphevoError("this brain has no evolved sensory channel: give an input hinge")
+        return brain
+    return dataclasses.replace(brain, input_hinge=input_hinge, input_weights=None)
+
+
 def run_brain(
     brain: CpgBrain, seed: int, individual_id: int, gain: float, replicate: int, input_hinge: int
 ) -> CpgBrain:
     """The brain of one run: ``brain`` perturbed for the replicate (``replicate_brain``), with s of
-    ``gain`` entering ``input_hinge``."""
-    perturbed = replicate_brain(brain, seed, individual_id, replicate)
-    return dataclasses.replace(perturbed, sensory_gain=gain, input_hinge=input_hinge)
+    ``gain`` entering ``input_hinge`` (``with_input``)."""
+    perturbed = replicate_brain(with_input(brain, input_hinge), seed, individual_id, replicate)
+    return dataclasses.replace(perturbed, sensory_gain=gain)
 
 
 @dataclass(frozen=True)
@@ -413,7 +458,7 @@ def run_steering(
     gains: Sequence[float] = DEFAULT_GAINS,
     *,
     replicates: int = 1,
-    input_hinge: int = 0,
+    input_hinge: int | None = None,
     dynamics: str | None = None,
     physics: str | None = None,
     duration: float = DEFAULT_DURATION,
@@ -425,7 +470,8 @@ def run_steering(
     """Run every chosen agent of ``experiment`` with every gain in replicates 0..``replicates``-1,
     skipping runs already stored (and failed ones unless ``retry_failed``).
 
-    ``dynamics`` and ``physics`` None take the experiment's own. Each body's runs go through
+    ``input_hinge``, ``dynamics`` and ``physics`` None take the experiment's own (``default_input``:
+    its evolved channel, else hinge 0). Each body's runs go through
     ``iter_batch`` with ``threads`` (default one per core). With ``export``, the runs of these gains and
     replicates are then written as a trajectory folder there (see ``export_runs``). All input is checked
     before the first run: bad input raises ``MorphevoError`` and writes nothing.
