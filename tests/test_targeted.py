@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import given
 from hypothesis import strategies as st
 
 from morphevo.body.io import standard_body
@@ -88,7 +88,7 @@ def deaf_runs():
 
 @pytest.mark.parametrize("kind", ["straight", "circling"])
 def test_an_agent_that_ignores_where_it_is_sent_scores_zero_in_real_mujoco(deaf_runs, kind):
-    rate, walked, runs, genome = deaf_runs[kind]
+    _, walked, runs, genome = deaf_runs[kind]
     assert all(np.array_equal(run.x, runs[0].x) for run in runs)  # one path, whatever the target
     assert abs(TARGETED.score(runs, genome)) < 1e-12 * walked
     # while each target alone sees it progress or retreat by up to the distance it walked
@@ -124,12 +124,11 @@ def test_a_targeted_evaluation_on_a_fixed_body_is_deterministic_and_measures_tha
 
 
 def test_an_evolution_on_a_fixed_body_keeps_the_body_and_evolves_the_channel(tmp_path):
-    settings = preset("targeted-quick").replace(
+    fixed = preset("targeted-quick").replace(
         name="fixed", population_size=3, offspring_size=2, generations=1, repetitions=1, duration=6.0
     )
-    settings = settings.replace(body="spider")
     db = f"sqlite:///{tmp_path / 'e.sqlite'}"
-    run_experiment(settings, db, seed=5, workers=1, progress=False)
+    run_experiment(fixed.replace(body="spider"), db, seed=5, workers=1, progress=False)
     store = open_store(db)
     with store.session() as session:
         individuals = session.query(Individual).all()
