@@ -10,9 +10,20 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
-from morphevo.report.html import Figure, Section, Table, anchors, figure_html, number, table_html, write_page
+from morphevo.report.html import (
+    Definition,
+    Figure,
+    Section,
+    Table,
+    anchors,
+    figure_html,
+    number,
+    table_html,
+    term,
+    write_page,
+)
 from tests.browser import check_page
-from tests.html_check import check_html
+from tests.html_check import check_html, repeated_sentences, sentences
 
 
 def _png(path: Path, colour: str) -> Path:
@@ -47,18 +58,34 @@ def test_a_figure_needs_a_caption(tmp_path):
 
 
 def test_page_is_self_contained_valid_and_renders(tmp_path):
-    figures = [Figure(_png(tmp_path / f"{c}.png", c), f"a {c} figure") for c in ("red", "blue")]
+    figures = [
+        Figure(_png(tmp_path / f"{c}.png", c), f"A {c} figure.", kind="Fig. 1", reading="Red means hot.")
+        for c in ("red", "blue")
+    ]
+    words = [
+        Definition("hot", "hot", f"what {term('warm', 'warm')} becomes"),
+        Definition("warm", "warm", "w"),
+    ]
     sections = [
-        Section("Figures", ["Two figures."], [Table(["a"], [[1.0]])], figures, definitions=[("a", "b")]),
+        Section("Figures", [f"Two {term('hot', 'hot')} figures."], [Table(["a"], [[1.0]])], figures),
         Section("A part", notes=["Careful."], level=3),
     ]
-    page = write_page(tmp_path / "report" / "report.html", "A report", sections, meta={"seed": "1"})
+    unused = Definition("cold", "cold", "not linked, so not in the glossary")
+    page = write_page(
+        tmp_path / "report" / "report.html", "A report", sections, {"seed": "1"}, [unused, *words]
+    )
     for f in figures:
         f.path.unlink()  # the page must not need them any more
     text = page.read_text()
     parts = check_html(text)
-    assert parts.links == ["figures", "a-part"] and parts.captions == ["a red figure", "a blue figure"]
-    assert '<p class="note">Careful.</p>' in text and "<dt>a</dt><dd>b</dd>" in text
+    assert parts.links[:3] == ["figures", "a-part", "glossary"]  # the contents, the glossary last
+    # The first figure of its kind says how to read it; the second links back to it.
+    assert parts.captions == ["A red figure. Red means hot.", "A blue figure. Read as Fig. 1 above."]
+    assert '<figure id="figure-fig-1">' in text and '<a href="#figure-fig-1">Fig. 1 above</a>' in text
+    assert 'Two <a href="#term-hot">hot</a> figures.' in text and '<p class="note">Careful.</p>' in text
+    # The glossary holds the terms linked, and those their meanings link to, each once.
+    assert '<dt id="term-hot">hot</dt><dd>what <a href="#term-warm">warm</a> becomes</dd>' in text
+    assert '<dt id="term-warm">warm</dt>' in text and "cold" not in text
     check = check_page(page, height=1200)
     assert (check.images_loaded, check.images_total) == (2, 2)
     assert check.console_errors == []
@@ -66,6 +93,12 @@ def test_page_is_self_contained_valid_and_renders(tmp_path):
     rgb = check.screenshot[..., :3]
     assert np.any((rgb[..., 0] > 0.9) & (rgb[..., 2] < 0.2))
     assert np.any((rgb[..., 2] > 0.9) & (rgb[..., 0] < 0.2))
+
+
+def test_a_link_to_an_undefined_term_is_refused(tmp_path):
+    with pytest.raises(ValueError, match="links to the term 'nowhere', which it does not define"):
+        write_page(tmp_path / "p.html", "p", [Section("s", [term("nowhere", "x")])], definitions=[])
+    assert not (tmp_path / "p.html").exists()
 
 
 def test_the_checks_catch_what_they_look_for(tmp_path):
@@ -85,3 +118,14 @@ def test_the_checks_catch_what_they_look_for(tmp_path):
         check_html(f'{head}<img src="http://example.org/a.png" alt="a"></body></html>')
     with pytest.raises(AssertionError, match="links to ids that do not exist"):
         check_html(f'{head}<a href="#nowhere">x</a></body></html>')
+
+
+def test_a_sentence_said_twice_is_found():
+    head = "<!DOCTYPE html><html><head><title>x</title></head><body>"
+    said = "A sentence long enough to count, eighty characters or more, said here and said again."
+    twice = f"{head}<p>{said} Short.</p><figure><figcaption>Fig. 2 shows it. {said}</figcaption></figure>"
+    assert repeated_sentences(f"{twice}<nav><p>{said}</p></nav></body></html>") == {said: 2}
+    assert sentences(f"{head}<p>See Fig. 5 and Eq. 4 here. Then (a) more.</p>") == [
+        "See Fig. 5 and Eq. 4 here.",
+        "Then (a) more.",
+    ]

@@ -41,6 +41,7 @@ from morphevo.store.db import experiments, open_store, population_fitness
 from morphevo.store.schema import Calibration, SteeringRun
 from tests.browser import check_page
 from tests.conftest import committed_generations, result_rows
+from tests.html_check import check_said_once
 
 TINY = job_preset("tiny")
 VERDICT_WORDS = [str(v) for v in SteeringVerdict]
@@ -173,7 +174,11 @@ def test_the_tiny_job_stores_every_stage_draws_the_figures_and_reports_it(finish
             paper = round(answer["rate_paper_protocol"] * n)
             calibrated = round(answer["rate_calibrated"] * n)
             assert f"paper protocol {paper} of {n}, calibrated {calibrated} of {n}" in block
-            assert f"paper protocol {paper} of {n} ({paper / n:.0%}), calibrated {calibrated} of {n}" in text
+            (rates,) = (r for r in _rows(_summary_part(text, "Calibration")) if r[0] == experiment.name)
+            assert rates[4:6] == [
+                f"{paper} of {n} ({paper / n:.0%})",
+                f"{calibrated} of {n} ({calibrated / n:.0%})",
+            ]
             rows = _rows(_part(text, experiment.name, "calibration, "))
             for agent in answer["agents"]:
                 choice, held_out = (r for r in rows if r[0] == str(agent["robot"]))
@@ -190,22 +195,28 @@ def test_the_tiny_job_stores_every_stage_draws_the_figures_and_reports_it(finish
     for part in ("verdicts (one run per gain)", "verdicts over replicates", "dose-response", "calibration"):
         assert part in text
     assert 'src="file' not in text and "http" not in text.split("<body>")[1]
+    check_said_once(text)  # every word defined once, in the glossary; no explanation said twice
     check = check_page(page, height=3000)
     assert check.console_errors == []
-    assert check.images_total == len(list(out.rglob("*.png"))) == 2 * len(FIGURES)
+    assert check.images_total == len(list(out.rglob("*.png"))) == 2 * len(FIGURES) + 1  # + the summary's
     assert check.images_loaded == check.images_total
 
 
 def _part(text: str, experiment: str, title: str) -> str:
     """The report's level-3 part of ``experiment`` whose title starts with ``title``."""
     rest = text.split(f'<h2 id="experiment-{experiment}">')[1]
-    return rest.split(f">{title}")[1].split("<h3")[0].split("<h2")[0]
+    return re.split(f'<h3 id="[^"]*">{re.escape(title)}', rest, maxsplit=1)[1].split("<h3")[0].split("<h2")[0]
+
+
+def _summary_part(text: str, title: str) -> str:
+    """The summary's level-3 part ``title``."""
+    return text.split(f'<h3 id="{title.lower()}">{title}</h3>')[1].split("<h")[0]
 
 
 def _rows(part: str) -> list[list[str]]:
-    """The body rows of the tables in ``part``, each as its cells' text."""
+    """The body rows of the tables in ``part``, each as its cells' text (links reduced to their words)."""
     rows = [
-        [html.unescape(cell) for cell in re.findall(r"<td[^>]*>(.*?)</td>", row)]
+        [html.unescape(re.sub(r"<[^>]+>", "", cell)) for cell in re.findall(r"<td[^>]*>(.*?)</td>", row)]
         for row in re.findall(r"<tr>(.*?)</tr>", part)
     ]
     return [row for row in rows if row]

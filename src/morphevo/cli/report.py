@@ -15,7 +15,7 @@ GROUP = "report"
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "report",
-        help="one HTML page of the study: settings, Fig. 5, chosen agents, Figs. 6, 10-13, Table I, verdicts",
+        help="one HTML page of the study: a summary figure and counts, Figs. 5-13, Table I, verdicts",
         description="Write DIR/report.html, a self-contained page (figures embedded) of every experiment "
         "asked for, read from the database alone; the figures are also kept in DIR.",
     )

@@ -1,5 +1,5 @@
-"""The report's calibration part: per agent the calibrated choice and both held-out verdicts, and the
-rates "as intended" under the paper's protocol and after calibration (``steering.calibrate``).
+"""The report's calibration part: per agent the calibrated choice and both held-out verdicts
+(``steering.calibrate``), and for the summary the counts of each protocol's held-out verdicts.
 
 Everything comes from the store: each stored choice (``calibration`` table) and the held-out runs,
 judged again by ``calibrate.stored_calibration`` (nothing is simulated or written). A choice depends on
@@ -20,9 +20,9 @@ from typing import Any
 from sqlalchemy import select
 
 from morphevo.analysis.significance import SteeringVerdict
-from morphevo.report.html import Section, Table
-from morphevo.report.replicates import METHOD, effect_cell
-from morphevo.report.terms import FAILED, HELD_OUT, QUALIFIED_MEANING, verdict_definitions
+from morphevo.report.html import Section, Table, term
+from morphevo.report.replicates import effect_cell
+from morphevo.report.terms import FAILED, HELD_OUT, family, physics, verdict
 from morphevo.steering.calibrate import (
     PAPER_GAIN,
     PAPER_HINGE,
@@ -44,13 +44,15 @@ HELD_OUT_WORDS: tuple[str, ...] = (*(str(v) for v in SteeringVerdict), FAILED)
 @dataclass
 class CalibrationDigest:
     """One calibration for the summary: its setup and design in words, the agents judged, how many
-    choices qualified, and the held-out verdict counts (word -> count) of both protocols."""
+    choices qualified, the held-out verdict counts (word -> count) of both protocols, and each agent's
+    held-out verdict of its calibrated choice (robot id -> word)."""
 
     description: str
     agents: int
     qualified: int
     paper: dict[str, int] = field(default_factory=dict)
     calibrated: dict[str, int] = field(default_factory=dict)
+    by_robot: dict[str, str] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -148,7 +150,8 @@ def _judgement_cells(judgement: Judgement) -> list[object]:
     by_gain = {e.gain: e for e in judgement.effects}
     left, right = judgement.gains
     effects = [effect_cell(by_gain[g]) if g in by_gain else "n/a" for g in (left, right)]
-    return [judgement.verdict, "n/a" if judgement.p_adjusted is None else judgement.p_adjusted, *effects]
+    shown = verdict(judgement.verdict, HELD_OUT)
+    return [shown, "n/a" if judgement.p_adjusted is None else judgement.p_adjusted, *effects]
 
 
 def held_out_counts(agents: Sequence[AgentCalibration], protocol: str) -> dict[str, int]:
@@ -157,21 +160,7 @@ def held_out_counts(agents: Sequence[AgentCalibration], protocol: str) -> dict[s
     return {word: found[word] for word in HELD_OUT_WORDS}
 
 
-def rates_sentence(digest: CalibrationDigest) -> str:
-    """The rates \"as intended\" of both protocols on the held-out replicates, with counts."""
-    word = str(SteeringVerdict.AS_INTENDED)
-    n = digest.agents
-
-    def share(count: int) -> str:
-        return f"{count} of {n} ({count / n:.0%})" if n else "0 of 0"
-
-    return (
-        f"As intended on the held-out replicates: paper protocol {share(digest.paper[word])}, calibrated "
-        f"{share(digest.calibrated[word])}."
-    )
-
-
-def _section(result: CalibrationResult, description: str) -> tuple[Section, CalibrationDigest]:
+def _section(result: CalibrationResult, description: str, name: str) -> tuple[Section, CalibrationDigest]:
     design = result.design
     agents = result.agents
     digest = CalibrationDigest(
@@ -180,23 +169,18 @@ def _section(result: CalibrationResult, description: str) -> tuple[Section, Cali
         sum(a.choice.qualified for a in agents),
         held_out_counts(agents, "paper"),
         held_out_counts(agents, "calibrated"),
+        {str(a.robot): a.calibrated.verdict for a in agents if a.calibrated is not None},
     )
     calibration, held = design.calibration_replicates, design.held_out_replicates
     magnitudes = ", ".join(f"{m:g}" for m in design.magnitudes)
+    held_out = term("held-out", "held out")
     section = Section(
         f"calibration, {description}",
         [
-            f"Per agent, every hinge as the input and the gains ±{magnitudes} on calibration replicates "
-            f"{calibration.start}-{calibration.stop - 1}; the choice is the candidate that steers most "
-            f"(qualified: {QUALIFIED_MEANING}). Then the choice (its gain g, left, and -g) and the paper's "
-            f"protocol (hinge {PAPER_HINGE}, +{PAPER_GAIN:g} and -{PAPER_GAIN:g}) are judged on held-out "
-            f"replicates {held.start}-{held.stop - 1} (other seeds), each protocol Holm-corrected across the "
-            f"{len(agents)} agents. {METHOD}",
-            f"{rates_sentence(digest)} Choices qualified: {digest.qualified} of {len(agents)}. "
-            f"Held-out verdicts, paper protocol: {_shown(digest.paper)}; calibrated: "
-            f"{_shown(digest.calibrated)}. The held-out verdict words:",
+            f"Gains ±{magnitudes} on calibration replicates {calibration.start}-{calibration.stop - 1}, "
+            f"{held_out}: {held.start}-{held.stop - 1}; {len(agents)} agents.",
+            f"Choices {term('qualified', 'qualified')}: {digest.qualified} of {len(agents)}.",
         ],
-        definitions=verdict_definitions(HELD_OUT_WORDS, HELD_OUT),
         notes=list(result.notes),
         level=3,
     )
@@ -224,10 +208,11 @@ def _section(result: CalibrationResult, description: str) -> tuple[Section, Cali
                 "calibration effect at +|g| / -|g| (deg/s)",
             ],
             choices,
-            "The calibrated choice per agent: candidates tried (hinge x magnitude, both signs), the "
-            "input hinge and the gain chosen, signed so that it turns the robot left, whether it "
-            "qualified, and its effects on the calibration replicates with the displacement kept (the "
-            "smaller of the two signs').",
+            f"The calibrated choice per agent of {name}.",
+            kind="the calibrated choices",
+            reading="Candidates: hinge × magnitude, both signs; the gain chosen is signed so that it turns "
+            f"the robot left; its {term('effect', 'effects')} on the calibration replicates with the "
+            f"{term('displacement-kept', 'displacement kept')} (the smaller of the two signs').",
         )
     )
     held_rows = []
@@ -238,7 +223,7 @@ def _section(result: CalibrationResult, description: str) -> tuple[Section, Cali
         Table(
             [
                 "robot",
-                "paper protocol",
+                term("paper-protocol", "paper protocol"),
                 "p, Holm",
                 f"+{PAPER_GAIN:g}: effect (deg/s) [95% CI]",
                 f"-{PAPER_GAIN:g}: effect [95% CI]",
@@ -248,17 +233,14 @@ def _section(result: CalibrationResult, description: str) -> tuple[Section, Cali
                 "-g: effect [95% CI]",
             ],
             held_rows,
-            f"Held-out replicates {held.start}-{held.stop - 1}: per agent the verdict of the paper's "
-            "protocol and of the calibrated choice, the Holm-corrected p and the effects on the course "
-            "turning rate (deg/s, left positive) of the left gain and its opposite, with Welch's 95% "
-            "intervals.",
+            f"Replicates {held.start}-{held.stop - 1} of {name}, {held_out}: per agent the "
+            f"{family(HELD_OUT, 'held-out verdict')} of both protocols.",
+            kind="the held-out verdicts",
+            reading="p: Holm-corrected across the agents; effects on the course turning rate (deg/s, left "
+            "positive) of the left gain and its opposite, with Welch's 95% intervals.",
         )
     )
     return section, digest
-
-
-def _shown(counts: Mapping[str, int]) -> str:
-    return ", ".join(f"{n} {word}" for word, n in counts.items())
 
 
 def calibration_sections(
@@ -273,9 +255,9 @@ def calibration_sections(
         Section(
             f"{experiment.name}: calibration",
             [
-                "Beyond the paper: which input hinge and gain steer each agent, chosen on some replicates "
-                "and judged on others (docs/steering-study.md, calibrate), beside the paper's protocol "
-                "judged on the same held-out replicates."
+                f"The {term('calibration', 'calibration')} of the chosen agents, beside "
+                + term("paper-protocol", "the paper's protocol")
+                + "."
             ],
         )
     ]
@@ -283,8 +265,8 @@ def calibration_sections(
     for group, rows in _groups(store, chosen).items():
         key = json.loads(group.key)
         description = (
-            f"dynamics {group.dynamics}, physics {group.physics}, {group.duration:g} s per run, magnitudes "
-            f"{', '.join(f'{m:g}' for m in key['magnitudes'])}, {key['calibration_replicates']} "
+            f"dynamics {group.dynamics}, physics {physics(group.physics)}, {group.duration:g} s per run, "
+            f"magnitudes {', '.join(f'{m:g}' for m in key['magnitudes'])}, {key['calibration_replicates']} "
             "calibration replicates"
         )
         design = _design(store, group, rows, job)
@@ -295,7 +277,7 @@ def calibration_sections(
         result = stored_calibration(
             store, experiment.id, design, dynamics=g.dynamics, physics=g.physics, duration=g.duration
         )
-        section, digest = _section(result, description)
+        section, digest = _section(result, description, experiment.name)
         sections.append(section)
         digests.append(digest)
     return (sections if len(sections) > 1 else []), digests

@@ -1,10 +1,13 @@
 """The study's report: one self-contained HTML page of the whole study, from the store alone.
 
-First a summary (``report.summary``): what ran, how long, the verdict counts per experiment and
-the headline correlations, every verdict word defined. Then per experiment: its settings with units,
-Fig. 5 (fitness), the chosen agents (Figs. 8-9, bodies drawn to one scale), then per steering setup
-(input hinge, physics, duration) the runs and their analysis (``report.steering``: Figs. 6, 10-13,
-Table I, verdicts). The steering runs go through the analysis of the published data: they are exported
+First the summary (``report.summary``): a figure of every chosen agent's paths with its verdict (and
+its calibrated verdict and goto directions where stored), then the counts: verdicts, calibration, goto,
+headline correlations. Then per experiment: Fig. 5 (fitness), the chosen agents (Figs. 8-9, bodies
+drawn to one scale), per steering setup (input hinge, physics, duration) the runs and their analysis
+(``report.steering``: Figs. 6, 10-13, Table I, verdicts; ``report.replicates``), its calibrations
+(``report.calibration``) and goto evaluations (``report.goto``). Then the settings (what ran, the
+job's, each experiment's) and last the glossary: every word the page links to, defined once
+(``report.terms``). The steering runs go through the analysis of the published data: they are exported
 as a trajectory folder (kept in the output folder) and read back with ``read_steering_folder``. A part
 whose data are not there yet (no choice, no steering runs, gains without 0 or without both signs) says
 so. The PNGs stay next to the page, in one folder per experiment.
@@ -13,6 +16,7 @@ so. The PNGs stay next to the page, in one folder per experiment.
 from __future__ import annotations
 
 import dataclasses
+import json
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -22,6 +26,7 @@ from sqlalchemy.orm import Session
 from tqdm import tqdm
 
 from morphevo import __version__
+from morphevo.analysis.significance import SteeringVerdict
 from morphevo.analysis.trajectories import FILE_SUFFIX, SteeringData, read_steering_folder
 from morphevo.body.draw import DPI as BODY_DPI
 from morphevo.body.draw import draw_bodies
@@ -30,11 +35,13 @@ from morphevo.evolve.fitness_plot import fitness_curves, plot_fitness
 from morphevo.genome.genome import develop
 from morphevo.genome.serialize import genome_from_dict
 from morphevo.report.calibration import calibration_sections
-from morphevo.report.html import Figure, Section, Table, write_page
-from morphevo.report.replicates import dose_section, significance_section
+from morphevo.report.glance import ExperimentGlance, agents_of
+from morphevo.report.goto import evaluations, goto_sections
+from morphevo.report.html import Figure, Section, Table, slug, term, write_page
+from morphevo.report.replicates import dose_section, significance_section, verdict_counts
 from morphevo.report.steering import SetupDigest, analyse_setup
-from morphevo.report.summary import ExperimentDigest, summary_sections
-from morphevo.report.terms import describe_physics, describe_setup, setting_rows
+from morphevo.report.summary import ExperimentDigest, settings_sections, summary_sections
+from morphevo.report.terms import GLOSSARY, describe_setup, physics, physics_definitions, setting_rows
 from morphevo.steering.choose import chosen_agents
 from morphevo.steering.steer import Export, SteeringSetup, export_runs, stored_runs
 from morphevo.store.db import Store, find_experiment, population_fitness
@@ -42,18 +49,23 @@ from morphevo.store.db import experiments as all_experiments
 from morphevo.store.schema import ChosenAgent, Experiment, Generation, Repetition, RunLog, SteeringRun
 
 
+def _settings_title(experiment: Experiment) -> str:
+    return f"Settings of {experiment.name}"
+
+
 def _settings_section(experiment: Experiment) -> Section:
     rows = setting_rows(experiment.settings)
     rows += [["seed", str(experiment.seed)], ["code version", experiment.code_version]]
-    physics = describe_physics(experiment.settings.get("physics", "paper"))
+    caption = f"The settings of {experiment.name} as the store records them, with units."
+    return Section(_settings_title(experiment), tables=[Table(["setting", "value"], rows, caption)], level=3)
+
+
+def _experiment_intro(experiment: Experiment) -> Section:
+    where = f"[{_settings_title(experiment)}](#{slug(_settings_title(experiment))})"
+    evolved = physics(experiment.settings.get("physics", "paper"))
     return Section(
         f"Experiment {experiment.name}",
-        [f"Experiment id {experiment.id}, evolved in physics {physics}."],
-        [
-            Table(
-                ["setting", "value"], rows, "The experiment's settings as the store records them, with units."
-            )
-        ],
+        [f"Experiment id {experiment.id}, evolved in physics {evolved}; its settings: {where}."],
     )
 
 
@@ -88,12 +100,12 @@ def _fitness_section(session: Session, experiment: Experiment, folder: Path) -> 
         return section
     path = folder / "fitness.png"
     plot_fitness([curves], path).clear()
-    caption = (
-        "Fig. 5: per generation, the population's max and mean fitness, the xy displacement "
-        f"(m) from start to end of an evaluation (paper Eq. 4); lines: mean over the "
-        f"{curves.maximum.shape[0]} repetitions, bands: ± one standard deviation."
+    caption = f"Fig. 5 of {experiment.name}: the mean over its {curves.maximum.shape[0]} repetitions."
+    reading = (
+        f"Per generation, the population's max and mean {term('fitness', 'fitness')}; lines: the mean over "
+        "the repetitions, bands: ± one standard deviation."
     )
-    section.figures.append(Figure(path, caption))
+    section.figures.append(Figure(path, caption, kind="Fig. 5", reading=reading))
     return section
 
 
@@ -131,9 +143,7 @@ def _chosen_section(experiment: Experiment, chosen: Sequence[ChosenAgent], folde
     path, hinges, notes = _draw_bodies(chosen, folder / "chosen-bodies.png")
     names = list(chosen[0].measures)
     section.paragraphs.append(
-        f"{len(chosen)} agents chosen from the final generation of every repetition, most diverse first "
-        f"(diversity: mean Euclidean distance of an agent's measure vector to the other candidates'), by "
-        f"the measures {', '.join(names)} (docs/steering-study.md, select)."
+        f"{len(chosen)} agent(s) chosen by their {term('diversity', 'diversity')}, most diverse first."
     )
     section.paragraphs += notes
     rows = [
@@ -147,21 +157,23 @@ def _chosen_section(experiment: Experiment, chosen: Sequence[ChosenAgent], folde
         ]
         for agent in chosen
     ]
-    header = ["rank", "individual", "repetition", "fitness (m)", "hinges", "diversity"]
-    section.tables.append(Table(header, rows, "The chosen agents, most diverse first; fitness as evolved."))
+    header = ["rank", "individual", "repetition", f"{term('fitness', 'fitness')} (m)", "hinges", "diversity"]
+    caption = f"The chosen agents of {experiment.name}, most diverse first; fitness as evolved."
+    section.tables.append(Table(header, rows, caption))
     measures = [[name, *(agent.measures[name] for agent in chosen)] for name in names]
     header = ["measure", *(f"individual {agent.individual_id}" for agent in chosen)]
-    section.tables.append(Table(header, measures, "The measure vectors the choice used (docs/measures.md)."))
+    caption = f"The measure vectors the choice of {experiment.name} used (docs/measures.md)."
+    section.tables.append(Table(header, measures, caption))
     if path is not None:
-        caption = (
-            "Figs. 8-9: the chosen bodies seen from above (x, y in m; the core's front is +x), modules by "
-            "kind (legend above), each hinge numbered in depth-first order (the oscillator its number names; "
-            "hinge 0 receives the sensory input). A black bar is a horizontal hinge axis (the limb lifts), a "
-            "circled dot a vertical one (it swings in the plane). All are drawn to one scale, so sizes "
-            "compare directly (a body too large for it is drawn smaller and says so in its title); ticks "
-            "in m, grid lines every 0.1 m."
+        reading = (
+            "Seen from above (x, y in m; the core's front is +x), modules by kind (legend above), each hinge "
+            "numbered in depth-first order (the oscillator its number names; hinge 0 receives the sensory "
+            "input). A black bar is a horizontal hinge axis (the limb lifts), a circled dot a vertical one "
+            "(it swings in the plane). All are drawn to one scale, so sizes compare directly (a body too "
+            "large for it is drawn smaller and says so in its title); ticks in m, grid lines every 0.1 m."
         )
-        section.figures.append(Figure(path, caption))
+        caption = f"Figs. 8-9: the chosen bodies of {experiment.name}."
+        section.figures.append(Figure(path, caption, kind="Figs. 8-9", reading=reading))
     return section
 
 
@@ -182,8 +194,8 @@ def _setups(session: Session, individual_ids: Sequence[int]) -> dict[SteeringSet
         SteeringRun.replicate,
     ).where(SteeringRun.individual_id.in_(individual_ids))
     stored: dict[SteeringSetup, dict[float, dict[int, set[int]]]] = {}
-    for hinge, physics, duration, dynamics, individual, gain, replicate in session.execute(query):
-        setup = SteeringSetup(hinge, physics, duration, dynamics)
+    for hinge, physics_name, duration, dynamics, individual, gain, replicate in session.execute(query):
+        setup = SteeringSetup(hinge, physics_name, duration, dynamics)
         stored.setdefault(setup, {}).setdefault(gain + 0.0, {}).setdefault(individual, set()).add(replicate)
     order = sorted(stored, key=lambda s: (s.input_hinge, s.dynamics, s.physics, s.duration))
     setups = {}
@@ -252,10 +264,10 @@ def _runs_table(
     rows = [[robot, *(cell(robot, gain) for gain in gains)] for robot in ids]
     header = ["individual", *(f"gain {gain:g}: fitness (m)" for gain in gains)]
     caption = (
-        f"Each steering run's fitness: xy displacement (m) from start to end in {setup.duration:g} s "
-        "(paper Eq. 4); failed: the simulation failed (reason in the notes); not run: nothing stored."
+        f"Each steering run's {term('fitness', 'fitness')} (m) in {setup.duration:g} s, per agent and gain."
     )
-    return Table(header, rows, caption)
+    reading = "Failed: the simulation failed (the reason is in the notes); not run: nothing stored."
+    return Table(header, rows, caption, kind="the steering runs", reading=reading)
 
 
 def _export(
@@ -314,27 +326,25 @@ def _steering_sections(
         where = out / experiment.name / f"steering-{name}"
         trajectories = where / "trajectories"
         export = _export(session, experiment, setup, gains, replicates, trajectories)
-        each = f"with each sensory gain ({listed})" + (
-            f" in {replicates} replicates (0-{replicates - 1})" if replicates > 1 else ""
+        each = (
+            f", {replicates} {term('replicate', 'replicates')} (0-{replicates - 1})" if replicates > 1 else ""
         )
         others = [f"{g:g} ({n})" for g, n in counts.items() if g not in gains or n > replicates]
         intro = Section(
             f"{experiment.name}: steering, {describe_setup(setup)}",
             [
-                f"Every chosen agent re-simulated for {setup.duration:g} s in physics "
-                f"{describe_physics(setup.physics)} {each}, s of Eq. 3 entering the oscillator of hinge "
-                f"{setup.input_hinge}. {len(export.robots)} of {len(chosen)} chosen agents have a "
-                f"successful run for every gain{' and replicate' if replicates > 1 else ''}; their "
-                f"trajectories are in {trajectories.relative_to(out).as_posix()}/ (the published data's "
-                "layout).",
+                f"Gains {listed}{each}, {term('sensory-input', 's')} entering hinge {setup.input_hinge}.",
+                f"{len(export.robots)} of {len(chosen)} chosen agents have a successful run for every gain"
+                f"{' and replicate' if replicates > 1 else ''}; their trajectories are in "
+                f"{trajectories.relative_to(out).as_posix()}/ (the published data's layout).",
                 *export.notes,
             ],
             [_runs_table(session, chosen, setup, gains)],
         )
         if others:
             intro.paragraphs.append(
-                "More runs of this setup are stored (gain, with the replicates every agent has): "
-                f"{', '.join(others)}; e.g. a calibration's. The dose-response below uses every gain."
+                f"{experiment.name} has more runs of this setup (gain, with the replicates every agent has): "
+                f"{', '.join(others)}; the dose-response below uses them all."
             )
         sections.append(intro)
         try:
@@ -343,18 +353,17 @@ def _steering_sections(
             intro.paragraphs.append(f"No analysis of these runs: {exc}")
             setup_digest.missing = f"no analysis: {exc}"
             continue
-        sections += analyse_setup(data, where, seed, setup_digest)
+        sections += analyse_setup(data, where, seed, setup_digest, experiment.name)
         sections += _replicate_sections(session, experiment, setup, counts, data, where, setup_digest)
+        if digest.glance is None:
+            shown = setup_digest.statistical or setup_digest.single
+            digest.glance = ExperimentGlance(experiment.name, data.gains, agents_of(data, shown))
     if candidates:
         hinges = ", ".join(str(s.input_hinge) for s in candidates)
         sections.append(
             Section(
                 f"{experiment.name}: runs at other input hinges",
-                [
-                    f"Runs with s entering hinge(s) {hinges} have no zero-gain runs of their own: they are "
-                    "a calibration's candidates, compared with the zero-gain runs stored under hinge 0 (at "
-                    "gain 0 the input hinge makes no difference). The calibration below judges them."
-                ],
+                [f"Hinge(s) {hinges}: {term('calibration', 'calibration')} candidates, judged below."],
             )
         )
     return sections
@@ -373,7 +382,9 @@ def _replicate_sections(
     replicates (with one run per gain: nothing)."""
     sections = []
     if data.replicates > 1:
-        section, digest.significance = significance_section(data)
+        section, digest.statistical = significance_section(data, experiment.name)
+        if digest.statistical:
+            digest.significance = verdict_counts(digest.statistical, [str(w) for w in SteeringVerdict])
         sections.append(section)
     dose = dose_runs(counts)
     if dose is None:
@@ -389,10 +400,10 @@ def _replicate_sections(
         except MorphevoError as exc:
             return [*sections, Section("dose-response", [f"No dose-response: {exc}"], level=3)]
         note = (
-            f"These are every gain stored for this setup with the replicates all agents have (exported to "
-            f"{folder.name}/ beside the trajectories). {' '.join(export.notes)}"
+            f"For {experiment.name}: every gain stored for this setup, with the replicates all agents have "
+            f"(exported to {folder.name}/ beside the trajectories). {' '.join(export.notes)}"
         )
-    sections.append(dose_section(dose_data, where / "dose-response.png", note))
+    sections.append(dose_section(dose_data, where / "dose-response.png", note, experiment.name))
     return sections
 
 
@@ -414,7 +425,7 @@ def _experiment_sections(
     )
     folder = out / experiment.name
     sections = [
-        _settings_section(experiment),
+        _experiment_intro(experiment),
         _fitness_section(session, experiment, folder),
         _chosen_section(experiment, chosen, folder),
     ]
@@ -422,7 +433,22 @@ def _experiment_sections(
         sections += _steering_sections(session, experiment, chosen, out, seed, digest, job)
         calibration, digest.calibrations = calibration_sections(store, experiment, chosen, job)
         sections += calibration
+    goto, digest.goto = goto_sections(session, experiment.id, experiment.name, folder)
+    sections += goto
+    _annotate(digest)
     return sections, digest
+
+
+def _annotate(digest: ExperimentDigest) -> None:
+    """The summary figure's agents with their calibrated verdict (the first calibration's) and the
+    directions reached in the latest goto evaluation, where stored."""
+    if digest.glance is None:
+        return
+    calibrated = digest.calibrations[0].by_robot if digest.calibrations else {}
+    reached = digest.goto[-1].reached() if digest.goto else {}
+    for agent in digest.glance.agents:
+        agent.calibrated = calibrated.get(agent.robot)
+        agent.goto = reached.get(agent.robot)
 
 
 def _check_out(out_dir: Path) -> None:
@@ -458,6 +484,8 @@ def write_report(
             sections, digest = _experiment_sections(store, session, experiment, out, seed, job)
             body += sections
             digests.append(digest)
+        settings = [_settings_section(experiment) for experiment in wanted]
+        definitions = [*GLOSSARY, *physics_definitions(_physics_names(session, wanted, job))]
     meta = {
         "store": store.url,
         "experiments": ", ".join(e.name for e in wanted),
@@ -465,5 +493,22 @@ def write_report(
         "bootstrap seed": str(seed),
     }
     title = "morphevo steering study" + (f": job {job.get('name')!r}" if job else "")
-    sections = [*summary_sections(digests, store.url, job, elapsed_s), *body]
-    return write_page(out / "report.html", title, sections, meta)
+    sections = [
+        *summary_sections(digests, store.url, out, job, elapsed_s),
+        *body,
+        *settings_sections(digests, job),
+        *settings,
+    ]
+    return write_page(out / "report.html", title, sections, meta, definitions)
+
+
+def _physics_names(
+    session: Session, experiments: Sequence[Experiment], job: Mapping[str, Any] | None
+) -> list[str]:
+    """Every physics the page can name: the experiments', the job's, the stored runs' and goto designs'."""
+    names = [e.settings.get("physics", "paper") for e in experiments]
+    names += [job["physics"]] if job and job.get("physics") else []
+    names += session.scalars(select(SteeringRun.physics).distinct()).all()
+    for experiment in experiments:
+        names += [json.loads(e.design)["physics"] for e in evaluations(session, experiment.id)]
+    return names

@@ -1,7 +1,9 @@
-"""The summary at the top of the report: what ran, how long, the verdict counts, the headline correlations.
+"""The summary at the top of the report: one figure that answers the study's question at a glance, then
+the counts (verdicts, calibration, goto, headline correlations); and the settings chapter below the
+results (what ran, the job's settings).
 
 Built from one ``ExperimentDigest`` per experiment (filled while its sections are written) and, for a
-job (``morphevo paper``), its record and wall time; every verdict word it counts is defined beside it.
+job (``morphevo paper``), its record and wall time. The words link to the glossary (``report.terms``).
 """
 
 from __future__ import annotations
@@ -9,32 +11,36 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from morphevo.analysis.significance import SteeringVerdict
 from morphevo.analysis.statistics import METRIC_LABELS
 from morphevo.analysis.verdicts import Verdict
-from morphevo.report.calibration import HELD_OUT_WORDS, CalibrationDigest, rates_sentence
+from morphevo.report.calibration import CalibrationDigest
 from morphevo.report.figures import MIN_ROBOTS_FOR_INTERVAL
-from morphevo.report.html import Section, Table
+from morphevo.report.glance import ExperimentGlance, plot_glance
+from morphevo.report.goto import GotoDigest, goal_rows
+from morphevo.report.html import Figure, Section, Table, term
 from morphevo.report.steering import SetupDigest
 from morphevo.report.terms import (
     HELD_OUT,
     PRIMARY_CRITERION,
     SINGLE_RUN,
     STATISTICAL,
-    criterion_definitions,
-    describe_physics,
+    criterion,
+    family,
     interval_note,
-    verdict_definitions,
+    physics,
+    verdict,
 )
 
 
 @dataclass
 class ExperimentDigest:
     """One experiment for the summary: its settings as stored, its evaluation time (s, from the run log),
-    the best fitness of its final populations (m), the agents chosen, its steering setups and its
-    calibrations."""
+    the best fitness of its final populations (m), the agents chosen, its steering setups, calibrations
+    and goto evaluations, and its row of the summary figure (None: nothing to draw)."""
 
     name: str
     settings: Mapping[str, Any]
@@ -43,6 +49,8 @@ class ExperimentDigest:
     n_chosen: int
     setups: list[SetupDigest] = field(default_factory=list)
     calibrations: list[CalibrationDigest] = field(default_factory=list)
+    goto: list[GotoDigest] = field(default_factory=list)
+    glance: ExperimentGlance | None = None
 
 
 def _job_lines(
@@ -51,8 +59,8 @@ def _job_lines(
     lines = []
     if job is not None:
         lines.append(
-            f"Job {job.get('name')!r} (morphevo paper, seed {job.get('seed')}); its record job.json is "
-            "summarised at the end of this section."
+            f"Job {job.get('name')!r} (morphevo paper, seed {job.get('seed')}); its record job.json is in "
+            "[Settings](#settings)."
         )
     evaluating = sum(d.seconds for d in digests)
     how_long = f"How long: evaluating took {evaluating:.0f} s of wall-clock time in all (the run log)"
@@ -88,7 +96,7 @@ def _ran_table(digests: Sequence[ExperimentDigest], presets: Mapping[str, str]) 
         "physics",
         "CPG dynamics",
         "evaluating took (s)",
-        "best final fitness (m)",
+        f"best final {term('fitness', 'fitness')} (m)",
         "agents chosen",
     ]
     rows = []
@@ -103,22 +111,18 @@ def _ran_table(digests: Sequence[ExperimentDigest], presets: Mapping[str, str]) 
                 f"{s['generations']}\u00a0×\u00a0{s['repetitions']}",
                 evaluations,
                 f"{s['duration']:g}",
-                s["physics"],
+                physics(s["physics"]),
                 s.get("dynamics", "continuous"),
                 f"{d.seconds:.0f}",
                 d.best_fitness,
                 d.n_chosen,
             ]
         )
-    physics = "; ".join(
-        describe_physics(name) for name in dict.fromkeys(d.settings["physics"] for d in digests)
-    )
     return Table(
         header,
         rows,
-        "What ran. Evaluation: simulated seconds per fitness evaluation; fitness: the xy displacement from "
-        "start to end (paper Eq. 4); evaluating took: wall-clock seconds spent evaluating, from the store's "
-        f"run log (one batch of generations at a time). Physics presets (morphevo presets): {physics}.",
+        "What ran. Evaluation: simulated seconds per fitness evaluation; evaluating took: wall-clock seconds "
+        "spent evaluating, from the store's run log (one batch of generations at a time).",
     )
 
 
@@ -131,8 +135,8 @@ def _steering_table(digests: Sequence[ExperimentDigest]) -> Table:
         "gains",
         "replicates",
         "robots analysed",
-        *(f"one run: {w}" for w in single),
-        *(f"replicates: {w}" for w in statistical),
+        *(f"one run: {verdict(w, SINGLE_RUN)}" for w in single),
+        *(f"replicates: {verdict(w, STATISTICAL)}" for w in statistical),
     ]
     rows: list[list[object]] = []
     for d in digests:
@@ -153,10 +157,11 @@ def _steering_table(digests: Sequence[ExperimentDigest]) -> Table:
         if not d.setups:
             rows.append([d.name, "not steered yet", *([""] * (len(header) - 2))])
     caption = (
-        "Steering: per setup the verdict counts over the robots with a successful run at every gain and "
-        "replicate. One run: the single-run verdict of replicate 0 (the paper's protocol) by the primary "
-        f"criterion, {PRIMARY_CRITERION}; replicates: the statistical verdict over all replicates (-: one "
-        "run per gain; n/a: no analysis, the setup's section says why). The words are defined above."
+        "Verdict counts per steering setup over the robots with a successful run at every gain and "
+        f"replicate. One run: the {family(SINGLE_RUN, 'verdict of one run per gain')} of replicate 0 by the "
+        f"{criterion(PRIMARY_CRITERION)} criterion; replicates: the "
+        f"{family(STATISTICAL, 'verdict over replicates')} (-: one run per gain; n/a: no analysis, the "
+        "setup's section says why)."
     )
     return Table(header, rows, caption)
 
@@ -170,6 +175,9 @@ def _calibration_table(digests: Sequence[ExperimentDigest]) -> Table:
             def share(count: int, n: int = c.agents) -> str:
                 return f"{count} of {n} ({count / n:.0%})" if n else "0 of 0"
 
+            def others(counts: Mapping[str, int]) -> str:
+                return ", ".join(f"{n} {verdict(w, HELD_OUT)}" for w, n in counts.items() if w != word)
+
             rows.append(
                 [
                     d.name,
@@ -178,25 +186,35 @@ def _calibration_table(digests: Sequence[ExperimentDigest]) -> Table:
                     c.qualified,
                     share(c.paper[word]),
                     share(c.calibrated[word]),
-                    ", ".join(f"{n} {w}" for w, n in c.paper.items() if w != word),
-                    ", ".join(f"{n} {w}" for w, n in c.calibrated.items() if w != word),
+                    others(c.paper),
+                    others(c.calibrated),
                 ]
             )
+    shown = verdict(word, HELD_OUT)
     return Table(
         [
             "experiment",
             "calibration",
             "agents",
-            "choices qualified",
-            f"{word}: paper protocol",
-            f"{word}: calibrated",
+            f"choices {term('qualified', 'qualified')}",
+            f"{shown}: {term('paper-protocol', 'paper protocol')}",
+            f"{shown}: calibrated",
             "others: paper protocol",
             "others: calibrated",
         ],
         rows,
-        "Calibration: the rates “as intended” (held out) on the held-out replicates, under the paper's "
-        "protocol (hinge 0, ±0.05) and with each agent's calibrated input hinge and gain, of the agents "
-        "judged; qualified: choices that steered on the calibration replicates (else the paper's protocol).",
+        f"Calibration: the {family(HELD_OUT, 'held-out verdicts')} of the agents judged, under the "
+        "paper's protocol and with each agent's calibrated input hinge and gain.",
+    )
+
+
+def _goto_table(digests: Sequence[ExperimentDigest]) -> Table:
+    rows = [row for d in digests for row in goal_rows(d.name, d.goto)]
+    return Table(
+        ["experiment", "evaluation", "agents", "goal: feedback", "goal: open loop"],
+        rows,
+        f"Goto: the agents that {term('goto-reached', 'reached')} the goal by feedback and by the open loop "
+        f"({term('goto', 'goto evaluation')}).",
     )
 
 
@@ -214,24 +232,22 @@ def _headline_table(digests: Sequence[ExperimentDigest]) -> Table:
                         h.measure,
                         f"r(gain, {METRIC_LABELS[h.metric]})",
                         cell.r,
-                        interval + (" uninformative" if weak else ""),
+                        interval + (f" {term('uninformative', 'uninformative')}" if weak else ""),
                         cell.n_robots,
                     ]
                 )
     return Table(
         ["experiment", "measure", "per-robot correlation", "r", "95% interval", "robots"],
         rows,
-        "Headline correlations: the strongest cells of each Table I (Pearson r across robots, "
-        "dimensionless), with their bootstrap interval.",
+        f"Headline correlations: the strongest cells of each {term('table-i', 'Table I')}, with their "
+        "bootstrap interval.",
     )
 
 
 def _job_table(job: Mapping[str, Any]) -> Table:
     rows = []
     if job.get("physics") is not None:  # the job's one physics (job.settings.JobSettings.physics)
-        rows.append(
-            ["physics (every evolution, steering and calibration run)", describe_physics(job["physics"])]
-        )
+        rows.append(["physics (every evolution, steering and calibration run)", physics(job["physics"])])
     for key in ("selection", "steering", "calibration"):
         for name, value in (job.get(key) or {}).items():
             if name == "duration":
@@ -247,65 +263,83 @@ def _job_table(job: Mapping[str, Any]) -> Table:
         ["job setting", "value"],
         rows,
         "The job's physics, its choice of agents, its steering runs and its calibration (job.json); "
-        "replicates: runs per agent and gain (replicate 0 unperturbed).",
+        f"{term('replicate', 'replicates')}: runs per agent and gain.",
     )
+
+
+def _glance_figure(digests: Sequence[ExperimentDigest], folder: Path) -> Figure | None:
+    """The summary figure of every experiment with something to draw (None: none has)."""
+    rows = [d.glance for d in digests if d.glance is not None and d.glance.agents]
+    if not rows:
+        return None
+    path = folder / "summary.png"
+    plot_glance(rows, path).clear()
+    below = []
+    if any(a.calibrated for row in rows for a in row.agents):
+        below.append(f"the {family(HELD_OUT, 'held-out verdict')} of the agent's calibrated choice")
+    if any(a.goto for row in rows for a in row.agents):
+        below.append(
+            f"the goto directions {term('goto-reached', 'reached')} of 8 by feedback and by the open loop"
+        )
+    caption = (
+        "At a glance: per experiment, each chosen agent's paths at the gains (replicate 0, "
+        f"{term('gain-styles', 'gains as drawn')}) and, in its title, its verdict: "
+        f"{family(STATISTICAL, 'over replicates')} where its setup has replicates, else "
+        f"{family(SINGLE_RUN, 'of one run per gain')} ({criterion(PRIMARY_CRITERION)})."
+        + (f" Below a panel, where stored: {' and '.join(below)}." if below else "")
+    )
+    return Figure(path, caption)
 
 
 def summary_sections(
     digests: Sequence[ExperimentDigest],
     store_url: str,
+    folder: Path,
     job: Mapping[str, Any] | None = None,
     elapsed_s: float | None = None,
 ) -> list[Section]:
-    """The report's first sections: what ran and how long; steering and verdicts; headline
-    correlations; the job's settings."""
+    """The report's first sections: the summary figure (its PNG into ``folder``) and what ran; then the
+    counts: verdicts, calibration, goto, headline correlations."""
     names = ", ".join(d.name for d in digests)
-    ran = Section(
+    summary = Section(
         "Summary",
         [
             f"This page reports {len(digests)} experiment(s), {names}, read from {store_url}.",
             *_job_lines(job, elapsed_s, digests),
             "Units: positions and fitness in m, times in s (simulated unless said otherwise), angles in deg; "
-            "correlations (Pearson r) are dimensionless.",
+            "correlations (Pearson r) are dimensionless. A linked word is defined in the "
+            "[Glossary](#glossary) at the end; the settings follow the results.",
         ],
-        [_ran_table(digests, _presets(job))],
     )
-    definitions = [
-        *verdict_definitions((str(v) for v in Verdict), SINGLE_RUN, labelled=True),
-        *criterion_definitions([PRIMARY_CRITERION]),
-    ]
-    if any(s.replicates > 1 for d in digests for s in d.setups):
-        definitions += verdict_definitions((str(v) for v in SteeringVerdict), STATISTICAL, labelled=True)
-    steering = Section(
-        "Steering and verdicts",
-        ["Verdict words and the criterion counted:"],
-        [_steering_table(digests)],
-        definitions=definitions,
-        level=3,
-    )
-    sections = [ran, steering]
+    figure = _glance_figure(digests, folder)
+    if figure is None:
+        summary.paragraphs.append("No experiment has steering runs to show yet.")
+    else:
+        summary.figures.append(figure)
+    sections = [summary, Section("Steering verdicts", tables=[_steering_table(digests)], level=3)]
     if any(d.calibrations for d in digests):
-        steering.paragraphs.append(
-            " ".join(f"{d.name}: {rates_sentence(c)}" for d in digests for c in d.calibrations)
-        )
-        sections.append(
-            Section(
-                "Calibration",
-                [
-                    "Each agent's own input hinge and gain against the paper's protocol, both judged on "
-                    "replicates the choice was not made on. The held-out verdict words:"
-                ],
-                [_calibration_table(digests)],
-                definitions=verdict_definitions(HELD_OUT_WORDS, HELD_OUT),
-                level=3,
-            )
-        )
+        sections.append(Section("Calibration", tables=[_calibration_table(digests)], level=3))
+    if any(d.goto for d in digests):
+        sections.append(Section("Goto", tables=[_goto_table(digests)], level=3))
     analysed = [s.n_robots for d in digests for s in d.setups if s.headlines]
     if analysed:
         headline = Section("Headline correlations", tables=[_headline_table(digests)], level=3)
-        if min(analysed) < MIN_ROBOTS_FOR_INTERVAL:
-            headline.notes.append(interval_note(min(analysed)))
+        note = interval_note(min(analysed))
+        headline.notes += [note] if note else []
         sections.append(headline)
+    return sections
+
+
+def settings_sections(
+    digests: Sequence[ExperimentDigest], job: Mapping[str, Any] | None = None
+) -> list[Section]:
+    """The settings chapter's first parts: what ran, and the job's settings (with a job)."""
+    sections = [
+        Section(
+            "Settings", ["What ran and with which settings, as the store (and the job's record) hold them."]
+        ),
+        Section("What ran", tables=[_ran_table(digests, _presets(job))], level=3),
+    ]
     if job is not None:
         sections.append(Section("Job settings", tables=[_job_table(job)], level=3))
     return sections
