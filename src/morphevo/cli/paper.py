@@ -84,6 +84,8 @@ def _print(outcome: JobOutcome) -> None:
         print(f"  verdicts ({e.verdict_kind}): {verdicts}")
         if e.calibration is not None:
             print(f"  calibration: {e.calibration.describe()}")
+        if e.goto is not None:
+            print(f"  goto: {e.goto.describe()}")
         print(f"  trajectories: {e.trajectories}")
         print(f"  figures:      {e.figures} ({figures} PNG files)")
         for note in e.notes:

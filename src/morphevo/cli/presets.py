@@ -38,6 +38,7 @@ def run(args: argparse.Namespace) -> int:
             f"{name:{width}s} {s.population_size:4d} {s.offspring_size:6d} {s.generations:5d} "
             f"{s.repetitions:5d} {_evaluations(s):7d} {s.duration:6g} {'on' if s.elitism else 'off':7s} "
             f"{s.physics:{physics}s} {s.dynamics:11s} {s.fitness}"
+            + (", evolved channel" if s.channel == "evolved" else "")
         )
     print(
         "\njob presets (morphevo paper --preset NAME), every evolution and steering run in the job's physics:"

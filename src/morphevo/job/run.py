@@ -1,12 +1,13 @@
-"""Run a job: evolve every experiment, choose its agents, steer them, calibrate them, write the report.
+"""Run a job: evolve every experiment, choose its agents, steer them, calibrate them, send them to
+targets (goto), write the report.
 
 Every stage is idempotent, so re-running an interrupted job continues it: evolution resumes from the
 last committed generation of each repetition, a choice already recorded is kept (the folder's job
 record guarantees it was made with these settings), stored steering and calibration runs and stored
 calibration choices are skipped, and the trajectory folders and the report are written again. The
 stages run in a fixed order (all evolution, then every choice, then every steering run, then every
-calibration), so an interrupted and resumed job stores the very rows, ids included, of one never
-stopped.
+calibration, then every goto evaluation), so an interrupted and resumed job stores the very rows, ids
+included, of one never stopped.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from morphevo.analysis.verdicts import Verdict, steering_verdicts
 from morphevo.errors import MorphevoError
 from morphevo.evolve.evaluation import default_workers
 from morphevo.evolve.run import run_experiment
+from morphevo.goto.evaluate import GotoSummary, run_goto_eval
 from morphevo.job.estimate import estimate_job
 from morphevo.job.folder import JobFolder, check_folder, prepare_folder
 from morphevo.job.settings import JobExperiment, JobSettings
@@ -73,12 +75,42 @@ class CalibrationOutcome:
 
 
 @dataclass(frozen=True)
+class GotoOutcome:
+    """An experiment's goto evaluation (docs/goto.md): per agent evaluated its directions reached of 8
+    by feedback and by the open loop, and the share reaching at least 6."""
+
+    successes: dict[int, int]
+    baseline: dict[int, int]
+    share_6_of_8: float | None
+
+    @classmethod
+    def of(cls, summary: GotoSummary) -> GotoOutcome:
+        data = summary.as_dict()
+        agents = data["agents"]
+        return cls(
+            {a["robot"]: a["successes"] for a in agents},
+            {a["robot"]: a["baseline_successes"] for a in agents},
+            data["share_6_of_8"],
+        )
+
+    def describe(self) -> str:
+        """``directions reached of 8 by feedback: 7, 5, 6 (open loop 2, 1, 3); share with >= 6: 0.67``."""
+        if not self.successes:
+            return "no agent evaluated"
+        share = "-" if self.share_6_of_8 is None else f"{self.share_6_of_8:.2f}"
+        return (
+            f"directions reached of 8 by feedback: {', '.join(map(str, self.successes.values()))} (open loop "
+            f"{', '.join(map(str, self.baseline.values()))}); share with >= 6: {share}"
+        )
+
+
+@dataclass(frozen=True)
 class ExperimentOutcome:
     """What one experiment of the job gave: the best fitness of its final populations (paper Eq. 4),
     its chosen agents (individual ids, by rank), the verdict counts of the robots steered with every
     gain in every replicate (``verdict_kind``: the statistical verdict with replicates, else the
-    single-run verdict of criterion ``lateral``), its calibration (None: none), where its trajectories
-    and figures are, and notes."""
+    single-run verdict of criterion ``lateral``), its calibration (None: none), its goto evaluation
+    (None: none), where its trajectories and figures are, and notes."""
 
     name: str
     best_fitness: float
@@ -86,6 +118,7 @@ class ExperimentOutcome:
     verdicts: dict[str, int]
     verdict_kind: str
     calibration: CalibrationOutcome | None
+    goto: GotoOutcome | None
     trajectories: Path
     figures: Path
     notes: list[str]
@@ -219,6 +252,31 @@ def _calibrate(
     return results
 
 
+def _goto(job: JobSettings, store: Store, say: Say, progress: bool) -> dict[str, GotoSummary | None]:
+    """Send every experiment's agents to targets (``job.goto``; None for each without it, or for an
+    experiment none of whose agents has an evolved channel or a qualified calibration: a note says so)."""
+    settings = job.goto
+    results: dict[str, GotoSummary | None] = dict.fromkeys(job.names)
+    if settings is None:
+        return results
+    for name in job.names:
+        try:
+            summary = run_goto_eval(
+                store, name, design=settings.design, replicates=settings.replicates, progress=progress
+            )
+        except MorphevoError as exc:
+            if getattr(exc, "resumable", False):  # a store failure: the job stops, to be continued
+                raise
+            say(f"goto {name}: not evaluated: {exc}")
+            continue
+        say(
+            f"goto {name}: {summary.ran} runs simulated, {summary.already_stored} already stored; "
+            f"{GotoOutcome.of(summary).describe()}"
+        )
+        results[name] = summary
+    return results
+
+
 def _verdict_counts(export: Export, replicates: int) -> dict[str, int]:
     """The verdict counts (word -> count) of an exported folder: the statistical verdict with
     replicates, the single-run verdict (criterion ``lateral``) with one run per gain."""
@@ -231,7 +289,11 @@ def _verdict_counts(export: Export, replicates: int) -> dict[str, int]:
 
 
 def _outcome(
-    store: Store, folder: JobFolder, summary: SteeringSummary, calibration: CalibrationResult | None
+    store: Store,
+    folder: JobFolder,
+    summary: SteeringSummary,
+    calibration: CalibrationResult | None,
+    goto: GotoSummary | None,
 ) -> ExperimentOutcome:
     """An experiment's outcome; its verdicts from the robots exported with every run."""
     name = summary.experiment
@@ -251,6 +313,7 @@ def _outcome(
         verdicts,
         kind,
         None if calibration is None else CalibrationOutcome.of(calibration),
+        None if goto is None else GotoOutcome.of(goto),
         folder.trajectories(name),
         folder.figures(name),
         notes,
@@ -286,6 +349,7 @@ def run_job(
             _choose(job, store, say)
             summaries = _steer(job, store, folder, say, progress)
             calibrations = _calibrate(job, store, say, progress)
+            gotos = _goto(job, store, say, progress)
             say(f"report: {folder.report}")
             write_report(
                 store,
@@ -297,7 +361,7 @@ def run_job(
                 elapsed_s=time.perf_counter() - started,
             )
             outcomes = [
-                _outcome(store, folder, summary, calibrations[summary.experiment]) for summary in summaries
+                _outcome(store, folder, s, calibrations[s.experiment], gotos[s.experiment]) for s in summaries
             ]
     finally:
         store.close()

@@ -20,7 +20,7 @@ A job file (presets in ``morphevo/job/presets/<name>.toml``)::
 
     [steering]                      # ``steering.steer.run_steering`` (docs/steering-study.md)
     gains = [-0.05, 0.0, 0.05]
-    input_hinge = 0
+    input_hinge = 0                 # left out: each experiment's own (its evolved channel, else 0)
     duration = 12.0
     replicates = 6                  # runs per agent and gain (``steer --replicates``; 1: the paper's)
 
@@ -30,12 +30,17 @@ A job file (presets in ``morphevo/job/presets/<name>.toml``)::
     held_out_replicates = 3         # replicates Kc..Kc+Kh-1 judge
     duration = 12.0
 
+    [goto]                          # ``goto.evaluate.run_goto_eval`` (docs/goto.md); no table: none
+    replicates = 2                  # K runs per target and controller
+    duration = 60.0                 # simulated seconds of every run
+
 Only ``name``, ``seed`` and ``experiments`` are required; ``physics`` defaults to ``paper``, selection
-and steering to the paper's values (one replicate), ``timing_sample`` to 0; without ``[calibration]``
-the job calibrates nothing. A job runs in one physics: ``physics`` is
-``JobSettings.physics``, what ``morphevo presets``, the job record and the report show. Job files of
-earlier versions named it per experiment (``overrides = { physics = ... }``) and in ``[steering]``;
-they are read as the one physics when they agree, and refused when they do not.
+and steering to the paper's values (one replicate), ``timing_sample`` to 0; without ``[calibration]`` the
+job calibrates nothing; without ``[goto]`` it runs no goto evaluation (with it, every experiment's agents
+with an evolved channel or a qualified calibration are evaluated). A job runs in one physics: ``physics``
+is ``JobSettings.physics``, what ``morphevo presets``, the job record and the report show. Job files of
+earlier versions named it per experiment (``overrides = { physics = ... }``) and in ``[steering]``; they
+are read as the one physics when they agree, and refused when they do not.
 """
 
 from __future__ import annotations
@@ -54,6 +59,7 @@ import numpy as np
 
 from morphevo.errors import MorphevoError
 from morphevo.evolve.settings import EvolutionSettings, preset
+from morphevo.goto.evaluate import GotoDesign
 from morphevo.limits import (
     MAX_CHOSEN,
     MAX_GAINS,
@@ -129,7 +135,8 @@ def _numbers(name: str, values: Any) -> tuple[float, ...]:
 @dataclass(frozen=True)
 class SteeringSettings:
     """The steering runs (docs/steering-study.md): every chosen agent with every gain, s entering hinge
-    ``input_hinge``, for ``duration`` simulated seconds (in the job's physics), in ``replicates``
+    ``input_hinge`` (None: each experiment's own, its evolved channel or else hinge 0), for ``duration``
+    simulated seconds (in the job's physics), in ``replicates``
     replicates (replicate 0 the paper's unperturbed run; r >= 1 from a perturbed CPG start; 1: the
     paper's protocol).
 
@@ -139,7 +146,7 @@ class SteeringSettings:
     """
 
     gains: tuple[float, ...] = DEFAULT_GAINS
-    input_hinge: int = 0
+    input_hinge: int | None = None
     duration: float = DEFAULT_DURATION
     replicates: int = 1
 
@@ -155,14 +162,41 @@ class SteeringSettings:
         object.__setattr__(self, "gains", gains)
         check_count("steering replicates", self.replicates, MAX_REPLICATES)
         check_duration(self.duration, "steering duration")
-        setup = SteeringSetup(self.input_hinge, "paper", self.duration)
+        if self.input_hinge is not None and (isinstance(self.input_hinge, bool) or self.input_hinge < 0):
+            raise MorphevoError(f"steering input_hinge must be a hinge index >= 0, not {self.input_hinge!r}")
+        setup = SteeringSetup(self.input_hinge or 0, "paper", self.duration)
         object.__setattr__(self, "duration", setup.duration)
         if self.replicates > 1:
             check_measurable(self.duration, f"for the statistical verdict of {self.replicates} replicates")
 
-    def setup(self, physics: str) -> SteeringSetup:
-        """The steering setup in the physics preset ``physics`` (the job's)."""
-        return SteeringSetup(self.input_hinge, physics, self.duration)
+    def setup(self, physics: str, own_input: int = 0) -> SteeringSetup:
+        """The steering setup in the physics preset ``physics`` (the job's) of an experiment whose own
+        input is ``own_input`` (``steering.steer.default_input``)."""
+        return SteeringSetup(
+            own_input if self.input_hinge is None else self.input_hinge, physics, self.duration
+        )
+
+
+@dataclass(frozen=True)
+class GotoSettings:
+    """The goto evaluation of every experiment's agents (docs/goto.md): ``replicates`` K runs per target
+    and controller, ``duration`` simulated seconds each (the evaluation's other settings its
+    defaults)."""
+
+    replicates: int = 2
+    duration: float = 60.0
+
+    def __post_init__(self) -> None:
+        check_count("goto replicates", self.replicates, MAX_REPLICATES)
+        object.__setattr__(self, "duration", self.design.duration)
+
+    @property
+    def design(self) -> GotoDesign:
+        """The evaluation's design."""
+        try:
+            return GotoDesign(duration=self.duration)
+        except MorphevoError as exc:
+            raise MorphevoError(f"goto: {exc}") from None
 
 
 @dataclass(frozen=True)
@@ -268,7 +302,8 @@ def _table(cls: type, where: str, data: Any) -> Any:
 @dataclass(frozen=True)
 class JobSettings:
     """A whole study: ``experiments`` evolved, agents chosen by ``selection``, steered by ``steering``,
-    calibrated by ``calibration`` (None: not calibrated), all in the one physics preset ``physics``.
+    calibrated by ``calibration`` (None: not calibrated), sent to targets by ``goto`` (None: not), all in
+    the one physics preset ``physics``.
 
     ``timing_sample`` random genomes are evaluated and timed before the work starts, for an estimate
     of its time (0: none).
@@ -282,6 +317,7 @@ class JobSettings:
     steering: SteeringSettings = field(default_factory=SteeringSettings)
     timing_sample: int = 0
     calibration: CalibrationSettings | None = None
+    goto: GotoSettings | None = None
 
     def __post_init__(self) -> None:
         _name("job name", self.name)
@@ -305,15 +341,19 @@ class JobSettings:
 
     def to_dict(self) -> dict[str, Any]:
         """The job as plain data (TOML / JSON form; ``from_dict`` reads it back)."""
-        return {
-            "name": self.name,
-            "seed": self.seed,
-            "physics": self.physics,
-            "timing_sample": self.timing_sample,
-            "experiments": [e.to_dict() for e in self.experiments],
-            "selection": dataclasses.asdict(self.selection),
-            "steering": dataclasses.asdict(self.steering) | {"gains": list(self.steering.gains)},
-        } | ({"calibration": self.calibration.to_dict()} if self.calibration else {})
+        return (
+            {
+                "name": self.name,
+                "seed": self.seed,
+                "physics": self.physics,
+                "timing_sample": self.timing_sample,
+                "experiments": [e.to_dict() for e in self.experiments],
+                "selection": dataclasses.asdict(self.selection),
+                "steering": dataclasses.asdict(self.steering) | {"gains": list(self.steering.gains)},
+            }
+            | ({"calibration": self.calibration.to_dict()} if self.calibration else {})
+            | ({"goto": dataclasses.asdict(self.goto)} if self.goto else {})
+        )
 
     @property
     def steering_setup(self) -> SteeringSetup:
@@ -339,7 +379,7 @@ class JobSettings:
                 "job",
                 data,
                 required={"name", "seed", "experiments"},
-                optional={"physics", "timing_sample", "selection", "steering", "calibration"},
+                optional={"physics", "timing_sample", "selection", "steering", "calibration", "goto"},
             )
             data, physics = _one_physics(data)
             name = _name("job name", data["name"])
@@ -365,6 +405,7 @@ class JobSettings:
                     if "calibration" in data
                     else None
                 ),
+                goto=_table(GotoSettings, "goto", data["goto"]) if "goto" in data else None,
             )
         except MorphevoError as exc:
             raise MorphevoError(f"{source}: {exc}") from None

@@ -33,7 +33,7 @@ from morphevo.steering.calibrate import (
     held_out_keys,
     stored_calibration,
 )
-from morphevo.steering.steer import SteeringSetup
+from morphevo.steering.steer import SteeringSetup, input_label
 from morphevo.store.db import Store
 from morphevo.store.schema import Calibration, ChosenAgent, Experiment, SteeringRun
 
@@ -189,7 +189,7 @@ def _section(result: CalibrationResult, description: str, name: str) -> tuple[Se
             a.robot,
             a.hinges,
             len(a.choice.candidates),
-            a.choice.input_hinge,
+            input_label(a.choice.input_hinge),
             _gain(a.choice.gain),
             "yes" if a.choice.qualified else "no (paper's protocol)",
             _candidate(a),

@@ -27,6 +27,7 @@ from morphevo.goto.evaluate import (
 from morphevo.goto.path import draw_target, targets_around
 from morphevo.report import html
 from morphevo.report.terms import physics
+from morphevo.steering.steer import input_label
 from morphevo.store.schema import GotoAgent, GotoEvaluation, GotoRun
 
 #: Agents per row of the figure.
@@ -150,7 +151,7 @@ def _table(digest: GotoDigest, name: str) -> html.Table:
         rows.append(
             [
                 result.robot,
-                result.choice.input_hinge,
+                input_label(result.choice.input_hinge),
                 f"{result.choice.left_gain:g} ({result.choice.source})",
                 result.distance,
                 f"{data['successes']} of 8",

@@ -32,8 +32,6 @@ from morphevo.body.draw import DPI as BODY_DPI
 from morphevo.body.draw import draw_bodies
 from morphevo.errors import MorphevoError
 from morphevo.evolve.fitness_plot import fitness_curves, plot_fitness
-from morphevo.genome.genome import develop
-from morphevo.genome.serialize import genome_from_dict
 from morphevo.report.calibration import calibration_sections
 from morphevo.report.glance import ExperimentGlance, agents_of
 from morphevo.report.goto import evaluations, goto_sections
@@ -43,7 +41,16 @@ from morphevo.report.steering import SetupDigest, analyse_setup
 from morphevo.report.summary import ExperimentDigest, settings_sections, summary_sections
 from morphevo.report.terms import GLOSSARY, describe_setup, physics, physics_definitions, setting_rows
 from morphevo.steering.choose import chosen_agents
-from morphevo.steering.steer import Export, SteeringSetup, export_runs, stored_runs
+from morphevo.steering.steer import (
+    EVOLVED_CHANNEL,
+    Export,
+    SteeringSetup,
+    default_input,
+    describe_input,
+    experiment_settings,
+    export_runs,
+    stored_runs,
+)
 from morphevo.store.db import Store, find_experiment, population_fitness
 from morphevo.store.db import experiments as all_experiments
 from morphevo.store.schema import ChosenAgent, Experiment, Generation, Repetition, RunLog, SteeringRun
@@ -109,12 +116,16 @@ def _fitness_section(session: Session, experiment: Experiment, folder: Path) -> 
     return section
 
 
-def _draw_bodies(chosen: Sequence[ChosenAgent], path: Path) -> tuple[Path | None, dict[int, int], list[str]]:
-    """The chosen bodies drawn from above (Figs. 8-9); their hinge counts; those that cannot develop."""
-    bodies, hinges, notes = [], {}, []
+def _draw_bodies(
+    experiment: Experiment, chosen: Sequence[ChosenAgent], path: Path
+) -> tuple[Path | None, dict[int, int], list[str]]:
+    """The chosen bodies drawn from above (Figs. 8-9), each with its evolved sensory channel where it has
+    one; their hinge counts; those that cannot develop."""
+    settings = experiment_settings(experiment)
+    bodies, channels, hinges, notes = [], [], {}, []
     for agent in chosen:
         try:
-            body, _ = develop(genome_from_dict(agent.individual.genome))
+            body, brain = settings.develop(agent.individual.genome)
         except Exception as exc:
             notes.append(
                 f"Individual {agent.individual_id} cannot be drawn: its genome does not develop ({exc})."
@@ -123,10 +134,11 @@ def _draw_bodies(chosen: Sequence[ChosenAgent], path: Path) -> tuple[Path | None
         bodies.append(
             (body, f"rank {agent.rank}: individual {agent.individual_id}, {len(body.hinges)} hinges")
         )
+        channels.append(brain.input_weights)
         hinges[agent.individual_id] = len(body.hinges)
     if not bodies:
         return None, hinges, notes
-    figure = draw_bodies(bodies)
+    figure = draw_bodies(bodies, channels=channels)
     path.parent.mkdir(parents=True, exist_ok=True)
     figure.savefig(path, dpi=BODY_DPI)
     figure.clear()
@@ -140,7 +152,7 @@ def _chosen_section(experiment: Experiment, chosen: Sequence[ChosenAgent], folde
             f"No agents chosen yet: run `morphevo select --experiment {experiment.name}` (then steer)."
         )
         return section
-    path, hinges, notes = _draw_bodies(chosen, folder / "chosen-bodies.png")
+    path, hinges, notes = _draw_bodies(experiment, chosen, folder / "chosen-bodies.png")
     names = list(chosen[0].measures)
     section.paragraphs.append(
         f"{len(chosen)} agent(s) chosen by their {term('diversity', 'diversity')}, most diverse first."
@@ -222,15 +234,17 @@ def _bounded(gains: Sequence[float]) -> bool:
 
 
 def analysed_runs(
-    setup: SteeringSetup, counts: Counts, job: Mapping[str, Any] | None
+    setup: SteeringSetup, counts: Counts, job: Mapping[str, Any] | None, own_input: int = 0
 ) -> tuple[tuple[float, ...], int]:
     """The gains and replicates a setup's analysis uses: the job's steering where the setup is the
-    job's (its input hinge, physics and duration), else the complete replicates that give the most runs
-    (ties: more replicates) over gains holding 0 and both signs."""
+    job's (its input hinge, ``own_input`` the experiment's own where the job names none, physics and
+    duration), else the complete replicates that give the most runs (ties: more replicates) over gains
+    holding 0 and both signs."""
     steering = (job or {}).get("steering") or {}
+    wanted = steering.get("input_hinge")
     if (
         steering
-        and setup.input_hinge == steering.get("input_hinge")
+        and setup.input_hinge == (own_input if wanted is None else wanted)
         and setup.physics == (job or {}).get("physics")
         and setup.duration == steering.get("duration")
     ):
@@ -318,11 +332,12 @@ def _steering_sections(
     for setup, counts in setups.items():
         if setup in candidates:
             continue
-        gains, replicates = analysed_runs(setup, counts, job)
+        gains, replicates = analysed_runs(setup, counts, job, default_input(experiment))
         listed = ", ".join(f"{g:g}" for g in gains)
         setup_digest = SetupDigest(describe_setup(setup), gains, len(chosen), replicates=replicates)
         digest.setups.append(setup_digest)
-        name = f"hinge{setup.input_hinge}-{setup.dynamics}-{setup.physics}-{setup.duration:g}s"
+        entry = "channel" if setup.input_hinge == EVOLVED_CHANNEL else f"hinge{setup.input_hinge}"
+        name = f"{entry}-{setup.dynamics}-{setup.physics}-{setup.duration:g}s"
         where = out / experiment.name / f"steering-{name}"
         trajectories = where / "trajectories"
         export = _export(session, experiment, setup, gains, replicates, trajectories)
@@ -333,7 +348,8 @@ def _steering_sections(
         intro = Section(
             f"{experiment.name}: steering, {describe_setup(setup)}",
             [
-                f"Gains {listed}{each}, {term('sensory-input', 's')} entering hinge {setup.input_hinge}.",
+                f"Gains {listed}{each}, {term('sensory-input', 's')} entering "
+                f"{describe_input(setup.input_hinge).removeprefix('input ')}.",
                 f"{len(export.robots)} of {len(chosen)} chosen agents have a successful run for every gain"
                 f"{' and replicate' if replicates > 1 else ''}; their trajectories are in "
                 f"{trajectories.relative_to(out).as_posix()}/ (the published data's layout).",

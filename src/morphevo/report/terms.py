@@ -23,7 +23,7 @@ from morphevo.physics import CONTROL_RATE, physics_settings
 from morphevo.report.figures import MIN_ROBOTS_FOR_INTERVAL, two_robot_share
 from morphevo.report.html import Definition, slug, term
 from morphevo.steering.calibrate import MIN_KEPT, PAPER_GAIN, PAPER_HINGE
-from morphevo.steering.steer import SteeringSetup
+from morphevo.steering.steer import SteeringSetup, describe_input
 
 #: The verdict families, by what they judge.
 SINGLE_RUN = "one run per gain"
@@ -312,7 +312,7 @@ def physics_definitions(names: Iterable[str]) -> list[Definition]:
 def describe_setup(setup: SteeringSetup) -> str:
     """A steering setup in words, with units (the physics linked to its definition)."""
     return (
-        f"input hinge {setup.input_hinge}, dynamics {setup.dynamics}, physics {physics(setup.physics)}, "
+        f"{describe_input(setup.input_hinge)}, dynamics {setup.dynamics}, physics {physics(setup.physics)}, "
         f"{setup.duration:g} s per run"
     )
 

@@ -88,6 +88,11 @@ def describe_input(input_hinge: int) -> str:
     return "the evolved channel" if input_hinge == EVOLVED_CHANNEL else f"input hinge {input_hinge}"
 
 
+def input_label(input_hinge: int) -> int | str:
+    """A table cell for where s enters: the hinge, or ``evolved channel``."""
+    return "evolved channel" if input_hinge == EVOLVED_CHANNEL else input_hinge
+
+
 @dataclass(frozen=True)
 class SteeringSetup:
     """What decides a steering run besides the individual, the gain and the replicate: where s enters,
