@@ -46,7 +46,7 @@ def test_presets_lists_every_preset(capsys):
         (
             ["--preset", "paper"],
             "unknown preset 'paper' (presets: paper-pop10, paper-pop50, quick, steerable-pop10, "
-            "steerable-quick, tiny)",
+            "steerable-quick, targeted-pop10, targeted-quick, tiny)",
         ),
         (["--config", "missing.toml"], "cannot read settings file missing.toml"),
         (["--preset", "tiny", "--name", "no spaces"], "name 'no spaces' must be"),

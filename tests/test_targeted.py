@@ -39,21 +39,42 @@ def _path(end_x: float, end_y: float, start=(0.0, 0.0)) -> Trajectory:
     return Trajectory(t, x, y, zeros, zeros, np.degrees(np.arctan2(y, x)), np.arange(40) * 0.05, np.zeros(40))
 
 
-@given(st.integers(2, 12), st.floats(0, 2 * math.pi), st.floats(-5, 5), st.floats(-5, 5), st.floats(-3, 3))
-def test_a_path_that_ignores_the_target_scores_zero_and_progress_toward_it_counts(count, start, dx, dy, a):
+@given(
+    st.integers(2, 12),
+    st.floats(0, 2 * math.pi),
+    st.floats(-5, 5),
+    st.floats(-5, 5),
+    st.floats(-3, 3),
+    st.floats(0.1, 10),
+)
+def test_a_path_that_ignores_the_target_scores_at_most_zero_and_progress_toward_it_counts(
+    count, start, dx, dy, a, distance
+):
     bearings = target_bearings(np.random.default_rng(0), count) + start
     same = [_path(dx, dy) for _ in bearings]  # straight, the same whatever the target
-    assert abs(targeted_score(same, bearings)) < 1e-9 * (1 + math.hypot(dx, dy))
-    # toward each target by a, plus the drift (dx, dy) of every run: the drift cancels
+    tolerance = 1e-9 * (1 + math.hypot(dx, dy))
+    assert targeted_score(same, bearings, distance) <= tolerance
+    if math.hypot(dx, dy) <= distance:  # it ends within D of the start: exactly 0
+        assert abs(targeted_score(same, bearings, distance)) < tolerance
+    # toward each target by a, plus the drift (dx, dy) of every run: uncapped, the drift cancels
     toward = [_path(dx + a * math.cos(b), dy + a * math.sin(b)) for b in bearings]
-    assert targeted_score(toward, bearings) == pytest.approx(a, abs=1e-9 * (1 + abs(dx) + abs(dy)))
+    assert targeted_score(toward, bearings, 1e6) == pytest.approx(a, abs=1e-9 * (1 + abs(dx) + abs(dy)))
+    assert targeted_score(toward, bearings, distance) <= min(distance, targeted_score(toward, bearings, 1e6))
+
+
+def test_progress_past_the_target_counts_up_to_its_distance():
+    bearings = [0.0, 2 * math.pi / 3, 4 * math.pi / 3]
+    beyond = [_path(3.0 * math.cos(b), 3.0 * math.sin(b)) for b in bearings]  # 3 m toward each target
+    assert targeted_score(beyond, bearings, 1.0) == pytest.approx(1.0)
+    straight = [_path(3.0, 0.0)] * 3  # 3 m toward the first target whatever the target: -1/3 m
+    assert targeted_score(straight, bearings, 1.0) == pytest.approx((1.0 - 1.5 - 1.5) / 3)
 
 
 def test_progress_is_the_final_displacement_projected_on_the_bearing():
     assert progress(_path(3.0, 4.0, start=(1.0, 1.0)), 0.0) == pytest.approx(2.0)
     assert progress(_path(3.0, 4.0, start=(1.0, 1.0)), math.pi / 2) == pytest.approx(3.0)
     with pytest.raises(ValueError, match="2 runs for 3 targets"):
-        targeted_score([_path(1, 0)] * 2, [0.0, 1.0, 2.0])
+        targeted_score([_path(1, 0)] * 2, [0.0, 1.0, 2.0], 1.0)
 
 
 def test_the_bearings_are_evenly_spread_from_one_seeded_draw():

@@ -17,7 +17,8 @@ Under both, s enters oscillator i as +-v_i s lambda_i on dx and dy with lambda_i
 is the authors' (lambda = 0.1 with omega = A = 0.5). The sensory channel v (docs/cpg.md, "Sensory
 channel") is the paper's, v = e_input (s into the input hinge only), or any (n,) weights, such as
 those the CPPN evolves (``input_weights``). An optional saturation s <- S tanh(s / S)
-(``sensory_limit`` S) bounds what enters.
+(``sensory_limit`` S) bounds what enters. The ``carrier`` of s is the IMU (Eq. 3, the paper's) or, as a
+baseline that takes the IMU out, the gain alone (s = g: docs/cpg.md, "Sensory channel").
 """
 
 from __future__ import annotations
@@ -37,6 +38,8 @@ from morphevo.sim.controller import Sensors
 
 #: The two oscillator dynamics a CpgBrain can run (docs/cpg.md).
 DYNAMICS = ("continuous", "paper-code")
+#: What carries the gain into s: the IMU (Eq. 3, s = atan2(Fy, Fx) (Fx + Fy) g) or nothing (s = g).
+CARRIERS = ("imu", "command")
 #: Intrinsic frequency of every oscillator under ``continuous``, rad/s: a 1 Hz joint oscillation.
 DEFAULT_OMEGA = 2 * math.pi
 #: Amplitude of every oscillator under ``continuous`` (the radius of its limit cycle, in state units).
@@ -140,7 +143,8 @@ class CpgBrain:
     with the channel v = ``input_weights`` ((n,), |v_i| <= ``MAX_INPUT_WEIGHT``) or, when that is
     ``None``, the paper's channel: v = 1 at ``input_hinge``, 0 elsewhere (``channel`` gives the v used).
     ``sensory_limit`` S > 0 saturates s to S tanh(s / S) before it enters (``None``: no saturation,
-    the paper's Eq. 2). ``initial_state``: (2, n), rows x and y; ``None`` for the dynamics' start
+    the paper's Eq. 2). ``carrier`` is one of ``CARRIERS``: "imu" (Eq. 3) or "command" (s = the gain,
+    the IMU left out). ``initial_state``: (2, n), rows x and y; ``None`` for the dynamics' start
     (``start_state``). ``max_step``: longest RK4 substep under ``continuous``, s. ``dynamics``: one of
     ``DYNAMICS``. Unset fields stay unset, so ``dataclasses.replace(brain, dynamics=...)`` gives the
     other dynamics with its own defaults.
@@ -157,6 +161,7 @@ class CpgBrain:
     dynamics: str = "continuous"
     input_weights: np.ndarray | None = None
     sensory_limit: float | None = None
+    carrier: str = "imu"
 
     def __post_init__(self) -> None:
         weights = np.asarray(self.weights, dtype=float)
@@ -201,6 +206,8 @@ class CpgBrain:
                     f"hinge), not shape {v.shape} with largest |v| {np.abs(v).max(initial=0)}"
                 )
             fields["input_weights"] = _read_only(v)
+        if self.carrier not in CARRIERS:
+            raise MorphevoError(f"unknown carrier {self.carrier!r} (carriers: {', '.join(CARRIERS)})")
         if self.sensory_limit is not None:
             limit = _finite_float("sensory_limit", self.sensory_limit)
             if not 0 < limit <= MAX_SENSORY_LIMIT:
@@ -295,6 +302,7 @@ class CpgController:
         self._amplitude = brain.oscillator_amplitude
         self._input_scale = brain.channel * brain.oscillator_lambda  # v_i lambda_i
         self._limit = brain.sensory_limit
+        self._command = brain.carrier == "command"
         self._inputs_for: float | None = None  # the s the inputs were made for
         self._propagators: dict[float, np.ndarray] = {}
         self._s = math.nan
@@ -310,8 +318,8 @@ class CpgController:
         return self._z[0].copy(), self._z[1].copy()
 
     def control(self, sensors: Sensors, dt: float) -> np.ndarray:
-        """Compute s from the IMU, advance the oscillators one tick of ``dt`` s with s held, return the
-        targets (n,) rad.
+        """Compute s from the IMU (or, with the "command" carrier, s = the gain), advance the oscillators
+        one tick of ``dt`` s with s held, return the targets (n,) rad.
 
         Raises EvaluationError when the IMU reading or the state stops being finite, or the state
         grows beyond ``BLOW_UP``.
@@ -320,7 +328,7 @@ class CpgController:
             raise MorphevoError(f"control period must be > 0 s, not {dt!r}")
         accelerometer = sensors.accelerometer
         fx, fy = float(accelerometer[0]), float(accelerometer[1])
-        s = sensory_signal(fx, fy, self.sensory_gain)
+        s = self.sensory_gain if self._command else sensory_signal(fx, fy, self.sensory_gain)
         if not math.isfinite(s):
             raise EvaluationError(f"sensory signal not finite at t = {sensors.t:.3f} s (IMU {fx}, {fy})")
         if self._limit is not None:

@@ -10,8 +10,8 @@ targeted locomotion, over one replicate or K perturbed ones.
   -g right of the zero-gain run, both, by more.
 - ``targeted``: N runs under the feedback law of ``morphevo.brain.feedback`` (left gain g), each toward
   one of N targets at distance D and bearings 2 pi / N apart, seeded per genome and replicate; the
-  mean final progress toward them (``morphevo.evolve.targeted``): 0 for an agent that ignores where it
-  is sent.
+  mean final progress toward them, each at most D (``morphevo.evolve.targeted``): at most 0 for an
+  agent that ignores where it is sent.
 - **Replicates**: with K > 1 every replicate r >= 1 runs the brain started off its start state by the
   noise model of ``morphevo.brain.perturb`` (the same draw at every gain: a paired design), drawn from
   ``noise_rng(seed, genome, r)``; replicate 0 is the unperturbed run. The score is the mean of the
@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from morphevo.body.body import MAX_MODULES
-from morphevo.brain.cpg import MAX_SENSORY_LIMIT, CpgBrain
+from morphevo.brain.cpg import CARRIERS, MAX_SENSORY_LIMIT, CpgBrain
 from morphevo.brain.feedback import FeedbackBrain
 from morphevo.brain.perturb import perturbed
 from morphevo.errors import MorphevoError
@@ -82,7 +82,8 @@ class Fitness:
     channel), ``threshold`` m0 >= 0 in deg/s (``steerable`` only), ``targets`` N >= 1 and their
     ``distance`` D > 0 in m (``targeted`` only), ``replicates`` K >= 1 aggregated by ``statistic``
     ("mean" or a quantile), ``seed`` the experiment's (it seeds the replicates' noise and the targets'
-    bearings), ``sensory_limit`` the saturation S of s in every run (``CpgBrain``; None: none)."""
+    bearings), ``sensory_limit`` the saturation S of s and ``carrier`` what carries the gain into s in
+    every run (``CpgBrain``: None, no saturation; "imu", Eq. 3)."""
 
     kind: str = "displacement"
     gain: float = DEFAULT_GAIN
@@ -94,9 +95,12 @@ class Fitness:
     targets: int = DEFAULT_TARGETS
     distance: float = DEFAULT_TARGET_DISTANCE
     sensory_limit: float | None = None
+    carrier: str = "imu"
 
     def __post_init__(self) -> None:
         check_fitness_name(self.kind)
+        if self.carrier not in CARRIERS:
+            raise MorphevoError(f"unknown carrier {self.carrier!r} (carrier: {', '.join(CARRIERS)})")
         gain = self.gain
         number = isinstance(gain, int | float) and not isinstance(gain, bool)
         if not (number and math.isfinite(gain) and gain > 0):
@@ -158,7 +162,7 @@ class Fitness:
     def brains(self, brain: CpgBrain, genome: dict[str, Any]) -> list[CpgBrain | FeedbackBrain]:
         """The brains of every run, replicate by replicate and, within one, gain by gain (``gains``) or
         target by target."""
-        steered = dataclasses.replace(brain, sensory_limit=self.sensory_limit)
+        steered = dataclasses.replace(brain, sensory_limit=self.sensory_limit, carrier=self.carrier)
         if self.kind != "displacement":
             steered = dataclasses.replace(steered, input_hinge=self.input_hinge)
         out: list[CpgBrain | FeedbackBrain] = []
@@ -191,7 +195,7 @@ class Fitness:
         if self.kind == "displacement":
             return runs[0].fitness
         if self.kind == "targeted":
-            return targeted_score(runs, list(self.bearings(genome, replicate)))
+            return targeted_score(runs, list(self.bearings(genome, replicate)), self.distance)
         right, zero, left = runs
         rates = (course_turning_rate(left), course_turning_rate(zero), course_turning_rate(right))
         return steerable_score(zero.fitness, *rates, threshold=self.threshold)

@@ -92,7 +92,8 @@ class EvolutionSettings:
     ``fitness_statistic`` ("mean" or a quantile in [0, 1]).
     ``channel`` is where s enters the CPG, one of ``CHANNELS``: the paper's input hinge, or the
     channel the CPPN evolves (the genomes get the channel output); ``sensory_limit`` saturates s to
-    S tanh(s / S) in every run (None: no saturation, the paper's Eq. 2). ``body`` names a standard body
+    S tanh(s / S) in every run (None: no saturation, the paper's Eq. 2); ``carrier`` is "imu" (Eq. 3) or
+    "command" (s = the gain, a baseline without the IMU; docs/cpg.md). ``body`` names a standard body
     (``morphevo bodies``) that every individual has instead of the one its GRN grows (brains evolved on
     a fixed body), None for bodies and brains evolved together.
     """
@@ -119,6 +120,7 @@ class EvolutionSettings:
     fitness_distance: float = DEFAULT_TARGET_DISTANCE
     channel: str = "paper"
     sensory_limit: float | None = None
+    carrier: str = "imu"
     body: str | None = None
 
     def __post_init__(self) -> None:
@@ -207,15 +209,16 @@ class EvolutionSettings:
             self.fitness_targets,
             self.fitness_distance,
             self.sensory_limit,
+            self.carrier,
         )
 
     def develop(self, genome: dict[str, Any], dynamics: str | None = None) -> tuple[Body, CpgBrain]:
         """An individual's phenotype in this experiment: its genome (``morphevo.genome.serialize`` form)
         developed on the experiment's body (the fixed ``body``, or the one its GRN grows), its CPG in
-        ``dynamics`` (None: the experiment's) with the experiment's ``sensory_limit``."""
+        ``dynamics`` (None: the experiment's) with the experiment's ``sensory_limit`` and ``carrier``."""
         fixed = None if self.body is None else standard_body(self.body)
         body, brain = develop(genome_from_dict(genome), dynamics or self.dynamics, fixed)
-        return body, dataclasses.replace(brain, sensory_limit=self.sensory_limit)
+        return body, dataclasses.replace(brain, sensory_limit=self.sensory_limit, carrier=self.carrier)
 
     @property
     def simulated_seconds_per_evaluation(self) -> float:

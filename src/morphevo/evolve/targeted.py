@@ -3,14 +3,16 @@
 One replicate of an evaluation sends the agent, under the feedback law of ``morphevo.brain.feedback``,
 toward N targets at distance D from the start, one run each, at the bearings
 theta_k = theta_0 + 2 pi k / N (k = 0..N-1), theta_0 uniform in [0, 2 pi) drawn per genome and
-replicate. Its score is the mean progress toward them::
+replicate. Its score is the mean progress toward them, each capped at the target's distance::
 
-    F = (1/N) sum_k (p_k(T) - p_k(0)) . (cos theta_k, sin theta_k)
+    F = (1/N) sum_k min(D, (p_k(T) - p_k(0)) . (cos theta_k, sin theta_k))
 
-the final displacement of run k projected on the bearing of its target, in metres. The N unit
-vectors sum to zero (N >= 2), so an agent whose path does not depend on where it is sent, straight in
-any direction or circling, scores exactly 0 whatever its speed: only an agent that is steered toward
-its targets scores above 0.
+the final displacement of run k projected on the bearing of its target, in metres, at most D (arriving
+counts, going on past the target does not). The N unit vectors sum to zero (N >= 2), so an agent whose
+path does not depend on where it is sent scores at most 0: exactly 0 when it ends within D of the start
+(circling, or walking straight less than D), below 0 when it walks straight further (the cap takes
+from the target it walks toward, not from those it walks away from). Only an agent steered toward its
+targets scores above 0, and a lucky path of an agent that is not gains at most D.
 """
 
 from __future__ import annotations
@@ -41,8 +43,9 @@ def progress(run: Trajectory, bearing: float) -> float:
     return (run.x[-1] - run.x[0]) * math.cos(bearing) + (run.y[-1] - run.y[0]) * math.sin(bearing)
 
 
-def targeted_score(runs: Sequence[Trajectory], bearings: Sequence[float]) -> float:
-    """F = the mean of ``progress`` over the runs toward each bearing (one run per bearing), m."""
+def targeted_score(runs: Sequence[Trajectory], bearings: Sequence[float], distance: float) -> float:
+    """F = the mean of ``progress`` over the runs toward each bearing (one run per bearing), each capped
+    at the targets' ``distance``, m."""
     if len(runs) != len(bearings) or not runs:
         raise ValueError(f"{len(runs)} runs for {len(bearings)} targets")
-    return float(np.mean([progress(run, b) for run, b in zip(runs, bearings, strict=True)]))
+    return float(np.mean([min(distance, progress(run, b)) for run, b in zip(runs, bearings, strict=True)]))
