@@ -295,11 +295,17 @@ def median_text(values: np.ndarray, unit: str) -> str:
     return f"{m:.2f} [{low:.2f}, {high:.2f}]{' ' + unit if unit else ''}, n {len(values)}"
 
 
+def per_repetition_values(values: np.ndarray, repetitions: np.ndarray, kind: str) -> np.ndarray:
+    """The share (mean, ``kind`` "share") or median of ``values`` within each repetition, in repetition
+    order."""
+    summary = np.mean if kind == "share" else np.median
+    return np.array([summary(values[repetitions == r]) for r in sorted(set(repetitions))])
+
+
 def per_repetition(o: Outcome, name: str) -> np.ndarray:
     """The quantity's share (mean) or median within each repetition, in repetition order."""
     values, repetitions = o.values[name]
-    summary = np.mean if QUANTITIES[name][1] == "share" else np.median
-    return np.array([summary(values[repetitions == r]) for r in sorted(set(repetitions))])
+    return per_repetition_values(values, repetitions, QUANTITIES[name][1])
 
 
 def describe(o: Outcome) -> dict:

@@ -1,0 +1,332 @@
+"""Evolved for targeted locomotion against evolved for displacement, on fresh replicates and targets
+(docs/evolution.md, "Targeted locomotion").
+
+Two arms, one experiment each, with the same sizes, seed, physics, dynamics and duration (the same
+number of individuals evaluated; the simulated seconds differ and are reported):
+
+- ``displacement``: the paper's Eq. 4 with the paper's channel; its chosen agents are calibrated
+  (``steering.calibrate``: every hinge, both signs, chosen on calibration replicates, judged on held-out
+  ones) and sent to targets with their calibrated choice;
+- ``targeted``: the targeted fitness with the evolved sensory channel (the ``targeted-quick`` preset's
+  fitness); its chosen agents are steered through their evolved channel at +-g on fresh replicates and
+  sent to targets through it, no calibration.
+
+The study of an arm: ``choose_agents`` (diverse agents of the final populations), then the steering
+verdict on replicates the evolution never ran (the displacement arm: the calibration's held-out
+verdict of its choice; the targeted arm: ``steering.steer`` at -g, 0, +g in replicates 1..FRESH,
+judged by ``significance.judge``, Holm across the arm's agents), then ``goto-eval`` (8 directions 45
+deg apart at the agent's own 30-s zero-gain distance D, K replicates of 60 s; the evolution's targets
+were at random bearings drawn per genome, never these). Compared (``morphevo.analysis.groups``, each
+against its minimum effect): the share of agents steerable ("as intended" or "swapped"), the share
+reaching >= 6 of 8 directions by feedback, the directions reached, the zero-gain displacement D. The
+nine measures of the steerable agents against the others (Mann-Whitney, Holm across the nine) say
+which traits go with being steerable.
+
+Run everything and print the analysis (resumable: the same command continues)::
+
+    nice -n 5 python benchmarks/targeted_comparison.py all --db runs/targeted-comparison.sqlite
+
+``analyse --db ...`` prints the analysis of what is stored (``--json`` for all numbers).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy import stats
+from sqlalchemy import select
+
+from morphevo.analysis.groups import median_difference, permutation_p, share_difference
+from morphevo.analysis.significance import SteeringVerdict, holm, judge
+from morphevo.body.measures import PAPER_MEASURES
+from morphevo.errors import MorphevoError
+from morphevo.evolve.evaluation import default_workers
+from morphevo.evolve.run import run_experiment
+from morphevo.evolve.settings import EvolutionSettings, preset
+from morphevo.goto.evaluate import GotoDesign, goto_results, run_goto_eval
+from morphevo.steering.calibrate import Design, run_calibration, stored_calibration
+from morphevo.steering.choose import choose_agents, chosen_agents
+from morphevo.steering.steer import (
+    EVOLVED_CHANNEL,
+    SteeringSetup,
+    run_steering,
+    stored_replicates,
+    trajectory,
+)
+from morphevo.store.db import find_experiment, open_store
+from morphevo.store.schema import GotoEvaluation
+from steerable_comparison import median_text, per_repetition_values, proportion, resampler
+
+#: The common settings: targeted-quick's sizes, physics, dynamics and duration, 3 repetitions.
+COMMON = {"repetitions": 3}
+SEED = 18
+#: Agents chosen per arm, and the steering replicates 1..FRESH judged (0 is the evolution's own run).
+AGENTS = 9
+FRESH = 6
+#: The calibration of the displacement arm: the paper's gain and 4x it at every hinge, on replicates
+#: 0-2, judged on 3-8 (the steering verdict's FRESH replicates, other seeds than the evolution's).
+CALIBRATION = Design(magnitudes=(0.05, 0.2), calibration=3, held_out=FRESH)
+#: goto-eval's replicates per target.
+GOTO_REPLICATES = 2
+ARMS = ("displacement", "targeted")
+
+
+def settings(arm: str) -> EvolutionSettings:
+    """The evolution settings of one arm."""
+    base = preset("targeted-quick").replace(name=f"targeted-compare-{arm}", **COMMON)
+    if arm == "targeted":
+        return base
+    return EvolutionSettings.from_dict(
+        {
+            k: v
+            for k, v in base.to_dict().items()
+            if not k.startswith("fitness") and k not in ("channel", "sensory_limit", "carrier")
+        }
+        | {"fitness": "displacement"}
+    )
+
+
+def say(text: str) -> None:
+    print(text, flush=True)
+
+
+def evolve(db: str, arm: str, workers: int) -> None:
+    s = settings(arm)
+    say(f"evolve {s.name}: {s.repetitions} x ({s.population_size} + {s.generations} x {s.offspring_size})")
+    run_experiment(s, db, seed=SEED, workers=workers, resume=True, progress=False)
+
+
+def study(db: str, arm: str) -> None:
+    """Choose, judge the steering on fresh replicates, and run goto-eval (every step resumable)."""
+    s = settings(arm)
+    store = open_store(db)
+    try:
+        with store.session() as session:
+            chosen = chosen_agents(session, find_experiment(session, s.name).id)
+        if not chosen:
+            choose_agents(store, s.name, n=AGENTS, top=30, min_distance=0.5)
+        if arm == "targeted":
+            gains = (-s.fitness_gain, 0.0, s.fitness_gain)
+            summary = run_steering(store, s.name, gains, replicates=FRESH + 1, duration=s.duration)
+            say(f"steer {s.name}: {summary.ran} runs simulated, {summary.already_stored} stored")
+        else:
+            result = run_calibration(store, s.name, CALIBRATION, duration=s.duration)
+            say(f"calibrate {s.name}: {result.ran} runs simulated, {result.already_stored} stored")
+        goto = run_goto_eval(store, s.name, replicates=GOTO_REPLICATES)
+        say(f"goto-eval {s.name}: {goto.ran} runs simulated, {goto.already_stored} stored")
+    finally:
+        store.close()
+
+
+@dataclass
+class Agent:
+    """One chosen agent: its repetition, measures, steering verdict on fresh replicates ("failed" when a
+    fresh run failed), goto directions reached (feedback, open loop) and D."""
+
+    id: int
+    repetition: int
+    measures: dict[str, float]
+    verdict: str
+    successes: int
+    baseline: int
+    distance: float
+
+    @property
+    def steerable(self) -> bool:
+        return self.verdict in (SteeringVerdict.AS_INTENDED, SteeringVerdict.SWAPPED)
+
+
+def _verdicts(db: str, arm: str) -> dict[int, str]:
+    """Each chosen agent's steering verdict on fresh replicates, from what is stored."""
+    s = settings(arm)
+    store = open_store(db, create=False)
+    try:
+        if arm == "displacement":
+            result = stored_calibration(store, s.name, CALIBRATION, duration=s.duration)
+            verdicts = {a.robot: a.calibrated.verdict for a in result.agents}
+            with store.session() as session:
+                chosen = chosen_agents(session, find_experiment(session, s.name).id)
+            return {c.individual_id: verdicts.get(c.individual_id, "failed") for c in chosen}
+        with store.session() as session:
+            chosen = chosen_agents(session, find_experiment(session, s.name).id)
+            setup = SteeringSetup(EVOLVED_CHANNEL, s.physics, s.duration, s.dynamics)
+            runs = stored_replicates(session, [c.individual_id for c in chosen], setup)
+        gains = (-s.fitness_gain, 0.0, s.fitness_gain)
+        groups, failed = {}, set()
+        for c in chosen:
+            own = {g: [runs.get((c.individual_id, g, r)) for r in range(1, FRESH + 1)] for g in gains}
+            if any(run is None or run.failure for group in own.values() for run in group):
+                failed.add(c.individual_id)
+            else:
+                groups[str(c.individual_id)] = {g: [trajectory(r) for r in group] for g, group in own.items()}
+        judged = {int(v.robot_id): str(v.verdict) for v in judge(groups)} if groups else {}
+        return {c.individual_id: judged.get(c.individual_id, "failed") for c in chosen}
+    finally:
+        store.close()
+
+
+def load_arm(db: str, arm: str) -> list[Agent] | None:
+    """The arm's agents after its study (None before its goto evaluation is stored), read from the store."""
+    s = settings(arm)
+    design = GotoDesign()
+    store = open_store(db, create=False)
+    try:
+        with store.session() as session:
+            try:
+                experiment = find_experiment(session, s.name)
+            except MorphevoError:
+                return None
+            chosen = chosen_agents(session, experiment.id)
+            repetition = {c.individual_id: c.individual.repetition.index for c in chosen}
+            measures = {
+                c.individual_id: {m: c.individual.measures[m] for m in PAPER_MEASURES} for c in chosen
+            }
+            key = design.key(s.dynamics, s.physics)
+            evaluation = session.scalar(
+                select(GotoEvaluation).where(
+                    GotoEvaluation.experiment_id == experiment.id, GotoEvaluation.design == key
+                )
+            )
+            if evaluation is None:
+                return None
+            results = {r.robot: r for r in goto_results(session, evaluation.id, design, GOTO_REPLICATES)}
+    finally:
+        store.close()
+    verdicts = _verdicts(db, arm)
+    agents = []
+    for robot, verdict in verdicts.items():
+        result = results.get(robot)
+        agents.append(
+            Agent(
+                robot,
+                repetition[robot],
+                measures[robot],
+                verdict,
+                0 if result is None else result.successes(result.feedback),
+                0 if result is None else result.successes(result.open_loop),
+                math.nan if result is None or result.distance is None else result.distance,
+            )
+        )
+    return agents
+
+
+#: Compared quantities: name -> (label, share or median, unit, minimum effect, per-agent value).
+QUANTITIES = {
+    "steerable": ('steerable ("as intended" or "swapped")', "share", "", 0.30, lambda a: a.steerable),
+    "goal": ("reaches >= 6 of 8 directions (feedback)", "share", "", 0.30, lambda a: a.successes >= 6),
+    "successes": ("directions reached of 8 (feedback)", "median", "", 2.0, lambda a: a.successes),
+    "baseline": ("directions reached of 8 (open loop)", "median", "", 2.0, lambda a: a.baseline),
+    "distance": ("zero-gain displacement D (30 s)", "median", "m", 0.10, lambda a: a.distance),
+}
+
+
+def _values(agents: list[Agent], name: str) -> np.ndarray:
+    return np.array([float(QUANTITIES[name][4](a)) for a in agents])
+
+
+def table(a: list[Agent], b: list[Agent]) -> str:
+    """B (targeted) against A (displacement): each quantity over the agents with the difference's
+    interval, test, p, minimum effect and call, the repetitions' own values and the permutation test."""
+    lines = [
+        "| quantity | displacement | targeted | B - A [95 % CI] | test, p | minimum | call "
+        "| per repetition A; B | permutation p |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, (label, kind, unit, delta, _) in QUANTITIES.items():
+        x, y = _values(a, name), _values(b, name)
+        if kind == "share":
+            cells = [proportion(int(v.sum()), len(v)) for v in (x, y)]
+            d = share_difference(int(x.sum()), len(x), int(y.sum()), len(y), delta)
+        else:
+            cells = [median_text(v[np.isfinite(v)], unit) for v in (x, y)]
+            d = median_difference(x[np.isfinite(x)], y[np.isfinite(y)], delta, resampler())
+        reps = [
+            per_repetition_values(v, np.array([g.repetition for g in agents]), kind)
+            for v, agents in ((x, a), (y, b))
+        ]
+        shown = "; ".join(" ".join(f"{v:.2f}" for v in r) for r in reps)
+        lines.append(
+            f"| {label} | {cells[0]} | {cells[1]} | {d.estimate:+.2f} [{d.low:+.2f}, {d.high:+.2f}] | "
+            f"{d.test}, {d.p:.2g} | {d.delta:g} | {d.call} | {shown} | {permutation_p(*reps):.2g} |"
+        )
+    return "\n".join(lines)
+
+
+def traits(agents: list[Agent]) -> list[tuple[str, float, float, float, float]]:
+    """Each of the nine measures: the medians of the steerable and the other agents (both arms), the
+    Mann-Whitney p and Holm's p across the nine: which traits the steerable bodies share."""
+    yes = [a for a in agents if a.steerable]
+    no = [a for a in agents if not a.steerable]
+    found = []
+    for name in PAPER_MEASURES:
+        x, y = np.array([a.measures[name] for a in yes]), np.array([a.measures[name] for a in no])
+        p = stats.mannwhitneyu(x, y).pvalue if len(x) and len(y) and np.ptp(np.r_[x, y]) > 0 else math.nan
+        found.append((name, float(np.median(x)) if len(x) else math.nan, float(np.median(y)), float(p)))
+    p = np.array([row[3] for row in found])
+    adjusted = np.full_like(p, math.nan)
+    adjusted[np.isfinite(p)] = holm(p[np.isfinite(p)])
+    return [(*row, float(q)) for row, q in zip(found, adjusted, strict=True)]
+
+
+def analyse(db: str, as_json: bool) -> None:
+    arms = {arm: load_arm(db, arm) for arm in ARMS}
+    missing = [arm for arm, agents in arms.items() if agents is None]
+    if missing:
+        say(f"not studied yet: {', '.join(missing)}")
+        return
+    a, b = arms["displacement"], arms["targeted"]
+    cost = {
+        arm: {"simulated_s_per_evaluation": settings(arm).simulated_seconds_per_evaluation} for arm in ARMS
+    }
+    if as_json:
+        data = {arm: [vars(agent) for agent in agents] for arm, agents in arms.items()}
+        print(json.dumps({"agents": data, "cost": cost, "traits": traits(a + b)}, indent=2, default=str))
+        return
+    say(f"common: {COMMON}, seed {SEED}, {AGENTS} agents per arm, fresh replicates 1..{FRESH}")
+    for arm, agents in arms.items():
+        verdicts = {str(v): sum(x.verdict == v for x in agents) for v in (*SteeringVerdict, "failed")}
+        say(f"{arm}: {len(agents)} agents; verdicts {verdicts}; cost {cost[arm]}")
+        for agent in agents:
+            say(
+                f"  robot {agent.id} (repetition {agent.repetition}): {agent.verdict}, goto "
+                f"{agent.successes}/8 (open loop {agent.baseline}/8), D {agent.distance:.2f} m"
+            )
+    say("\n" + table(a, b))
+    say("\nthe nine measures, steerable agents against the others (Mann-Whitney, Holm across the nine):")
+    for name, yes, no, p, q in traits(a + b):
+        say(f"  {name:24s} median {yes:.3f} vs {no:.3f}  p {p:.3f}  Holm p {q:.3f}")
+
+
+def main(argv: list[str]) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("step", choices=("evolve", "study", "all", "analyse"))
+    parser.add_argument("arm", nargs="?", choices=ARMS, help="the arm of evolve, study")
+    parser.add_argument("--db", default="runs/targeted-comparison.sqlite")
+    parser.add_argument("--workers", type=int, default=default_workers())
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args(argv)
+    if args.step in ("evolve", "study") and args.arm is None:
+        parser.error(f"{args.step} needs an arm ({', '.join(ARMS)})")
+    Path(args.db).parent.mkdir(parents=True, exist_ok=True)
+    if args.step == "all":
+        for arm in ARMS:
+            evolve(args.db, arm, args.workers)
+            study(args.db, arm)
+        analyse(args.db, args.json)
+    elif args.step == "analyse":
+        analyse(args.db, args.json)
+    elif args.step == "evolve":
+        evolve(args.db, args.arm, args.workers)
+    else:
+        study(args.db, args.arm)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
