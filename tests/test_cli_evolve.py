@@ -48,7 +48,7 @@ def test_presets_lists_every_preset(capsys):
             "unknown preset 'paper' (presets: paper-pop10, paper-pop50, quick, steerable-pop10, "
             "steerable-quick, tiny)",
         ),
-        (["--config", "missing.toml"], "cannot read settings file missing.toml"),
+        (["--config", "missing.toml"], "missing.toml: cannot read settings file"),
         (["--preset", "tiny", "--name", "no spaces"], "name 'no spaces' must be"),
     ],
 )

@@ -271,8 +271,9 @@ def test_replace_keeps_the_runs_and_steer_reuses_them(steered, store_of):
         (["--duration", "1e9"], "duration 1e+09 s is above the limit of 3600 s (docs/limits.md)"),
         (["--duration", "3600.2"], "duration 3600.2 s is above the limit of 3600 s"),
         (["--threads", "0"], "threads must be a whole number >= 1, not 0"),
-        (["--export", "{file}"], "cannot export to {file}: it is a file, not a folder"),
-        (["--export", "{file}/x"], "cannot export to {file}/x: it lies under {file}, which is a file"),
+        (["--export", "{file}"], "cannot use {file} as the export folder: {file} exists and is not a folder"),
+        (["--export", "{file}/x"], "cannot use {file}/x as the export folder: {file} is not a folder"),
+        (["--export", "/proc/x"], "cannot write in /proc (for the export folder /proc/x)"),
     ],
 )
 def test_bad_input_is_refused_and_the_store_untouched(chosen, tmp_path, capsys, args, message):

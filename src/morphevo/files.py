@@ -1,17 +1,21 @@
-"""Files a person names: JSON read (a body, a genome, a phenotype) and outputs checked and written, with
-errors that name the file, never a traceback.
+"""Files a person names: every file read (``read_bytes``), JSON read (a body, a genome, a phenotype), and
+outputs checked and written, with errors that name the file, never a traceback.
 
-Reading refuses with a ``MorphevoError`` a file that cannot be read, is larger than ``MAX_FILE_BYTES``, is not
-UTF-8 text, is not JSON, nests deeper than Python's parser can follow, or holds a whole number of more
-than ``MAX_DIGITS`` digits (Python refuses to convert those beyond 4300; none of our files needs more
-than 20). An output is checked before any work (``check_output``): not a folder, in a folder that
-exists and can be written, with one of the suffixes its writer needs.
+Reading refuses with a ``MorphevoError`` what is not a regular file (a folder, a device such as
+``/dev/zero``, a FIFO, a socket), a file that cannot be read or is larger than its limit
+(``MAX_FILE_BYTES``; at most one byte more is ever read, so a file that grows without end is refused
+too), one that is not UTF-8 text, not JSON, nests deeper than Python's parser can follow, or holds a
+whole number of more than ``MAX_DIGITS`` digits (Python refuses to convert those beyond 4300; none of
+our files needs more than 20). An output is checked before any work (``check_output``,
+``check_output_folder``): not a folder, not a special file, in a folder that exists and can be written
+(a file made and removed there proves it), with one of the suffixes its writer needs.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import stat
 import tempfile
 from collections.abc import Sequence
 from pathlib import Path
@@ -44,20 +48,56 @@ def parse_json(text: str, source: str, constants_as_names: bool = False) -> Any:
         raise MorphevoError(f"{source}: {exc}") from None
 
 
-def read_text(path: str | Path, kind: str) -> str:
-    """The UTF-8 text of the file ``path``; ``kind`` says what it should be ("body", "genome")."""
-    path = Path(path)
+def _kind_of(mode: int) -> str:
+    """What a file that is not a regular one is, in words."""
+    if stat.S_ISDIR(mode):
+        return "a folder"
+    if stat.S_ISFIFO(mode):
+        return "a FIFO (a named pipe)"
+    if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
+        return "a device"
+    return "a socket" if stat.S_ISSOCK(mode) else "a special file"
+
+
+def _read_regular(path: Path, kind: str, count: int) -> bytes:
+    """At most ``count`` bytes from the start of the regular file ``path`` (``read_bytes``)."""
+    cannot = f"{path}: cannot read {kind} file"
     try:
-        size = path.stat().st_size
-        if size > MAX_FILE_BYTES:
-            raise MorphevoError(
-                f"{path}: {size:,} bytes is larger than a {kind} file can be ({MAX_FILE_BYTES:,} bytes)"
-            )
-        return path.read_text(encoding="utf-8")
+        mode = path.stat().st_mode
+        if not stat.S_ISREG(mode):
+            raise MorphevoError(f"{cannot} (it is {_kind_of(mode)}, not a regular file)")
+        flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0)
+        with os.fdopen(os.open(path, flags), "rb") as handle:
+            mode = os.fstat(handle.fileno()).st_mode  # the file opened, should the path have changed
+            if not stat.S_ISREG(mode):
+                raise MorphevoError(f"{cannot} (it is {_kind_of(mode)}, not a regular file)")
+            return handle.read(count)
     except OSError as exc:
-        raise MorphevoError(f"{path}: cannot read {kind} file ({exc.strerror or exc})") from None
+        raise MorphevoError(f"{cannot} ({exc.strerror or exc})") from None
+
+
+def read_bytes(path: str | Path, kind: str, limit: int = MAX_FILE_BYTES) -> bytes:
+    """The bytes of the regular file ``path``, at most ``limit`` of them (one more byte is read to know
+    there are more); ``kind`` says what it should be ("body", "settings"). Opened without blocking, so a
+    FIFO without a writer is refused as the other special files are, never waited for."""
+    path = Path(path)
+    data = _read_regular(path, kind, limit + 1)
+    if len(data) > limit:
+        raise MorphevoError(f"{path}: larger than a {kind} file can be ({limit:,} bytes, docs/limits.md)")
+    return data
+
+
+def read_head(path: str | Path, kind: str, size: int) -> bytes:
+    """The first ``size`` bytes (fewer in a shorter file) of the regular file ``path`` (``read_bytes``)."""
+    return _read_regular(Path(path), kind, size)
+
+
+def read_text(path: str | Path, kind: str, limit: int = MAX_FILE_BYTES) -> str:
+    """The UTF-8 text of the regular file ``path`` (``read_bytes``)."""
+    try:
+        return read_bytes(path, kind, limit).decode("utf-8")
     except UnicodeDecodeError:
-        raise MorphevoError(f"{path}: not a {kind} file (not UTF-8 text)") from None
+        raise MorphevoError(f"{path}: cannot read {kind} file (not UTF-8 text)") from None
 
 
 def read_json(path: str | Path, kind: str, constants_as_names: bool = False) -> Any:
@@ -76,36 +116,81 @@ def _not_empty(path: str | Path, kind: str) -> None:
         raise MorphevoError(f"the {kind} to write is an empty path")
 
 
+def _check_not_special(path: Path, kind: str) -> None:
+    """Refuse an existing ``path`` that is neither a regular file nor a folder (a device, a FIFO)."""
+    try:
+        mode = path.stat().st_mode
+    except (FileNotFoundError, NotADirectoryError):  # nothing there yet (the folder is checked next)
+        return
+    if not (stat.S_ISREG(mode) or stat.S_ISDIR(mode)):
+        raise MorphevoError(f"cannot write {path}: it is {_kind_of(mode)}, not a {kind}")
+
+
+def _check_writable(folder: Path) -> None:
+    """A file made and removed in ``folder`` (``OSError`` if it cannot be): the only proof that works
+    for every user, root included, and every file system (read-only ones, ``/proc``)."""
+    with tempfile.TemporaryFile(dir=folder):
+        pass
+
+
 def check_output(
     path: str | Path, kind: str, suffixes: Sequence[str] = (), make_folders: bool = False
 ) -> Path:
-    """``path`` as a file that can be written: not a folder, its folder existing and writable (with
-    ``make_folders``, for a writer that makes it: the nearest existing one), its suffix one of
-    ``suffixes`` (any when empty); else ``MorphevoError`` naming ``kind`` ("body file")."""
+    """``path`` as a file that can be written: not a folder nor a special file (a device, a FIFO), its
+    folder existing and writable (with ``make_folders``, for a writer that makes it: the nearest
+    existing one), its suffix one of ``suffixes`` (any when empty); else ``MorphevoError`` naming
+    ``kind`` ("body file")."""
     _not_empty(path, kind)
     path = Path(path)
     if suffixes and path.suffix.lower() not in suffixes:
         raise MorphevoError(f"{path}: a {kind} must end in {' or '.join(suffixes)}")
-    if make_folders and not path.parent.exists():
-        check_output_folder(path.parent, f"folder of the {kind}")
-        return path
     try:
+        if make_folders and not path.parent.exists():
+            check_output_folder(path.parent, f"folder of the {kind}")
+            return path
         if path.is_dir():
             raise MorphevoError(f"{path} is a folder, not a {kind}: name a file in it")
+        _check_not_special(path, kind)
         folder = path.parent
         if not folder.is_dir():
             what = "is not a folder" if folder.exists() else "does not exist"
             raise MorphevoError(f"cannot write {path}: the folder {folder} {what}")
-        with tempfile.TemporaryFile(dir=folder):
-            pass
+        _check_writable(folder)
     except OSError as exc:
         raise MorphevoError(f"cannot write {path} ({exc.strerror or exc})") from None
     return path
 
 
+#: Levels of folders below an output folder that its writers fill (a job's DIR/trajectories/NAME/).
+_OUTPUT_DEPTH = 2
+
+
+def _special_inside(folder: Path) -> Path | None:
+    """The first entry in ``folder`` or its folders down to ``_OUTPUT_DEPTH`` levels (links followed for
+    its kind, not into folders) that is neither a regular file nor a folder: a writer naming it would
+    block on a FIFO or write into a device."""
+    pending = [(folder, 0)]
+    while pending:
+        current, depth = pending.pop()
+        with os.scandir(current) as entries:
+            for entry in entries:
+                try:
+                    mode = entry.stat().st_mode
+                except OSError:  # a dangling link: a writer makes the file it names
+                    continue
+                if stat.S_ISDIR(mode):
+                    if depth < _OUTPUT_DEPTH and not entry.is_symlink():
+                        pending.append((Path(entry.path), depth + 1))
+                elif not stat.S_ISREG(mode):
+                    return Path(entry.path)
+    return None
+
+
 def check_output_folder(path: str | Path, kind: str) -> Path:
-    """``path`` as a folder to write in: an existing folder we can write in, or a path whose nearest
-    existing parent is one (the folder is made later); else ``MorphevoError`` naming ``kind``."""
+    """``path`` as a folder to write in: an existing folder we can write in that holds no special file
+    (a device, a FIFO) where its writers write (``_special_inside``), or a path whose nearest existing
+    parent is a folder we can write in (the folder is made later); else ``MorphevoError`` naming
+    ``kind``."""
     _not_empty(path, kind)
     path = existing = Path(path)
     try:
@@ -115,12 +200,14 @@ def check_output_folder(path: str | Path, kind: str) -> Path:
             raise MorphevoError(f"cannot use {path} as the {kind}: {path} exists and is not a folder")
         if not existing.is_dir():
             raise MorphevoError(f"cannot use {path} as the {kind}: {existing} is not a folder")
-        with tempfile.TemporaryFile(dir=existing):
-            pass
+        _check_writable(existing)
+        special = _special_inside(path) if existing == path else None
     except OSError as exc:
         raise MorphevoError(
             f"cannot write in {existing} (for the {kind} {path}): {exc.strerror or exc}"
         ) from None
+    if special is not None:
+        raise MorphevoError(f"cannot use {path} as the {kind}: {special} in it is not a regular file")
     return path
 
 

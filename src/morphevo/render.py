@@ -22,7 +22,7 @@ from morphevo.body.mjcf import OFFSCREEN_SIZE, build_model
 from morphevo.errors import MorphevoError
 from morphevo.physics import CONTROL_RATE, PhysicsSettings
 from morphevo.sim.controller import Brain
-from morphevo.sim.simulate import Simulator
+from morphevo.sim.simulate import Simulator, control_ticks
 from morphevo.sim.trajectory import Trajectory
 
 #: OpenGL back-ends that work without a window manager, and glfw for a desktop.
@@ -203,6 +203,7 @@ def record_video(
     path = Path(path)
     if path.suffix.lower() not in VIDEO_SUFFIXES:
         raise MorphevoError(f"{path}: a video must end in {' or '.join(VIDEO_SUFFIXES)}")
+    control_ticks(duration)  # a duration the run refuses, refused before FFmpeg makes the file
     simulator = Simulator(body, physics)
     with OffscreenRenderer(
         simulator.model, width, height, samples=samples, shadow_size=shadow_size

@@ -9,7 +9,7 @@ import sys
 from tqdm import tqdm
 
 from morphevo.cli._common import add_db_argument, add_experiment_argument
-from morphevo.store.db import open_store
+from morphevo.store.db import check_writable, open_store
 from morphevo.study.calibrate import (
     DEFAULT_CALIBRATION_REPLICATES,
     DEFAULT_DURATION,
@@ -90,6 +90,7 @@ def run(args: argparse.Namespace) -> int:
     design = Design(tuple(args.magnitudes), args.calibration_replicates, args.held_out_replicates)
     store = open_store(args.db, create=False)
     try:
+        check_writable(store)  # the runs are stored: a read-only store is refused before any run
         with tqdm(unit="run", desc="calibrate", disable=args.quiet or not sys.stderr.isatty()) as bar:
             result = run_calibration(
                 store,

@@ -6,6 +6,7 @@ import argparse
 import json
 import math
 
+from morphevo.cli._common import PICTURES, output_file
 from morphevo.study.dose import dose_response, dose_to_json, plot_dose_response
 from morphevo.study.trajectories import read_steering_folder
 
@@ -20,7 +21,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "traj_dir", metavar="TRAJ_DIR", help="trajectory folder with replicates (docs/steering-analysis.md)"
     )
-    parser.add_argument("--out", metavar="PNG", help="also write the figure there")
+    parser.add_argument(
+        "--out",
+        type=output_file("picture", PICTURES, make_folders=True),
+        metavar="PNG",
+        help="also write the figure there",
+    )
     parser.add_argument("--title", help="the figure's title (default: the folder's name)")
     parser.add_argument("--format", choices=FORMATS, default="markdown")
     parser.set_defaults(func=run)

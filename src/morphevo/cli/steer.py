@@ -5,9 +5,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-from morphevo.cli._common import add_db_argument, add_experiment_argument
+from morphevo.cli._common import add_db_argument, add_experiment_argument, output_folder
 from morphevo.limits import MAX_DURATION, MAX_GAINS, MAX_REPLICATES
-from morphevo.store.db import open_store
+from morphevo.store.db import check_writable, open_store
 from morphevo.study.steer import DEFAULT_DURATION, DEFAULT_GAINS, SteeringSummary, run_steering
 
 
@@ -57,7 +57,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default=DEFAULT_DURATION,
         help=f"simulated seconds, a multiple of 0.2 (default 30, at most {MAX_DURATION:g})",
     )
-    parser.add_argument("--export", metavar="DIR", help="also write the runs as a trajectory folder")
+    parser.add_argument(
+        "--export",
+        type=output_folder("export folder"),
+        metavar="DIR",
+        help="also write the runs as a trajectory folder",
+    )
     parser.add_argument("--retry-failed", action="store_true", help="run stored failed runs again")
     parser.add_argument("--threads", type=int, metavar="N", help="runs at once (default: one per core)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -86,6 +91,7 @@ def _print(summary: SteeringSummary) -> None:
 def run(args: argparse.Namespace) -> int:
     store = open_store(args.db, create=False)
     try:
+        check_writable(store)  # the runs are stored: a read-only store is refused before any run
         summary = run_steering(
             store,
             args.experiment,

@@ -16,7 +16,7 @@ from typing import Any
 
 from morphevo.errors import MorphevoError
 from morphevo.evolve.settings import EvolutionSettings
-from morphevo.files import check_output_folder
+from morphevo.files import check_output_folder, read_json
 from morphevo.job.settings import JobSettings
 from morphevo.store.db import experiments, open_store
 
@@ -80,8 +80,8 @@ def _check_record(folder: JobFolder, job: JobSettings) -> None:
     if not folder.record.exists():
         return
     try:
-        recorded = json.loads(folder.record.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        recorded = read_json(folder.record, "job record")
+    except MorphevoError as exc:
         raise MorphevoError(f"{folder.record} is not a job record: {exc}") from None
     with contextlib.suppress(MorphevoError):  # an earlier version's record reads as the job it ran
         recorded = JobSettings.from_dict(recorded).to_dict()

@@ -9,6 +9,7 @@ a round trip through CSV).
 from __future__ import annotations
 
 import csv
+import io
 import math
 from dataclasses import dataclass, fields
 from pathlib import Path
@@ -16,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from morphevo.errors import MorphevoError
+from morphevo.files import read_text
 
 #: CSV columns of the samples; ``s`` follows when present.
 SAMPLE_COLUMNS = ("t", "x", "y", "z", "heading", "theta")
@@ -89,10 +91,9 @@ class Trajectory:
     def from_csv(cls, path: str | Path) -> Trajectory:
         """Read a file written by ``to_csv`` (the samples' s become the ticks'); errors name the file."""
         try:
-            with open(path, newline="") as handle:
-                rows = list(csv.reader(handle))
-        except (OSError, UnicodeDecodeError) as exc:
-            raise MorphevoError(f"{path}: cannot read trajectory ({exc})") from None
+            rows = list(csv.reader(io.StringIO(read_text(path, "trajectory"), newline="")))
+        except csv.Error as exc:
+            raise MorphevoError(f"{path}: malformed CSV ({exc})") from None
         if not rows:
             raise MorphevoError(f"{path}: empty trajectory file")
         header, body = rows[0], rows[1:]

@@ -25,10 +25,12 @@ from sqlalchemy import (
     Table,
     create_engine,
     event,
+    false,
     func,
     inspect,
     make_url,
     select,
+    update,
 )
 from sqlalchemy.exc import (
     ArgumentError,
@@ -41,8 +43,17 @@ from sqlalchemy.exc import (
 from sqlalchemy.orm import Session, sessionmaker
 
 from morphevo.errors import MorphevoError
+from morphevo.files import read_head
 from morphevo.store.migrate import exclusive, migrate
-from morphevo.store.schema import Base, Experiment, Generation, Individual, PopulationMember, Repetition
+from morphevo.store.schema import (
+    Base,
+    Experiment,
+    Generation,
+    Individual,
+    PopulationMember,
+    Repetition,
+    SchemaVersion,
+)
 
 _SQLITE_HEADER = b"SQLite format 3\x00"
 #: Seconds SQLite waits for another process's write before ``database is locked``.
@@ -201,11 +212,7 @@ def _check_sqlite_file(path: Path, create: bool) -> None:
         except OSError as exc:
             raise MorphevoError(f"cannot create the folder of {path}: {exc}") from None
         return
-    try:
-        with path.open("rb") as f:
-            header = f.read(len(_SQLITE_HEADER))
-    except OSError as exc:
-        raise MorphevoError(f"cannot read {path}: {exc}") from None
+    header = read_head(path, "database", len(_SQLITE_HEADER))
     if header and header != _SQLITE_HEADER:
         raise MorphevoError(f"{path} is not an SQLite database")
 
@@ -277,6 +284,14 @@ def open_store(url_or_path: str | Path, create: bool = True) -> Store:
         engine.dispose()
         raise
     return Store(engine, sessionmaker(engine, expire_on_commit=False), shown)
+
+
+def check_writable(store: Store) -> None:
+    """Refuse a store this process cannot write (a read-only file, URI, mount or database role) before
+    any work: one update that changes no row, rolled back, raises the ``StoreError`` a real write would."""
+    with store.engine.connect() as connection, connection.begin() as transaction:
+        connection.execute(update(SchemaVersion).where(false()).values(version=SchemaVersion.version))
+        transaction.rollback()
 
 
 def experiments(session: Session) -> list[Experiment]:
