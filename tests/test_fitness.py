@@ -243,6 +243,7 @@ def test_settings_stored_before_the_fitness_option_mean_displacement():
         ({"fitness": "steerable", "fitness_gain": -0.05}, "fitness_gain must be a finite number > 0"),
         ({"fitness": "steerable", "fitness_gain": math.inf}, "fitness_gain must be a finite number > 0"),
         ({"fitness": "steerable", "fitness_gain": "big"}, "fitness_gain must be a finite number > 0"),
+        ({"fitness": "steerable", "fitness_gain": 1e308}, "fitness_gain 1e+308 is above the limit"),
         ({"fitness_gain": 0.2}, 'fitness_gain = 0.2: only fitness "steerable" steers'),
         ({"fitness_input_hinge": 2}, 'fitness_input_hinge = 2: only fitness "steerable" steers'),
         ({"fitness_threshold": 5}, 'fitness_threshold = 5.0: only fitness "steerable" steers'),

@@ -12,6 +12,7 @@ from morphevo.body.io import standard_body
 from morphevo.body.mjcf import build_mjcf, build_model
 from morphevo.errors import MorphevoError
 from morphevo.evolve.settings import EvolutionSettings
+from morphevo.limits import MAX_SOLVER_ITERATIONS
 from morphevo.physics import (
     INTEGRATORS,
     PHYSICS_PRESETS,
@@ -26,7 +27,7 @@ from morphevo.sim.sine import SineBrain
 from morphevo.study.steer import SteeringSetup
 
 #: Whole numbers of physics steps in the 0.05 s control period.
-_STEPS = (1, 2, 4, 5, 10, 20, 25, 40, 50, 100)
+_STEPS = (1, 2, 4, 5, 10, 20, 25, 40, 50, 100, 500)
 
 
 def test_the_paper_preset_is_rk4_at_1_ms_with_mujocos_solver():
@@ -54,7 +55,7 @@ def test_a_spec_sets_integrator_timestep_and_solver_of_the_model():
 @given(
     integrator=st.sampled_from(INTEGRATORS),
     steps=st.sampled_from(_STEPS),
-    iterations=st.integers(1, 10_000),
+    iterations=st.integers(1, MAX_SOLVER_ITERATIONS),
     tolerance=st.floats(0, 1, allow_subnormal=False),
 )
 def test_a_spec_reads_back_as_the_same_settings(integrator, steps, iterations, tolerance):
@@ -80,13 +81,18 @@ def test_any_text_is_settings_or_a_clear_error(text):
         ("RK4@1", "neither a preset nor INTEGRATOR@MSms"),
         ("leapfrog@1ms", "unknown integrator 'leapfrog'"),
         ("RK4@3ms", "does not divide the control period"),
-        ("RK4@0ms", "timestep must be a finite number > 0"),
-        ("RK4@nanms", "timestep must be a finite number > 0"),
+        ("RK4@0ms", r"timestep 0 s is below the limit of 0.0001 s \(docs/limits.md\)"),
+        ("RK4@nanms", "timestep must be finite"),
+        ("RK4@1e-300ms", "timestep 1e-303 s is below the limit of 0.0001 s"),
+        ("RK4@5e-324ms", "timestep 0 s is below the limit"),
+        ("RK4@1e308ms", "timestep 1e[+]305 s is above the limit of 0.05 s"),
         ("RK4@xms", "timestep 'xms' is not a number of ms"),
         ("RK4@1ms,cone=elliptic", "unknown option 'cone'"),
-        ("RK4@1ms,iterations=0", "solver iterations must be a whole number >= 1"),
+        ("RK4@1ms,iterations=0", "solver iterations must be >= 1"),
+        ("RK4@1ms,iterations=99999999999", "solver iterations 99,999,999,999 is above the limit of 1,000"),
         ("RK4@1ms,iterations=2.5", "iterations '2.5' is not a number"),
-        ("RK4@1ms,tolerance=-1", "solver tolerance must be a finite number >= 0"),
+        ("RK4@1ms,tolerance=-1", "solver tolerance -1 is below the limit of 0"),
+        ("RK4@1ms,tolerance=nan", "solver tolerance must be finite"),
     ],
 )
 def test_bad_physics_is_refused_with_the_reason(physics, message):

@@ -271,6 +271,8 @@ def test_replace_keeps_the_runs_and_steer_reuses_them(steered, store_of):
         (["--duration", "1e9"], "duration 1e+09 s is above the limit of 3600 s (docs/limits.md)"),
         (["--duration", "3600.2"], "duration 3600.2 s is above the limit of 3600 s"),
         (["--threads", "0"], "threads must be a whole number >= 1, not 0"),
+        (["--threads", "1025"], "threads 1,025 is above the limit of 1,024"),
+        (["--gains", "0", "1e308"], "gain 1e+308 is above the limit of 1e+06"),
         (["--export", "{file}"], "cannot use {file} as the export folder: {file} exists and is not a folder"),
         (["--export", "{file}/x"], "cannot use {file}/x as the export folder: {file} is not a folder"),
         (["--export", "/proc/x"], "cannot write in /proc (for the export folder /proc/x)"),

@@ -1,14 +1,18 @@
-"""The largest sizes a person may ask for, in one place: every entry point checks its input here.
+"""The largest sizes and the ranges of the numbers a person may give, in one place: every entry point
+checks its input here.
 
 A value beyond its limit is refused with a ``MorphevoError`` naming the setting, the value and the
 limit, before anything is computed, allocated or stored. ``docs/limits.md`` lists every limit and why
 it has its value; each lies well above the paper's study (docs/paper-job.md) and well below what would
-exhaust a laptop's memory or run for years.
+exhaust a laptop's memory, run for years, or carry a number (or one derived from it) past the range of
+a float.
 """
 
 from __future__ import annotations
 
+import decimal
 import math
+import numbers
 from typing import Any
 
 from morphevo.errors import MorphevoError
@@ -53,12 +57,38 @@ MAX_BOOTSTRAP = 100_000
 MAX_BODY_GENES = 1_000
 MAX_BRAIN_HIDDEN = 100
 MAX_BRAIN_LINKS = 1_000
-#: Bytes of a body, genome or phenotype file (a genome at the bounds is about 60 kB).
+#: Bytes of any file read: a body, genome, phenotype, settings, job or trajectory file, a job record
+#: (a genome at the bounds is about 60 kB, a 3600-s trajectory file 2 MB).
 MAX_FILE_BYTES = 10_000_000
-#: Seeds are stored as signed 64-bit integers.
+#: Seeds and ids are stored as signed 64-bit integers.
 MAX_SEED = 2**63 - 1
 
+#: The numbers of Eq. 2 (the oscillators of ``cpg-demo``, ``cpg-sweep`` and a brain): omega and A lie in
+#: [MIN, MAX]; |lambda|, |s|, a start x0, y0, a brain's |weights| and |steering_strength| at most MAX.
+#: A^4, omega^2, 1 / (2 A^2), 2 pi / omega and the equilibrium's cubic then stay far inside float range.
+MIN_OSCILLATOR_PARAMETER = 1e-3
+MAX_OSCILLATOR_PARAMETER = 1e3
+#: The shortest RK4 substep of a brain under ``continuous`` (``max_step``), s: at most 50 substeps per
+#: 50-ms control tick, 25 x the default's 2.
+MIN_CPG_STEP = 1e-3
+#: The largest |sensory gain| (Eq. 3): 2 x 10^7 x the paper's 0.05; far beyond the gain at which every
+#: CPG blows up (a failed run), and s lambda stays finite.
+MAX_GAIN = 1e6
+#: The shortest physics timestep, s (500 MuJoCo steps per control tick, 10 x the paper's), and the
+#: most constraint-solver iterations per step (10 x MuJoCo's default).
+MIN_TIMESTEP = 1e-4
+MAX_SOLVER_ITERATIONS = 1_000
+#: The largest |coordinate| or distance a person gives (a target, an arrival radius), m.
+MAX_DISTANCE = 1e6
+#: The largest |number| in a trajectory file (positions, angles, times, measures, s): their squares
+#: and sums over a file stay far inside float range.
+MAX_TABLE_VALUE = 1e12
+#: The widest and tallest picture or video frame, pixels (an RGB frame of 50 MB).
+MAX_IMAGE_SIDE = 4_096
+
 _DOCS = "docs/limits.md"
+#: JSON's NaN and infinities, which the file readers keep as these names (``files.parse_json``).
+_NOT_FINITE_NAMES = ("NaN", "Infinity", "-Infinity")
 
 
 def check_count(name: str, value: Any, maximum: int, minimum: int = 1) -> int:
@@ -79,6 +109,32 @@ def check_at_most(name: str, value: int | float, maximum: int | float, unit: str
         what = f"{name} {shown}" if name else shown
         raise MorphevoError(f"{what}{unit} is above the limit of {limit}{unit} ({_DOCS})")
     return value
+
+
+def check_number(name: str, value: Any, low: float, high: float, unit: str = "") -> float:
+    """``value`` as a float when it is a finite number in [``low``, ``high``], else a ``MorphevoError``
+    naming ``name`` (may be empty where the caller names the setting) and the limit it passes."""
+    if isinstance(value, str) and value in _NOT_FINITE_NAMES:
+        raise MorphevoError(f"{name} must be finite, not {value!r}")
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise MorphevoError(f"{name} must be a number, not {value!r}")
+    if isinstance(value, numbers.Integral) and not low <= value <= high:  # maybe beyond any float
+        whole = int(value)
+        shown = f"{whole:,}" if abs(whole) < 10**20 else f"{decimal.Decimal(whole).normalize():.6g}"
+    elif not math.isfinite(float(value)):
+        raise MorphevoError(f"{name} must be finite, not {value!r}")
+    elif low <= value <= high:
+        return float(value)
+    else:
+        shown = f"{float(value):g}"
+    side, limit = ("above", high) if value > high else ("below", low)
+    what = f"{name} {shown}" if name else shown
+    raise MorphevoError(f"{what}{unit} is {side} the limit of {limit:g}{unit} ({_DOCS})")
+
+
+def check_magnitude(name: str, value: Any, maximum: float, unit: str = "") -> float:
+    """``value`` as a float when it is a finite number in [-``maximum``, ``maximum``] (``check_number``)."""
+    return check_number(name, value, -maximum, maximum, unit)
 
 
 def check_duration(value: Any, name: str = "duration", maximum: float = MAX_DURATION) -> float:

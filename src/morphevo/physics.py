@@ -17,6 +17,7 @@ import math
 from dataclasses import dataclass
 
 from morphevo.errors import MorphevoError
+from morphevo.limits import MAX_SOLVER_ITERATIONS, MIN_TIMESTEP, check_count, check_number
 
 #: The controller is called at 20 Hz (docs/paper-notes.md section 5).
 CONTROL_RATE = 20.0
@@ -51,18 +52,15 @@ class PhysicsSettings:
     def __post_init__(self) -> None:
         if self.integrator not in INTEGRATORS:
             raise MorphevoError(f"unknown integrator {self.integrator!r} (one of {', '.join(INTEGRATORS)})")
-        if not (math.isfinite(self.timestep) and self.timestep > 0):
-            raise MorphevoError(f"timestep must be a finite number > 0, not {self.timestep!r}")
+        check_number("timestep", self.timestep, MIN_TIMESTEP, 1.0 / CONTROL_RATE, " s")
         steps = 1.0 / (CONTROL_RATE * self.timestep)
         if abs(steps - round(steps)) > 1e-9 * steps:
             raise MorphevoError(
                 f"timestep {self.timestep} s does not divide the control period {1 / CONTROL_RATE} s"
             )
         object.__setattr__(self, "timestep", 1.0 / (CONTROL_RATE * round(steps)))  # exactly 1 / rate / steps
-        if isinstance(self.iterations, bool) or not isinstance(self.iterations, int) or self.iterations < 1:
-            raise MorphevoError(f"solver iterations must be a whole number >= 1, not {self.iterations!r}")
-        if not (math.isfinite(self.tolerance) and self.tolerance >= 0):
-            raise MorphevoError(f"solver tolerance must be a finite number >= 0, not {self.tolerance!r}")
+        check_count("solver iterations", self.iterations, MAX_SOLVER_ITERATIONS)
+        check_number("solver tolerance", self.tolerance, 0.0, math.inf)
 
     @property
     def steps_per_tick(self) -> int:

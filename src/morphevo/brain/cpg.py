@@ -30,6 +30,13 @@ from morphevo.body.modules import HINGE_RANGE
 from morphevo.brain.hopf import HopfNetwork, coupling_matrix, oscillator_parameters, rk4_propagator
 from morphevo.brain.sensor import sensory_signal
 from morphevo.errors import EvaluationError, MorphevoError
+from morphevo.limits import (
+    MAX_GAIN,
+    MAX_OSCILLATOR_PARAMETER,
+    MIN_CPG_STEP,
+    check_magnitude,
+    check_number,
+)
 from morphevo.sim.controller import Sensors
 
 #: The two oscillator dynamics a CpgBrain can run (docs/cpg.md).
@@ -93,17 +100,6 @@ def hinge_neighbourhood(body: Body, hops: int = 2) -> np.ndarray:
     return mask
 
 
-def _finite_float(name: str, value: float) -> float:
-    """``value`` as a float, or a MorphevoError naming ``name`` when it is not a finite number."""
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise MorphevoError(f"{name} must be a number, not {value!r}") from None
-    if not math.isfinite(number):
-        raise MorphevoError(f"{name} must be finite, not {value!r}")
-    return number
-
-
 def _read_only(array: np.ndarray) -> np.ndarray:
     array = np.array(array, dtype=float)
     array.setflags(write=False)
@@ -148,8 +144,10 @@ class CpgBrain:
         weights = np.asarray(self.weights, dtype=float)
         if weights.ndim != 2 or weights.shape[0] != weights.shape[1]:
             raise MorphevoError(f"CPG weights must be a square (n, n) matrix, not shape {weights.shape}")
-        if not np.isfinite(weights).all():
-            raise MorphevoError("CPG weights must be finite (found NaN or infinity)")
+        if not np.abs(weights).max(initial=0.0) <= MAX_OSCILLATOR_PARAMETER:  # NaN too
+            raise MorphevoError(
+                f"CPG weights must be finite, at most {MAX_OSCILLATOR_PARAMETER:g} in size (docs/limits.md)"
+            )
         n = weights.shape[0]
         default_omega, default_amplitude = _DEFAULTS[check_dynamics(self.dynamics)]
         omega, amplitude = oscillator_parameters(
@@ -157,22 +155,19 @@ class CpgBrain:
             default_amplitude if self.amplitude is None else self.amplitude,
             n,
         )
-        if (amplitude == 0).any():
-            raise MorphevoError("amplitude must be > 0: the hinge target is tanh(x / A)")
         hinge = self.input_hinge
         if isinstance(hinge, bool) or not isinstance(hinge, int | np.integer):
             raise MorphevoError(f"input_hinge must be a hinge index, not {hinge!r}")
         if not 0 <= hinge < max(n, 1):
             raise MorphevoError(f"input_hinge {hinge} does not exist: the brain has {n} hinge(s)")
-        max_step = _finite_float("max_step", self.max_step)
-        if max_step <= 0:
-            raise MorphevoError(f"max_step must be > 0, not {max_step!r}")
         fields = {
             "weights": _read_only(weights),
             "input_hinge": int(hinge),
-            "sensory_gain": _finite_float("sensory_gain", self.sensory_gain),
-            "steering_strength": _finite_float("steering_strength", self.steering_strength),
-            "max_step": max_step,
+            "sensory_gain": check_magnitude("sensory_gain", self.sensory_gain, MAX_GAIN),
+            "steering_strength": check_magnitude(
+                "steering_strength", self.steering_strength, MAX_OSCILLATOR_PARAMETER
+            ),
+            "max_step": check_number("max_step", self.max_step, MIN_CPG_STEP, math.inf, " s"),
             "_omega": omega,
             "_amplitude": amplitude,
         }
@@ -181,8 +176,11 @@ class CpgBrain:
                 fields[name] = fields[f"_{name}"]
         if self.initial_state is not None:
             state = np.asarray(self.initial_state, dtype=float)
-            if state.shape != (2, n) or not np.isfinite(state).all():
-                raise MorphevoError(f"initial_state must be finite with shape (2, {n}), not {state.shape}")
+            if state.shape != (2, n) or not np.abs(state).max(initial=0.0) <= MAX_OSCILLATOR_PARAMETER:
+                raise MorphevoError(
+                    f"initial_state must be finite, at most {MAX_OSCILLATOR_PARAMETER:g} in size "
+                    f"(docs/limits.md), with shape (2, {n}), not {state.shape}"
+                )
             fields["initial_state"] = _read_only(state)
         for name, value in fields.items():
             object.__setattr__(self, name, value)

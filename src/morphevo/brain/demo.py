@@ -22,10 +22,25 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from morphevo.brain.cpg import PAPER_CODE_AMPLITUDE, PAPER_CODE_OMEGA, PAPER_CODE_START, check_dynamics
+from morphevo.brain.cpg import (
+    BLOW_UP,
+    PAPER_CODE_AMPLITUDE,
+    PAPER_CODE_OMEGA,
+    PAPER_CODE_START,
+    check_dynamics,
+)
 from morphevo.brain.hopf import HopfNetwork, hopf_jacobian, integrate, oscillator_parameters
 from morphevo.errors import MorphevoError
-from morphevo.limits import MAX_SWEEP_STEPS, check_at_most
+from morphevo.limits import (
+    MAX_DURATION,
+    MAX_OSCILLATOR_PARAMETER,
+    MAX_OSCILLATOR_STEPS,
+    MAX_SWEEP_STEPS,
+    MIN_OSCILLATOR_PARAMETER,
+    check_at_most,
+    check_duration,
+    check_magnitude,
+)
 
 #: The paper's Fig. 1 oscillator: omega, A, x = y at the start.
 PAPER_OMEGA = 0.122
@@ -55,10 +70,10 @@ class Oscillation:
     y: np.ndarray
 
 
-def _finite(**values: float) -> None:
+def _bounded(maximum: float, **values: float) -> None:
+    """Each value a finite number in [-``maximum``, ``maximum``] (docs/limits.md)."""
     for name, value in values.items():
-        if not math.isfinite(value):
-            raise MorphevoError(f"{name} must be finite, not {value!r}")
+        check_magnitude(name, value, maximum)
 
 
 def run_oscillator(
@@ -81,11 +96,13 @@ def run_oscillator(
     The input is held over each step and switched at the step whose start time enters the window;
     ``duration`` is rounded to a whole number of steps.
     """
-    _finite(x0=x0, y0=y0, s=s, lam=lam, t_on=t_on, t_off=t_off, duration=duration, dt=dt)
+    _bounded(MAX_OSCILLATOR_PARAMETER, x0=x0, y0=y0, s=s, lam=lam)
+    _bounded(MAX_DURATION, t_on=t_on, t_off=t_off)
+    check_duration(duration)
+    check_duration(dt, "dt")
     paper_code = check_dynamics(dynamics) == "paper-code"
     omega_arr, amplitude_arr = oscillator_parameters(omega, amplitude, 1)
-    if dt <= 0 or duration <= 0:
-        raise MorphevoError(f"dt and duration must be > 0 (dt = {dt}, duration = {duration})")
+    check_at_most("steps (duration / dt)", duration / dt, MAX_OSCILLATOR_STEPS)
     if t_off < t_on:
         raise MorphevoError(f"the input window ends (t_off = {t_off}) before it starts (t_on = {t_on})")
     steps = max(1, round(duration / dt))
@@ -97,21 +114,28 @@ def run_oscillator(
     for k in range(steps):
         s_lambda = s * lam if t_on <= t[k] < t_off else 0.0
         network.inputs[:, 0] = s_lambda, -s_lambda
-        if paper_code:
-            network.unit_step()
-        else:
-            network.rk4(dt, 1)
+        with np.errstate(over="ignore", invalid="ignore"):  # a step that blows up is refused below
+            if paper_code:
+                network.unit_step()
+            else:
+                network.rk4(dt, 1)
         states[k + 1] = network.state[:, 0]
+        if not abs(states[k + 1]).max() <= BLOW_UP:
+            cure = "another start or other parameters" if paper_code else "a smaller dt (RK4: omega dt < 2.8)"
+            raise MorphevoError(
+                f"the oscillator diverged at t = {t[k + 1]:g} s (|x| or |y| above {BLOW_UP:g}): {cure}"
+            )
     return Oscillation(t, states[:, 0].copy(), states[:, 1].copy())
 
 
 def _check_sweep_parameters(omega: float, amplitude: float, lam: float) -> None:
     oscillator_parameters(omega, amplitude, 1)
-    _finite(lam=lam)
-    if amplitude <= 0:
-        raise MorphevoError("amplitude must be > 0: with A = 0 there is no oscillation to stop")
-    if lam == 0:
-        raise MorphevoError("lam must be non-zero: with lambda = 0 the input never reaches the oscillator")
+    _bounded(MAX_OSCILLATOR_PARAMETER, lam=lam)
+    if abs(lam) < MIN_OSCILLATOR_PARAMETER:
+        raise MorphevoError(
+            f"|lam| must be at least {MIN_OSCILLATOR_PARAMETER:g}, not {lam:g}: with lambda = 0 the input "
+            "never reaches the oscillator (docs/limits.md)"
+        )
     if amplitude**4 >= 3 * omega**2:
         raise MorphevoError(
             f"the stopping sweep needs A^4 < 3 omega^2 (one equilibrium for every s); "
@@ -168,14 +192,18 @@ def limit_cycle_amplitude(
     """
     _check_sweep_parameters(omega, amplitude, lam)
     s_values = np.asarray(s_values, dtype=float)
-    if not np.isfinite(s_values).all():
-        raise MorphevoError("the s values of the sweep must be finite")
+    if not np.isfinite(s_values).all() or np.abs(s_values).max(initial=0.0) > MAX_OSCILLATOR_PARAMETER:
+        raise MorphevoError(
+            f"the s values of the sweep must be finite, |s| at most {MAX_OSCILLATOR_PARAMETER:g} "
+            "(docs/limits.md)"
+        )
     x_far, y_far = equilibrium(omega, amplitude, lam * np.abs(s_values).max(initial=0.0))
     r2_max = max(amplitude**2, x_far**2 + y_far**2)
     period, relaxation = 2 * math.pi / omega, 1 / (2 * amplitude**2)
     dt = min(period / 100, relaxation / 100, 0.1 / (4 * r2_max))
+    steps = (30 * max(period, relaxation) + 3 * period) / dt
+    check_at_most("RK4 steps of the sweep (from s-max, omega and A)", steps, MAX_SWEEP_STEPS)
     settle, measure = round(30 * max(period, relaxation) / dt), round(3 * period / dt)
-    check_at_most("RK4 steps of the sweep (from s-max)", settle + measure, MAX_SWEEP_STEPS)
     start = amplitude / math.sqrt(2)
     x, y = np.full(s_values.shape, start), np.full(s_values.shape, start)
     params = (omega, amplitude, None, s_values * lam)

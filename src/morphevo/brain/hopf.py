@@ -24,24 +24,24 @@ from __future__ import annotations
 import numpy as np
 
 from morphevo.errors import MorphevoError
+from morphevo.limits import MAX_OSCILLATOR_PARAMETER, MIN_OSCILLATOR_PARAMETER, check_number
 
 
 def oscillator_parameters(
     omega: np.ndarray | float, amplitude: np.ndarray | float, n: int
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Validate omega_i > 0 and A_i >= 0 (floats or (n,) arrays) and return them as read-only (n,) arrays."""
+    """Validate omega_i and A_i (floats or (n,) arrays) in [``MIN_OSCILLATOR_PARAMETER``,
+    ``MAX_OSCILLATOR_PARAMETER``] (docs/limits.md) and return them as read-only (n,) arrays."""
     out = []
-    for name, value, low_ok in (("omega", omega, False), ("amplitude", amplitude, True)):
+    for name, value in (("omega", omega), ("amplitude", amplitude)):
         try:
             array = np.array(np.broadcast_to(np.asarray(value, dtype=float), (n,)))
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             shape = np.shape(value)
             raise MorphevoError(f"{name} must be a number or {n} numbers, not shape {shape}") from None
-        bad = ~np.isfinite(array) | (array < 0 if low_ok else array <= 0)
-        if bad.any():
-            i = int(np.argmax(bad))
-            rule = ">= 0" if low_ok else "> 0"
-            raise MorphevoError(f"{name} must be finite and {rule}; oscillator {i} has {float(array[i])}")
+        for i, number in enumerate(array.tolist()):
+            where = f"{name} of oscillator {i}" if n > 1 else name
+            check_number(where, number, MIN_OSCILLATOR_PARAMETER, MAX_OSCILLATOR_PARAMETER)
         array.setflags(write=False)
         out.append(array)
     return out[0], out[1]

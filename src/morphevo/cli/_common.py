@@ -11,7 +11,7 @@ from concurrent.futures import Executor
 
 from morphevo.errors import MorphevoError
 from morphevo.files import check_output, check_output_folder
-from morphevo.limits import MAX_DURATION, MAX_SEED, MAX_WORKERS, check_at_most
+from morphevo.limits import MAX_DURATION, MAX_SEED, MAX_WORKERS, check_at_most, check_number
 
 #: Suffixes of the pictures Matplotlib writes for us.
 PICTURES = (".png", ".pdf", ".svg")
@@ -36,6 +36,24 @@ def positive_float(text: str) -> float:
     return value
 
 
+def bounded(low: float, high: float, unit: str = "") -> Callable[[str], float]:
+    """An argparse type: a finite float in [``low``, ``high``] (a range of ``morphevo.limits``)."""
+
+    def number(text: str) -> float:
+        value = finite_float(text)
+        try:
+            return check_number("", value, low, high, unit)
+        except MorphevoError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+
+    return number
+
+
+def magnitude(maximum: float, unit: str = "") -> Callable[[str], float]:
+    """An argparse type: a finite float in [-``maximum``, ``maximum``] (``bounded``)."""
+    return bounded(-maximum, maximum, unit)
+
+
 def _whole(text: str, minimum: int) -> int:
     try:
         value = int(text)
@@ -58,15 +76,20 @@ def positive_int(text: str) -> int:
     return _whole(text, 1)
 
 
-def at_most(maximum: int) -> Callable[[str], int]:
-    """An argparse type: an integer in [1, ``maximum``] (a limit of ``morphevo.limits``)."""
+def at_most(maximum: int, minimum: int = 1) -> Callable[[str], int]:
+    """An argparse type: an integer in [``minimum``, ``maximum``] (a limit of ``morphevo.limits``)."""
 
     def whole_number(text: str) -> int:
-        value = _whole(text, 1)
+        value = _whole(text, minimum)
         _limited(value, maximum)
         return value
 
     return whole_number
+
+
+def index(maximum: int) -> Callable[[str], int]:
+    """An argparse type: an index or id, an integer in [0, ``maximum``] (a limit of ``morphevo.limits``)."""
+    return at_most(maximum, minimum=0)
 
 
 def seconds(maximum: float = MAX_DURATION) -> Callable[[str], float]:

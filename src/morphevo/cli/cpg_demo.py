@@ -14,8 +14,8 @@ from morphevo.brain.demo import (
     run_oscillator,
     write_csv,
 )
-from morphevo.cli._common import finite_float, output_file, positive_float
-from morphevo.limits import MAX_OSCILLATOR_STEPS, check_at_most
+from morphevo.cli._common import finite_float, output_file, positive_float, seconds
+from morphevo.limits import MAX_DURATION, MAX_OSCILLATOR_STEPS
 
 #: Said in the help of an option whose default depends on --dynamics.
 _BY_DYNAMICS = " (default: the paper's Fig. 1 value; with --dynamics paper-code the authors')"
@@ -44,7 +44,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--s", type=finite_float, default=0.0, help="sensory input during the window")
     parser.add_argument("--t-on", type=finite_float, default=6.0, help="input window start, s")
     parser.add_argument("--t-off", type=finite_float, default=14.0, help="input window end, s")
-    parser.add_argument("--duration", type=positive_float, default=30.0, help="length of the run, s")
+    parser.add_argument(
+        "--duration", type=seconds(), default=30.0, help=f"length of the run, s (at most {MAX_DURATION:g})"
+    )
     parser.add_argument(
         "--dt",
         type=positive_float,
@@ -65,7 +67,6 @@ def run(args: argparse.Namespace) -> int:
             setattr(args, name, defaults[default])
     if args.dt is None:
         args.dt = defaults["dt"]
-    check_at_most("steps (duration / dt)", args.duration / args.dt, MAX_OSCILLATOR_STEPS)
     oscillation = run_oscillator(
         args.omega,
         args.amplitude,

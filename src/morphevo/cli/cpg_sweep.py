@@ -15,9 +15,9 @@ from morphevo.brain.demo import (
     stopping_threshold,
     write_csv,
 )
-from morphevo.cli._common import at_most, output_file, positive_float
+from morphevo.cli._common import at_most, bounded, output_file
 from morphevo.cli.cpg_demo import add_oscillator_arguments
-from morphevo.limits import MAX_SWEEP_POINTS
+from morphevo.limits import MAX_OSCILLATOR_PARAMETER, MAX_SWEEP_POINTS, MIN_OSCILLATOR_PARAMETER
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -26,7 +26,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     add_oscillator_arguments(parser)
     parser.add_argument("--points", type=at_most(MAX_SWEEP_POINTS), default=81, help="s values in the sweep")
-    parser.add_argument("--s-max", type=positive_float, help="sweep s over [-s-max, s-max] (default 2 s*)")
+    parser.add_argument(
+        "--s-max",
+        type=bounded(MIN_OSCILLATOR_PARAMETER, MAX_OSCILLATOR_PARAMETER),
+        help="sweep s over [-s-max, s-max] (default 2 s*)",
+    )
     parser.add_argument(
         "--out-png", required=True, type=output_file("picture", (".png",)), help="plot of amplitude against s"
     )

@@ -7,10 +7,11 @@ from __future__ import annotations
 
 import argparse
 
-from morphevo.cli._common import PICTURES, positive_int
+from morphevo.cli._common import PICTURES, at_most
 from morphevo.cli._phenotype import load_phenotype
 from morphevo.cli.simulate import add_body_argument
 from morphevo.files import check_output
+from morphevo.limits import MAX_IMAGE_SIDE
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -23,8 +24,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--out", required=True, metavar="body.png", help="the picture to write")
     parser.add_argument("--render", action="store_true", help="an offscreen MuJoCo render instead (PNG)")
     parser.add_argument("--title", help="title of the drawing (default: BODY)")
-    parser.add_argument("--width", type=positive_int, default=800, help="render width in pixels")
-    parser.add_argument("--height", type=positive_int, default=600, help="render height in pixels")
+    parser.add_argument("--width", type=at_most(MAX_IMAGE_SIDE), default=800, help="render width in pixels")
+    parser.add_argument("--height", type=at_most(MAX_IMAGE_SIDE), default=600, help="render height in pixels")
     parser.set_defaults(func=run)
 
 

@@ -8,11 +8,28 @@ import sys
 from pathlib import Path
 
 from morphevo.brain.cpg import DYNAMICS
-from morphevo.cli._common import at_most, finite_float, output_file, positive_int, seconds, seed
+from morphevo.cli._common import (
+    at_most,
+    bounded,
+    finite_float,
+    index,
+    magnitude,
+    output_file,
+    seconds,
+    seed,
+)
 from morphevo.cli._phenotype import load_phenotype
 from morphevo.errors import EvaluationError, MorphevoError
 from morphevo.files import check_output
-from morphevo.limits import MAX_REPLICATES, MAX_VIDEO_DURATION, check_duration
+from morphevo.limits import (
+    MAX_DISTANCE,
+    MAX_GAIN,
+    MAX_REPLICATES,
+    MAX_SEED,
+    MAX_VIDEO_DURATION,
+    MAX_WORKERS,
+    check_duration,
+)
 from morphevo.physics import PHYSICS_PRESETS
 from morphevo.sim.simulate import control_ticks
 from morphevo.study.goto.agent import (
@@ -33,13 +50,13 @@ def add_choice_arguments(parser: argparse.ArgumentParser) -> None:
     """``--input-joint K --left-gain G``: the steering choice instead of the agent's calibration."""
     parser.add_argument(
         "--input-joint",
-        type=int,
+        type=index(MAX_SEED),
         metavar="K",
         help="hinge (depth-first index) that gets s (default: calibrated)",
     )
     parser.add_argument(
         "--left-gain",
-        type=finite_float,
+        type=magnitude(MAX_GAIN),
         metavar="G",
         help="the signed gain that turns the agent left (default: calibrated; needed for a file)",
     )
@@ -90,7 +107,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "agent", metavar="AGENT", help="DB_URL:EXPERIMENT:ROBOT, or a genome or phenotype file"
     )
     parser.add_argument(
-        "--target", nargs=2, type=finite_float, required=True, metavar=("X", "Y"), help="target point, m"
+        "--target",
+        nargs=2,
+        type=magnitude(MAX_DISTANCE, " m"),
+        required=True,
+        metavar=("X", "Y"),
+        help="target point, m",
     )
     parser.add_argument("--duration", type=seconds(), default=60.0, help="simulated seconds (default 60)")
     parser.add_argument(
@@ -107,13 +129,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--video", nargs="?", const="", metavar="PATH.mp4", help="also render replicate 0 (default PATH.mp4)"
     )
     parser.add_argument(
-        "--radius", type=finite_float, help="arrival radius, m (default 0.25 x the target's distance)"
+        "--radius",
+        type=bounded(0.0, MAX_DISTANCE, " m"),
+        help="arrival radius, m (default 0.25 x the target's distance)",
     )
     add_choice_arguments(parser)
     parser.add_argument("--dynamics", choices=DYNAMICS, default="continuous", help="a file's CPG dynamics")
     parser.add_argument("--physics", choices=list(PHYSICS_PRESETS), default="paper", help="a file's physics")
     parser.add_argument("--seed", type=seed, default=0, help="seed of a file's replicates (default 0)")
-    parser.add_argument("--threads", type=positive_int, help="runs at once (default: one per core)")
+    parser.add_argument("--threads", type=at_most(MAX_WORKERS), help="runs at once (default: one per core)")
     add_law_arguments(parser)
     parser.set_defaults(func=run)
 

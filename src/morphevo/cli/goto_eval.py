@@ -10,13 +10,14 @@ from morphevo.cli._common import (
     add_db_argument,
     add_experiment_argument,
     at_most,
-    finite_float,
-    positive_int,
+    bounded,
+    index,
+    magnitude,
     seconds,
 )
 from morphevo.cli.goto import add_choice_arguments, add_law_arguments, choice_from_args, law_from_args
-from morphevo.limits import MAX_REPLICATES
-from morphevo.store.db import open_store
+from morphevo.limits import MAX_DISTANCE, MAX_GAIN, MAX_REPLICATES, MAX_SEED, MAX_WORKERS
+from morphevo.store.db import check_writable, open_store
 from morphevo.study.goto.evaluate import GotoDesign, GotoSummary, run_goto_eval
 
 _DEFAULT = GotoDesign()
@@ -33,7 +34,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     add_db_argument(parser)
     add_experiment_argument(parser)
-    parser.add_argument("--robot", type=int, action="append", metavar="ID", help="an individual (repeatable)")
+    parser.add_argument(
+        "--robot", type=index(MAX_SEED), action="append", metavar="ID", help="an individual (repeatable)"
+    )
     parser.add_argument(
         "--replicates", type=at_most(MAX_REPLICATES), default=3, metavar="K", help="replicates (default 3)"
     )
@@ -48,7 +51,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--fixed",
-        type=finite_float,
+        type=magnitude(MAX_GAIN),
         nargs="+",
         default=list(_DEFAULT.fixed),
         metavar="M",
@@ -56,14 +59,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--min-distance",
-        type=finite_float,
+        type=bounded(0.0, MAX_DISTANCE, " m"),
         default=_DEFAULT.min_distance,
         metavar="M",
         help=f"agents with D below this do not walk: 0 successes (default {_DEFAULT.min_distance:g} m)",
     )
     add_choice_arguments(parser)
     add_law_arguments(parser)
-    parser.add_argument("--threads", type=positive_int, help="runs at once (default: one per core)")
+    parser.add_argument("--threads", type=at_most(MAX_WORKERS), help="runs at once (default: one per core)")
     parser.add_argument("--format", choices=("text", "json"), default="text", help="output (default text)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.set_defaults(func=run)
@@ -109,6 +112,7 @@ def run(args: argparse.Namespace) -> int:
     choice = choice_from_args(args, stored=True)
     store = open_store(args.db, create=False)
     try:
+        check_writable(store)  # the runs are stored: a read-only store is refused before any run
         summary = run_goto_eval(
             store,
             args.experiment,

@@ -10,10 +10,10 @@ import numpy as np
 
 from morphevo.body.body import Body
 from morphevo.brain.cpg import DYNAMICS, random_cpg_brain
-from morphevo.cli._common import finite_float, output_file, seconds, seed
+from morphevo.cli._common import index, magnitude, output_file, seconds, seed
 from morphevo.cli._phenotype import load_phenotype
 from morphevo.errors import EvaluationError
-from morphevo.limits import MAX_DURATION
+from morphevo.limits import MAX_DURATION, MAX_GAIN, MAX_SEED
 from morphevo.physics import PHYSICS_PRESETS
 from morphevo.sim.controller import Brain
 from morphevo.sim.simulate import Simulator
@@ -55,10 +55,16 @@ def add_phenotype_arguments(
     )
     add_physics_argument(parser)
     parser.add_argument(
-        "--gain", type=finite_float, default=0.0, help="sensory gain of the CPG (paper: -0.05, 0, 0.05)"
+        "--gain",
+        type=magnitude(MAX_GAIN),
+        default=0.0,
+        help="sensory gain of the CPG (paper: -0.05, 0, 0.05)",
     )
     parser.add_argument(
-        "--input-joint", type=int, default=0, help="hinge (depth-first index) that gets the sensory input"
+        "--input-joint",
+        type=index(MAX_SEED),
+        default=0,
+        help="hinge (depth-first index) that gets the sensory input",
     )
     parser.add_argument(
         "--dynamics", choices=DYNAMICS, default="continuous", help="the CPG's dynamics (docs/cpg.md)"

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import argparse
 
-from morphevo.cli._common import output_file, positive_int
+from morphevo.cli._common import at_most, output_file
 from morphevo.cli.simulate import add_phenotype_arguments, evaluation_failed, phenotype_from_args
 from morphevo.errors import EvaluationError
-from morphevo.limits import MAX_VIDEO_DURATION
+from morphevo.limits import MAX_IMAGE_SIDE, MAX_VIDEO_DURATION
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -27,8 +27,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="walk.mp4",
         help="the video to write (.mp4 or .gif)",
     )
-    parser.add_argument("--width", type=positive_int, default=640, help="width in pixels")
-    parser.add_argument("--height", type=positive_int, default=480, help="height in pixels")
+    parser.add_argument("--width", type=at_most(MAX_IMAGE_SIDE), default=640, help="width in pixels")
+    parser.add_argument("--height", type=at_most(MAX_IMAGE_SIDE), default=480, help="height in pixels")
     parser.set_defaults(func=run)
 
 

@@ -30,7 +30,7 @@ from morphevo.body.body import MAX_MODULES
 from morphevo.brain.cpg import CpgBrain
 from morphevo.brain.perturb import perturbed
 from morphevo.errors import MorphevoError
-from morphevo.limits import MAX_REPLICATES, check_count
+from morphevo.limits import MAX_GAIN, MAX_REPLICATES, check_at_most, check_count
 from morphevo.sim.course import COURSE_WINDOW_S, course_turning_rate
 from morphevo.sim.trajectory import Trajectory
 
@@ -83,7 +83,7 @@ class Fitness:
         number = isinstance(gain, int | float) and not isinstance(gain, bool)
         if not (number and math.isfinite(gain) and gain > 0):
             raise MorphevoError(f"fitness_gain must be a finite number > 0, not {gain!r}")
-        object.__setattr__(self, "gain", float(gain))
+        object.__setattr__(self, "gain", float(check_at_most("fitness_gain", gain, MAX_GAIN)))
         check_count("fitness_input_hinge", self.input_hinge, MAX_MODULES - 2, minimum=0)  # 29 hinges at most
         check_count("fitness_replicates", self.replicates, MAX_REPLICATES)
         object.__setattr__(self, "statistic", check_statistic(self.statistic))

@@ -19,6 +19,7 @@ from concurrent.futures import ThreadPoolExecutor
 import mujoco
 
 from morphevo.errors import EvaluationError, MorphevoError
+from morphevo.limits import MAX_WORKERS, check_at_most
 from morphevo.sim.controller import Brain
 from morphevo.sim.simulate import Simulator
 from morphevo.sim.trajectory import Trajectory
@@ -40,9 +41,11 @@ def _own_data(simulator: Simulator) -> Simulator:
 
 
 def check_threads(threads: int | None) -> None:
-    """``MorphevoError`` unless ``threads`` is None (one per core) or a whole number >= 1."""
+    """``MorphevoError`` unless ``threads`` is None (one per core) or a whole number in 1..``MAX_WORKERS``."""
     if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int) or threads < 1):
         raise MorphevoError(f"threads must be a whole number >= 1, not {threads!r}")
+    if threads is not None:
+        check_at_most("threads", threads, MAX_WORKERS)
 
 
 def iter_batch(

@@ -39,7 +39,15 @@ from morphevo.brain.perturb import replicate_brain
 from morphevo.errors import EvaluationError, MorphevoError
 from morphevo.genome.genome import develop
 from morphevo.genome.serialize import genome_from_dict
-from morphevo.limits import MAX_GAINS, MAX_REPLICATES, check_at_most, check_count, check_duration
+from morphevo.limits import (
+    MAX_GAIN,
+    MAX_GAINS,
+    MAX_REPLICATES,
+    check_at_most,
+    check_count,
+    check_duration,
+    check_magnitude,
+)
 from morphevo.physics import SAMPLE_RATE, recorded_physics
 from morphevo.sim.batch import check_threads, iter_batch
 from morphevo.sim.simulate import Simulator
@@ -149,7 +157,7 @@ class Agent:
 
 def check_gains(gains: Sequence[float]) -> tuple[float, ...]:
     """The gains as floats (-0.0 as 0.0), in the order given; ``MorphevoError`` for none, a value that is
-    not a finite number, or one given twice."""
+    not a finite number or beyond ``limits.MAX_GAIN``, or one given twice."""
     values = []
     for gain in gains:
         try:
@@ -158,6 +166,7 @@ def check_gains(gains: Sequence[float]) -> tuple[float, ...]:
             raise MorphevoError(f"gain {gain!r} is not a number") from None
         if not math.isfinite(value):
             raise MorphevoError(f"gain {gain!r} is not finite")
+        check_magnitude("gain", value, MAX_GAIN)
         if value in values:
             raise MorphevoError(f"gain {value:g} is given twice")
         values.append(value)

@@ -29,6 +29,8 @@ import numpy as np
 
 from morphevo.body.measures import PAPER_MEASURES
 from morphevo.errors import MorphevoError
+from morphevo.files import read_text
+from morphevo.limits import MAX_GAIN, MAX_TABLE_VALUE
 from morphevo.sim import trajectory as sim
 
 RUN_VALUE_NAMES = ("energy_used_mean", "energy_used_max", "efficiency_mean", "efficiency_max", "fitness")
@@ -127,12 +129,7 @@ def _robot_sort_key(robot_id: str) -> tuple[int, int, str]:
 
 def _parse_table(path: Path) -> dict[str, np.ndarray]:
     """Columns of one CSV file as float arrays; any defect raises ``MorphevoError`` naming the file."""
-    try:
-        text = path.read_bytes().decode("utf-8")
-    except OSError as exc:
-        raise MorphevoError(f"{path}: cannot read ({exc.strerror or exc})") from None
-    except UnicodeDecodeError:
-        raise MorphevoError(f"{path}: not a UTF-8 text file") from None
+    text = read_text(path, "trajectory")
     try:
         rows = list(csv.reader(io.StringIO(text)))
     except csv.Error as exc:
@@ -160,9 +157,12 @@ def _parse_table(path: Path) -> dict[str, np.ndarray]:
                 raise MorphevoError(
                     f"{path}: line {number}, column {header[column]!r}: {cell!r} is not a number"
                 ) from None
-        if not np.all(np.isfinite(values[index])):
-            column = int(np.flatnonzero(~np.isfinite(values[index]))[0])
-            raise MorphevoError(f"{path}: line {number}, column {header[column]!r} is not finite")
+        if not np.all(np.abs(values[index]) <= MAX_TABLE_VALUE):  # NaN too
+            column = int(np.flatnonzero(~(np.abs(values[index]) <= MAX_TABLE_VALUE))[0])
+            raise MorphevoError(
+                f"{path}: line {number}, column {header[column]!r} is not finite or beyond "
+                f"+-{MAX_TABLE_VALUE:g} (docs/limits.md)"
+            )
     return {name: values[:, i] for i, name in enumerate(header)}
 
 
@@ -232,8 +232,11 @@ def _index_folder(folder: Path) -> Files:
             gain = float(match["gain"]) + 0.0
         except ValueError:
             gain = math.nan
-        if not math.isfinite(gain):
-            raise MorphevoError(f"{path}: gain {match['gain']!r} in the file name is not a finite number")
+        if not abs(gain) <= MAX_GAIN:  # NaN too
+            raise MorphevoError(
+                f"{path}: gain {match['gain']!r} in the file name is not a finite number within "
+                f"+-{MAX_GAIN:g} (docs/limits.md)"
+            )
         replicate = _replicate_of(path, match["replicate"])
         runs = files.setdefault(match["robot"], {})
         if (gain, replicate) in runs:

@@ -24,6 +24,7 @@ from morphevo.brain.perturb import replicate_brain
 from morphevo.errors import MorphevoError
 from morphevo.genome.genome import develop
 from morphevo.genome.serialize import genome_from_dict
+from morphevo.limits import MAX_SEED
 from morphevo.physics import physics_settings
 from morphevo.store.db import Store, find_experiment, open_store
 from morphevo.store.schema import Calibration, Experiment, Individual, Repetition
@@ -112,8 +113,8 @@ def calibrated_choice(session: Session, individual_id: int, dynamics: str, physi
 def experiment_individual(session: Session, experiment: Experiment, robot: int | str) -> Individual:
     """Individual ``robot`` (its id) of ``experiment``, else ``MorphevoError``."""
     text = str(robot)
-    if not text.isdigit():
-        raise MorphevoError(f"robot {text!r} is not an individual id (a whole number)")
+    if not (text.isascii() and text.isdigit() and int(text) <= MAX_SEED):  # ids are signed 64-bit
+        raise MorphevoError(f"robot {text[:40]!r} is not an individual id (a whole number below 2^63)")
     individual = session.get(Individual, int(text))
     repetition = None if individual is None else session.get(Repetition, individual.repetition_id)
     if repetition is None or repetition.experiment_id != experiment.id:

@@ -52,8 +52,10 @@ class FeedbackLaw:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int | float):
                 raise MorphevoError(f"{name} must be a number, not {value!r}")
-            if not (math.isfinite(value) and 0 < value <= maximum):
-                raise MorphevoError(f"{name} must be in (0, {maximum:g}], not {value!r}")
+            least = _LEAST.get(name)
+            if not (math.isfinite(value) and 0 < value <= maximum) or (least and value < least):
+                low = f"[{least:g}" if least else "(0"
+                raise MorphevoError(f"{name} must be in {low}, {maximum:g}], not {value!r}")
             object.__setattr__(self, name, float(value))
 
     def ticks(self, seconds: float) -> int:
@@ -86,6 +88,9 @@ _LIMITS = {
     "magnitude": 1000.0,
     "min_motion": 10.0,
 }
+#: The least seconds of the constants that divide (a tick's share dt / tau of the rate's average, the
+#: wanted rate error / align_time) or count ticks: one control tick, so that both stay finite.
+_LEAST = {name: 1 / CONTROL_RATE for name in ("window", "dwell", "tau", "align_time")}
 #: Turning rates (deg/s) below this do not turn the course at all for choosing a command.
 MIN_RATE = 0.5
 #: The turn commands: right, none, left.
