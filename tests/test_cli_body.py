@@ -92,12 +92,16 @@ def test_the_installed_command_refuses_a_bad_body_file_without_a_traceback(tmp_p
         ),
         (["export-mjcf", "gecko", "--out", "no/such/dir/g.xml"], "cannot write"),
         (["video", "gecko", "--out", "walk.avi"], "a video must end in .mp4 or .gif"),
+        (["video", "gecko", "--width", "33", "--out", "w.mp4"], "an MP4 (H.264, 4:2:0) needs an even width"),
+        (["video", "gecko", "--duration", "0.3", "--out", "w.mp4"], "not a positive multiple of 0.2 s"),
+        (["video", "gecko", "--width", "1921", "--out", "w.mp4"], "1,921 is above the limit of 1,920"),
     ],
 )
 def test_bad_options_end_with_exit_2_and_a_message(tmp_path, monkeypatch, capsys, args, message):
     monkeypatch.chdir(tmp_path)
     assert main(args) == 2
     assert message in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())  # nothing written, not even an empty video
 
 
 def test_an_unknown_physics_preset_is_an_argparse_error(capsys):

@@ -83,8 +83,9 @@ MAX_DISTANCE = 1e6
 #: The largest |number| in a trajectory file (positions, angles, times, measures, s): their squares
 #: and sums over a file stay far inside float range.
 MAX_TABLE_VALUE = 1e12
-#: The widest and tallest picture or video frame, pixels (an RGB frame of 50 MB).
-MAX_IMAGE_SIDE = 4_096
+#: The widest and tallest picture or video frame, pixels: the offscreen buffer every model declares
+#: (an RGB frame of 6 MB).
+MAX_PICTURE_SIZE = (1920, 1080)
 
 _DOCS = "docs/limits.md"
 #: JSON's NaN and infinities, which the file readers keep as these names (``files.parse_json``).

@@ -18,8 +18,9 @@ import mujoco
 import numpy as np
 
 from morphevo.body.body import Body
-from morphevo.body.mjcf import OFFSCREEN_SIZE, build_model
+from morphevo.body.mjcf import build_model
 from morphevo.errors import MorphevoError
+from morphevo.limits import MAX_PICTURE_SIZE
 from morphevo.physics import CONTROL_RATE, PhysicsSettings
 from morphevo.sim.controller import Brain
 from morphevo.sim.simulate import Simulator, control_ticks
@@ -76,8 +77,8 @@ class OffscreenRenderer:
         samples: int = STILL_SAMPLES,
         shadow_size: int | None = None,
     ) -> None:
-        if not (0 < width <= OFFSCREEN_SIZE[0] and 0 < height <= OFFSCREEN_SIZE[1]):
-            limit = f"{OFFSCREEN_SIZE[0]} x {OFFSCREEN_SIZE[1]}"
+        if not (0 < width <= MAX_PICTURE_SIZE[0] and 0 < height <= MAX_PICTURE_SIZE[1]):
+            limit = f"{MAX_PICTURE_SIZE[0]} x {MAX_PICTURE_SIZE[1]}"
             raise MorphevoError(f"image size {width} x {height} is outside 1 x 1 .. {limit}")
         self._model = model
         self._gl = gl_context(width, height)
@@ -198,26 +199,38 @@ def record_video(
     """Simulate ``brain`` on ``body`` and write a video of it, one frame per control tick (20 fps).
 
     The camera follows the core; ``samples`` and ``shadow_size`` as for ``OffscreenRenderer``. Returns the
-    simulation's trajectory.
+    simulation's trajectory. The video is written whole or not at all: FFmpeg writes a hidden file beside
+    ``path`` that replaces it once complete, and is removed when the encoding or the simulation fails.
     """
     path = Path(path)
     if path.suffix.lower() not in VIDEO_SUFFIXES:
         raise MorphevoError(f"{path}: a video must end in {' or '.join(VIDEO_SUFFIXES)}")
-    control_ticks(duration)  # a duration the run refuses, refused before FFmpeg makes the file
+    if path.suffix.lower() == ".mp4" and (width % 2 or height % 2):
+        raise MorphevoError(
+            f"{path}: an MP4 (H.264, 4:2:0) needs an even width and height, not {width} x {height}"
+        )
+    control_ticks(duration)  # a duration the run refuses, refused before FFmpeg makes a file
     simulator = Simulator(body, physics)
-    with OffscreenRenderer(
-        simulator.model, width, height, samples=samples, shadow_size=shadow_size
-    ) as renderer:
-        aim_tracking(renderer.camera, simulator.model)
-        encoder = ffmpeg_encoder(path, width, height, CONTROL_RATE)
-        trajectory = None
-        try:
-            trajectory = simulator.run(brain, duration, lambda d: encoder.stdin.write(renderer.render(d)))
-        except BrokenPipeError:  # ffmpeg stopped: its message follows
-            pass
-        finally:
-            _, errors = encoder.communicate()
-    if encoder.returncode != 0 or trajectory is None:
-        message = errors.decode(errors="replace").strip().splitlines()
-        raise MorphevoError(f"{path}: ffmpeg failed ({message[-1] if message else encoder.returncode})")
+    partial = path.with_name(f".{path.stem}.partial{path.suffix}")
+    try:
+        with OffscreenRenderer(
+            simulator.model, width, height, samples=samples, shadow_size=shadow_size
+        ) as renderer:
+            aim_tracking(renderer.camera, simulator.model)
+            encoder = ffmpeg_encoder(partial, width, height, CONTROL_RATE)
+            trajectory = None
+            try:
+                trajectory = simulator.run(brain, duration, lambda d: encoder.stdin.write(renderer.render(d)))
+            except BrokenPipeError:  # ffmpeg stopped: its message follows
+                pass
+            finally:
+                _, errors = encoder.communicate()
+        if encoder.returncode != 0 or trajectory is None:
+            message = errors.decode(errors="replace").strip().splitlines()
+            raise MorphevoError(f"{path}: ffmpeg failed ({message[-1] if message else encoder.returncode})")
+        os.replace(partial, path)
+    except OSError as exc:
+        raise MorphevoError(f"{path}: cannot write the video ({exc.strerror or exc})") from None
+    finally:
+        partial.unlink(missing_ok=True)
     return trajectory

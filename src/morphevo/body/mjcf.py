@@ -52,6 +52,7 @@ from morphevo.body.modules import (
     Module,
 )
 from morphevo.errors import MorphevoError
+from morphevo.limits import MAX_PICTURE_SIZE
 from morphevo.physics import GRAVITY, PhysicsSettings, physics_settings
 
 #: Along a hinge's x axis from its attachment point: the servo body's origin, the joint, the child.
@@ -66,8 +67,6 @@ FLOOR_SIZE = 20.0
 #: Names in the model of the core's IMU site and its three sensors (read in this order from sensordata).
 IMU_SITE = "imu"
 IMU_SENSORS = ("imu_accelerometer", "imu_gyro", "imu_orientation")
-#: Largest image the model can render offscreen.
-OFFSCREEN_SIZE = (1920, 1080)
 
 
 @dataclass(frozen=True)
@@ -208,7 +207,8 @@ def _scene(settings: PhysicsSettings) -> tuple[ET.Element, ET.Element]:
         **settings.solver_options,
     )
     visual = ET.SubElement(root, "visual")
-    ET.SubElement(visual, "global", offwidth=str(OFFSCREEN_SIZE[0]), offheight=str(OFFSCREEN_SIZE[1]))
+    width, height = MAX_PICTURE_SIZE  # the largest image the model can render offscreen
+    ET.SubElement(visual, "global", offwidth=str(width), offheight=str(height))
     ET.SubElement(visual, "headlight", ambient="0.25 0.25 0.25", diffuse="0.35 0.35 0.35", specular="0 0 0")
     asset = ET.SubElement(root, "asset")
     checker = {

@@ -11,7 +11,7 @@ from morphevo.cli._common import PICTURES, at_most
 from morphevo.cli._phenotype import load_phenotype
 from morphevo.cli.simulate import add_body_argument
 from morphevo.files import check_output
-from morphevo.limits import MAX_IMAGE_SIDE
+from morphevo.limits import MAX_PICTURE_SIZE
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -24,8 +24,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--out", required=True, metavar="body.png", help="the picture to write")
     parser.add_argument("--render", action="store_true", help="an offscreen MuJoCo render instead (PNG)")
     parser.add_argument("--title", help="title of the drawing (default: BODY)")
-    parser.add_argument("--width", type=at_most(MAX_IMAGE_SIDE), default=800, help="render width in pixels")
-    parser.add_argument("--height", type=at_most(MAX_IMAGE_SIDE), default=600, help="render height in pixels")
+    width, height = MAX_PICTURE_SIZE
+    parser.add_argument("--width", type=at_most(width), default=800, help="render width in pixels")
+    parser.add_argument("--height", type=at_most(height), default=600, help="render height in pixels")
     parser.set_defaults(func=run)
 
 

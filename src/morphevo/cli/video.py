@@ -7,7 +7,7 @@ import argparse
 from morphevo.cli._common import at_most, output_file
 from morphevo.cli.simulate import add_phenotype_arguments, evaluation_failed, phenotype_from_args
 from morphevo.errors import EvaluationError
-from morphevo.limits import MAX_IMAGE_SIDE, MAX_VIDEO_DURATION
+from morphevo.limits import MAX_PICTURE_SIZE, MAX_VIDEO_DURATION
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -27,8 +27,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="walk.mp4",
         help="the video to write (.mp4 or .gif)",
     )
-    parser.add_argument("--width", type=at_most(MAX_IMAGE_SIDE), default=640, help="width in pixels")
-    parser.add_argument("--height", type=at_most(MAX_IMAGE_SIDE), default=480, help="height in pixels")
+    width, height = MAX_PICTURE_SIZE
+    parser.add_argument("--width", type=at_most(width), default=640, help="width in pixels (even for MP4)")
+    parser.add_argument("--height", type=at_most(height), default=480, help="height in pixels (even for MP4)")
     parser.set_defaults(func=run)
 
 
