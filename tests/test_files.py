@@ -82,15 +82,17 @@ def test_outputs_that_are_special_files_or_cannot_be_written_are_refused(tmp_pat
         "/proc/x.csv": "cannot write /proc/x.csv",
         "/proc/self/status": "cannot write /proc/self/status",
         "/sys/x.csv": "cannot write /sys/x.csv",
+        f"{tmp_path}/{'n' * 300}.csv": "(File name too long)",
+        f"{tmp_path}/new/{'n' * 300}.csv": "(File name too long)",
     }
     for path, message in refused.items():
         with pytest.raises(MorphevoError, match=re.escape(message)):
-            check_output(path, "CSV file")
+            check_output(path, "CSV file", make_folders=True)
     assert check_output(tmp_path / "new.csv", "CSV file") == tmp_path / "new.csv"
-    assert not (tmp_path / "new.csv").exists() and sorted(p.name for p in tmp_path.iterdir()) == [
-        "fifo",
-        "file",
-    ]
+    assert check_output(tmp_path / "a" / "b" / "new.csv", "CSV file", make_folders=True)
+    assert check_output(tmp_path / "file", "CSV file") == tmp_path / "file"  # an existing one, kept
+    kept = sorted(p.name for p in tmp_path.iterdir())
+    assert kept == ["fifo", "file"] and (tmp_path / "file").read_text() == "x"  # what was made, removed
 
 
 def test_output_folders_that_cannot_be_written_or_hold_special_files_are_refused(tmp_path):
@@ -104,6 +106,7 @@ def test_output_folders_that_cannot_be_written_or_hold_special_files_are_refused
         str(tmp_path / "file"): "exists and is not a folder",
         str(tmp_path / "file" / "x"): "is not a folder",
         str(tmp_path / "job"): "1_0_input_xy_theta_morphMeasures.csv in it is not a regular file",
+        str(tmp_path / "new" / ("n" * 300) / "deeper"): "File name too long",
     }
     for path, message in refused.items():
         with pytest.raises(MorphevoError, match=re.escape(message)):

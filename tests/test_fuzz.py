@@ -546,11 +546,12 @@ TOML_NUMBERS = [
     *("1e-310", "9223372036854775807", "-9223372036854775808", "nan", "inf", "-inf"),
 ]
 #: What a person may name as an input file that is none: devices (one an endless stream), a FIFO
-#: without a writer, a folder.
-SPECIAL_INPUTS = ["/dev/zero", "/dev/urandom", "/dev/null", "{fifo}", "{folder}"]
+#: without a writer, a folder, a name longer than a file system takes.
+SPECIAL_INPUTS = ["/dev/zero", "/dev/urandom", "/dev/null", "{fifo}", "{folder}", "{folder}/" + "n" * 300]
 #: Output files nobody can write, root included: under /proc and /sys, below a file, a regular file of
-#: /proc, a device, a FIFO, a folder.
+#: /proc, a device, a FIFO, a folder, a name longer than a file system takes.
 UNWRITABLE_FILES = [
+    "{folder}/" + "n" * 300 + "{suffix}",
     "/proc/x{suffix}",
     "/proc/self/x{suffix}",
     "/proc/self/status",
@@ -560,8 +561,10 @@ UNWRITABLE_FILES = [
     "{fifo}",
     "{folder}",
 ]
-#: Output folders nobody can write in or that hold a special file a writer would block on.
+#: Output folders nobody can write in, or that hold a special file a writer would block on, or whose
+#: name is too long.
 UNWRITABLE_FOLDERS = ["/proc/x", "/sys/x", "/proc/self/status", "{file}", "{file}/x", "/dev", "{piped}"]
+UNWRITABLE_FOLDERS += ["{folder}/" + "n" * 300, "{folder}/new/" + "n" * 300 + "/deeper"]
 
 
 @pytest.fixture(scope="module")
@@ -1026,6 +1029,6 @@ def test_unwritable_outputs_are_refused_before_any_work(world, tmp_path):
             cases.append([arg.replace("{path}", target) for arg in command])
     for command in _OUTPUT_FOLDERS:
         for path in unwritable_folders:
-            target = path.format(file=world["file"], piped=world["piped"])
+            target = path.format(file=world["file"], piped=world["piped"], folder=world["folder"])
             cases.append([arg.replace("{path}", target) for arg in command])
     _limit_cases("unwritable outputs", cases + _READ_ONLY_STORES, world, tmp_path)

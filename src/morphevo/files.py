@@ -7,8 +7,9 @@ Reading refuses with a ``MorphevoError`` what is not a regular file (a folder, a
 too), one that is not UTF-8 text, not JSON, nests deeper than Python's parser can follow, or holds a
 whole number of more than ``MAX_DIGITS`` digits (Python refuses to convert those beyond 4300; none of
 our files needs more than 20). An output is checked before any work (``check_output``,
-``check_output_folder``): not a folder, not a special file, in a folder that exists and can be written
-(a file made and removed there proves it), with one of the suffixes its writer needs.
+``check_output_folder``): not a folder, not a special file, in a folder that exists and can be written,
+one that can be made (it is made and removed, or an existing one opened for appending), with one of
+the suffixes its writer needs.
 """
 
 from __future__ import annotations
@@ -133,13 +134,38 @@ def _check_writable(folder: Path) -> None:
         pass
 
 
+def _try_making(path: Path, folder: bool) -> None:
+    """Prove that ``path`` (a file, or with ``folder`` a folder) can be made, names too long included:
+    make it and the folders missing above it, then remove all that was made (``OSError`` if it cannot
+    be). An existing file is opened for appending, writing nothing, in a folder that takes a file; an
+    existing folder must take a file."""
+    made: list[Path] = []
+    try:
+        for level in [*reversed(path.parents), path]:
+            if level.exists():
+                continue
+            if level == path and not folder:
+                os.close(os.open(level, os.O_WRONLY | os.O_CREAT | os.O_EXCL))
+            else:
+                level.mkdir()
+            made.append(level)
+        if path not in made:
+            _check_writable(path if folder else path.parent)
+            if not folder:
+                with path.open("ab"):
+                    pass
+    finally:
+        for level in reversed(made):
+            level.rmdir() if level.is_dir() else level.unlink()
+
+
 def check_output(
     path: str | Path, kind: str, suffixes: Sequence[str] = (), make_folders: bool = False
 ) -> Path:
     """``path`` as a file that can be written: not a folder nor a special file (a device, a FIFO), its
-    folder existing and writable (with ``make_folders``, for a writer that makes it: the nearest
-    existing one), its suffix one of ``suffixes`` (any when empty); else ``MorphevoError`` naming
-    ``kind`` ("body file")."""
+    folder existing (with ``make_folders``, for a writer that makes it, any folders missing can be
+    made), the file one that can be made there (``_try_making``), its suffix one of ``suffixes`` (any
+    when empty); else ``MorphevoError`` naming ``kind`` ("body file")."""
     _not_empty(path, kind)
     path = Path(path)
     if suffixes and path.suffix.lower() not in suffixes:
@@ -147,15 +173,15 @@ def check_output(
     try:
         if make_folders and not path.parent.exists():
             check_output_folder(path.parent, f"folder of the {kind}")
-            return path
-        if path.is_dir():
-            raise MorphevoError(f"{path} is a folder, not a {kind}: name a file in it")
-        _check_not_special(path, kind)
-        folder = path.parent
-        if not folder.is_dir():
-            what = "is not a folder" if folder.exists() else "does not exist"
-            raise MorphevoError(f"cannot write {path}: the folder {folder} {what}")
-        _check_writable(folder)
+        else:
+            if path.is_dir():
+                raise MorphevoError(f"{path} is a folder, not a {kind}: name a file in it")
+            _check_not_special(path, kind)
+            folder = path.parent
+            if not folder.is_dir():
+                what = "is not a folder" if folder.exists() else "does not exist"
+                raise MorphevoError(f"cannot write {path}: the folder {folder} {what}")
+        _try_making(path, folder=False)
     except OSError as exc:
         raise MorphevoError(f"cannot write {path} ({exc.strerror or exc})") from None
     return path
@@ -201,6 +227,7 @@ def check_output_folder(path: str | Path, kind: str) -> Path:
         if not existing.is_dir():
             raise MorphevoError(f"cannot use {path} as the {kind}: {existing} is not a folder")
         _check_writable(existing)
+        _try_making(path, folder=True)
         special = _special_inside(path) if existing == path else None
     except OSError as exc:
         raise MorphevoError(

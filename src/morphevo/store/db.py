@@ -43,7 +43,7 @@ from sqlalchemy.exc import (
 from sqlalchemy.orm import Session, sessionmaker
 
 from morphevo.errors import MorphevoError
-from morphevo.files import read_head
+from morphevo.files import check_output, read_head
 from morphevo.store.migrate import exclusive, migrate
 from morphevo.store.schema import (
     Base,
@@ -202,16 +202,17 @@ def sqlite_file(url: URL) -> str | None:
 
 
 def _check_sqlite_file(path: Path, create: bool) -> None:
-    if path.is_dir():
-        raise MorphevoError(f"{path} is a folder, not a database file")
-    if not path.exists():
-        if not create:
-            raise MorphevoError(f"no database at {path}")
-        try:
+    try:
+        if path.is_dir():
+            raise MorphevoError(f"{path} is a folder, not a database file")
+        if not path.exists():
+            if not create:
+                raise MorphevoError(f"no database at {path}")
+            check_output(path, "database file", make_folders=True)  # its name too, before any work
             path.parent.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise MorphevoError(f"cannot create the folder of {path}: {exc}") from None
-        return
+            return
+    except OSError as exc:  # a name too long, a folder that cannot be made
+        raise MorphevoError(f"cannot use {path} as a database file ({exc.strerror or exc})") from None
     header = read_head(path, "database", len(_SQLITE_HEADER))
     if header and header != _SQLITE_HEADER:
         raise MorphevoError(f"{path} is not an SQLite database")

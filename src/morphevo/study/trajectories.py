@@ -20,6 +20,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+import os
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -217,12 +218,16 @@ def _replicate_of(path: Path, text: str | None) -> int:
 
 
 def _index_folder(folder: Path) -> Files:
-    if not folder.exists():
+    if not os.path.exists(folder):  # os.path: False for a name too long, not an error
         raise MorphevoError(f"{folder}: does not exist (expected a folder of steering trajectories)")
-    if not folder.is_dir():
+    if not os.path.isdir(folder):
         raise MorphevoError(f"{folder}: not a folder of steering trajectories")
     files: Files = {}
-    for path in sorted(folder.iterdir()):
+    try:
+        paths = sorted(folder.iterdir())
+    except OSError as exc:
+        raise MorphevoError(f"{folder}: cannot read the folder ({exc.strerror or exc})") from None
+    for path in paths:
         if not path.name.endswith(FILE_SUFFIX):
             continue
         match = _FILE_NAME.fullmatch(path.name)

@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 from dataclasses import dataclass
-from pathlib import Path
 
 from sqlalchemy import select
 from sqlalchemy.orm import Session
@@ -86,7 +86,7 @@ class SteeredAgent:
 def split_agent_spec(spec: str) -> tuple[str, str, str] | None:
     """(URL, experiment, robot) of ``DB_URL:EXPERIMENT:ROBOT``, or None when ``spec`` names a file or has
     fewer than two ':'."""
-    if Path(spec).exists() or spec.count(":") < 2:
+    if os.path.exists(spec) or spec.count(":") < 2:  # os.path: False for a name too long
         return None
     url, experiment, robot = spec.rsplit(":", 2)
     if not url or not experiment or not robot:
