@@ -37,6 +37,9 @@ MAX_TOURNAMENT_SIZE = 10_000
 MAX_LIVING_INDIVIDUALS = 100_000
 #: Evaluations of one experiment: repetitions x (mu + generations x lambda).
 MAX_EVALUATIONS = 10_000_000
+#: Steering runs of one request or job: agents x gains x replicates (30-s runs: as many core-years as
+#: evaluations).
+MAX_STEERING_RUNS = MAX_EVALUATIONS
 #: Random genomes a job times for its estimate.
 MAX_TIMING_SAMPLE = 1_000
 #: Local worker processes.

@@ -59,6 +59,7 @@ from morphevo.limits import (
     MAX_GAINS,
     MAX_REPLICATES,
     MAX_SEED,
+    MAX_STEERING_RUNS,
     MAX_TIMING_SAMPLE,
     check_at_most,
     check_count,
@@ -294,6 +295,8 @@ class JobSettings:
         if repeated:
             raise MorphevoError(f"experiment label(s) {repeated} given more than once")
         object.__setattr__(self, "physics", recorded_physics(self.physics))  # never the moving 'default'
+        runs = self.selection.n * len(self.steering.gains) * self.steering.replicates
+        check_at_most("steering runs (selection n x gains x replicates)", runs, MAX_STEERING_RUNS)
         other = sorted({e.settings.physics for e in self.experiments} - {self.physics})
         if other:
             raise MorphevoError(f"experiments in physics {other}, not the job's {self.physics!r}")

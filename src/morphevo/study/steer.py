@@ -43,6 +43,7 @@ from morphevo.limits import (
     MAX_GAIN,
     MAX_GAINS,
     MAX_REPLICATES,
+    MAX_STEERING_RUNS,
     check_at_most,
     check_count,
     check_duration,
@@ -445,6 +446,8 @@ def run_steering(
         found = find_experiment(session, experiment)
         setup = new_runs_setup(found, input_hinge, physics, duration, dynamics)
         agents, notes = steerable_agents(session, found, setup)
+        runs = len(agents) * len(values) * replicates
+        check_at_most("steering runs (agents x gains x replicates)", runs, MAX_STEERING_RUNS)
         done = stored_replicates(session, [a.chosen.individual_id for a in agents], setup)
     if export is not None:
         ids = [str(a.chosen.individual_id) for a in agents]

@@ -28,7 +28,7 @@ from sqlalchemy.orm import Session
 from tqdm import tqdm
 
 from morphevo.errors import EvaluationError, MorphevoError
-from morphevo.limits import MAX_CHOSEN, MAX_REPLICATES, check_count, check_duration
+from morphevo.limits import MAX_CHOSEN, MAX_GAINS, MAX_REPLICATES, check_at_most, check_count, check_duration
 from morphevo.sim.batch import check_threads
 from morphevo.sim.simulate import Simulator, control_ticks
 from morphevo.sim.trajectory import Trajectory
@@ -87,6 +87,7 @@ class GotoDesign:
         if self.radius == 0 or self.max_distance == 0:
             raise MorphevoError("radius and max_distance must be > 0")
         fixed = tuple(float(m) + 0.0 for m in self.fixed)
+        check_at_most("the number of fixed gains", len(fixed), MAX_GAINS)
         if not all(math.isfinite(m) and m != 0 for m in fixed) or len(set(fixed)) != len(fixed):
             raise MorphevoError(
                 f"fixed gains must be distinct finite multiples other than 0, not {self.fixed!r}"
