@@ -19,6 +19,8 @@ from morphevo.cli._common import at_most, bounded, output_file
 from morphevo.cli.cpg_demo import add_oscillator_arguments
 from morphevo.limits import MAX_OSCILLATOR_PARAMETER, MAX_SWEEP_POINTS, MIN_OSCILLATOR_PARAMETER
 
+GROUP = "bodies and brains"
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(

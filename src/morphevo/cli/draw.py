@@ -13,6 +13,8 @@ from morphevo.cli.simulate import add_body_argument
 from morphevo.files import check_output
 from morphevo.limits import MAX_PICTURE_SIZE
 
+GROUP = "bodies and brains"
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(

@@ -6,14 +6,16 @@ import argparse
 import sys
 
 from morphevo.cli._common import add_db_argument, add_experiment_argument, output_folder, seed
+from morphevo.report.page import write_report
 from morphevo.store.db import open_store
-from morphevo.study.report import write_report
+
+GROUP = "report"
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "report",
-        help="one HTML page of the study: settings, Fig. 5, chosen agents, Figs. 6, 10-13, Table I, verdicts",
+        help="one HTML page of the study: a summary figure and counts, Figs. 5-13, Table I, verdicts",
         description="Write DIR/report.html, a self-contained page (figures embedded) of every experiment "
         "asked for, read from the database alone; the figures are also kept in DIR.",
     )
