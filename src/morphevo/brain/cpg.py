@@ -30,13 +30,7 @@ from morphevo.body.modules import HINGE_RANGE
 from morphevo.brain.hopf import HopfNetwork, coupling_matrix, oscillator_parameters, rk4_propagator
 from morphevo.brain.sensor import sensory_signal
 from morphevo.errors import EvaluationError, MorphevoError
-from morphevo.limits import (
-    MAX_GAIN,
-    MAX_OSCILLATOR_PARAMETER,
-    MIN_CPG_STEP,
-    check_magnitude,
-    check_number,
-)
+from morphevo.limits import MAX_OSCILLATOR_PARAMETER, MIN_CPG_STEP, check_magnitude, check_number
 from morphevo.sim.controller import Sensors
 
 #: The two oscillator dynamics a CpgBrain can run (docs/cpg.md).
@@ -163,7 +157,7 @@ class CpgBrain:
         fields = {
             "weights": _read_only(weights),
             "input_hinge": int(hinge),
-            "sensory_gain": check_magnitude("sensory_gain", self.sensory_gain, MAX_GAIN),
+            "sensory_gain": check_magnitude("sensory_gain", self.sensory_gain, math.inf),  # finite
             "steering_strength": check_magnitude(
                 "steering_strength", self.steering_strength, MAX_OSCILLATOR_PARAMETER
             ),

@@ -26,6 +26,7 @@ from morphevo.body.body import Body
 from morphevo.body.io import body_from_dict, body_to_dict
 from morphevo.brain.cpg import CpgBrain
 from morphevo.errors import MorphevoError
+from morphevo.limits import MAX_GAIN, check_magnitude
 
 #: The ``format`` field that marks a phenotype file.
 PHENOTYPE_FORMAT = "morphevo-phenotype"
@@ -85,6 +86,8 @@ def brain_from_dict(data: Any) -> CpgBrain:
         else:
             fields[key] = value
     try:
+        if "sensory_gain" in fields:  # a gain a person gives (a run's own may be any finite product)
+            check_magnitude("sensory_gain", fields["sensory_gain"], MAX_GAIN)
         return CpgBrain(**fields)
     except (TypeError, ValueError) as exc:  # a value CpgBrain cannot take
         raise MorphevoError(f"brain: {exc}") from None
