@@ -61,7 +61,7 @@ MAX_BODY_GENES = 1_000
 MAX_BRAIN_HIDDEN = 100
 MAX_BRAIN_LINKS = 1_000
 #: Bytes of any file read: a body, genome, phenotype, settings, job or trajectory file, a job record
-#: (a genome at the bounds is about 60 kB, a 3600-s trajectory file 2 MB).
+#: (a genome at the bounds is about 60 kB, a 3600-s trajectory file about 4 MB).
 MAX_FILE_BYTES = 10_000_000
 #: Seeds and ids are stored as signed 64-bit integers.
 MAX_SEED = 2**63 - 1
