@@ -297,11 +297,12 @@ def test_a_non_finite_imu_reading_raises_evaluation_error():
         ({"max_step": 0.0}, "max_step"),
         ({"input_weights": np.ones(3)}, r"input_weights must be 4 finite numbers within \+-100"),
         ({"input_weights": np.array([0.0, math.nan, 0.0, 0.0])}, "input_weights"),
-        ({"input_weights": np.array([0.0, 101.0, 0.0, 0.0])}, "largest |v| 101"),
-        ({"sensory_limit": 0.0}, r"sensory_limit must be in \(0, 1e\+06\]"),
-        ({"sensory_limit": -1.0}, "sensory_limit"),
-        ({"sensory_limit": math.inf}, "sensory_limit"),
-        ({"sensory_limit": 1e7}, "sensory_limit"),
+        ({"input_weights": np.array([0.0, 101.0, 0.0, 0.0])}, r"largest \|v\| 101"),
+        ({"sensory_limit": 0.0}, "sensory_limit 0 is below the limit of 1e-06"),
+        ({"sensory_limit": -1.0}, "sensory_limit -1 is below the limit"),
+        ({"sensory_limit": math.inf}, "sensory_limit must be finite"),
+        ({"sensory_limit": 1e7}, "sensory_limit 1e[+]07 is above the limit of 1e[+]06"),
+        ({"carrier": "gps"}, r"unknown carrier 'gps' \(carriers: imu, command\)"),
     ],
 )
 def test_bad_brains_are_refused(changes, message):

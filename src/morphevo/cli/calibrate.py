@@ -18,7 +18,7 @@ from morphevo.steering.calibrate import (
     Design,
     run_calibration,
 )
-from morphevo.store.db import open_store
+from morphevo.store.db import check_writable, open_store
 
 GROUP = "steering study"
 
@@ -92,6 +92,7 @@ def run(args: argparse.Namespace) -> int:
     design = Design(tuple(args.magnitudes), args.calibration_replicates, args.held_out_replicates)
     store = open_store(args.db, create=False)
     try:
+        check_writable(store)  # the runs are stored: a read-only store is refused before any run
         with tqdm(unit="run", desc="calibrate", disable=args.quiet or not sys.stderr.isatty()) as bar:
             result = run_calibration(
                 store,

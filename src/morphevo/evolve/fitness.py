@@ -31,12 +31,19 @@ from typing import Any
 import numpy as np
 
 from morphevo.body.body import MAX_MODULES
-from morphevo.brain.cpg import CARRIERS, MAX_SENSORY_LIMIT, CpgBrain
+from morphevo.brain.cpg import CARRIERS, CpgBrain, check_sensory_limit
 from morphevo.brain.feedback import FeedbackBrain
 from morphevo.brain.perturb import perturbed
 from morphevo.errors import MorphevoError
 from morphevo.evolve.targeted import target_bearings, target_points, targeted_score
-from morphevo.limits import MAX_REPLICATES, MAX_TARGET_DISTANCE, MAX_TARGETS, check_count
+from morphevo.limits import (
+    MAX_GAIN,
+    MAX_REPLICATES,
+    MAX_TARGET_DISTANCE,
+    MAX_TARGETS,
+    check_at_most,
+    check_count,
+)
 from morphevo.sim.course import COURSE_WINDOW_S, course_turning_rate
 from morphevo.sim.trajectory import Trajectory
 
@@ -105,7 +112,7 @@ class Fitness:
         number = isinstance(gain, int | float) and not isinstance(gain, bool)
         if not (number and math.isfinite(gain) and gain > 0):
             raise MorphevoError(f"fitness_gain must be a finite number > 0, not {gain!r}")
-        object.__setattr__(self, "gain", float(gain))
+        object.__setattr__(self, "gain", float(check_at_most("fitness_gain", gain, MAX_GAIN)))
         check_count("fitness_input_hinge", self.input_hinge, MAX_MODULES - 2, minimum=0)  # 29 hinges at most
         check_count("fitness_replicates", self.replicates, MAX_REPLICATES)
         object.__setattr__(self, "statistic", check_statistic(self.statistic))
@@ -120,14 +127,8 @@ class Fitness:
                 f"fitness_distance must be a number of m in (0, {MAX_TARGET_DISTANCE:g}], not {d!r}"
             )
         object.__setattr__(self, "distance", float(d))
-        limit = self.sensory_limit
-        if limit is not None:
-            number = isinstance(limit, int | float) and not isinstance(limit, bool)
-            if not (number and 0 < limit <= MAX_SENSORY_LIMIT):
-                raise MorphevoError(
-                    f"sensory_limit must be a number in (0, {MAX_SENSORY_LIMIT:g}], not {limit!r}"
-                )
-            object.__setattr__(self, "sensory_limit", float(limit))
+        if self.sensory_limit is not None:
+            object.__setattr__(self, "sensory_limit", check_sensory_limit(self.sensory_limit))
 
     @property
     def gains(self) -> tuple[float, ...]:

@@ -42,7 +42,16 @@ from morphevo.brain.cpg import DYNAMICS, CpgBrain
 from morphevo.brain.perturb import replicate_brain
 from morphevo.errors import EvaluationError, MorphevoError
 from morphevo.evolve.settings import EvolutionSettings
-from morphevo.limits import MAX_GAINS, MAX_REPLICATES, check_at_most, check_count, check_duration
+from morphevo.limits import (
+    MAX_GAIN,
+    MAX_GAINS,
+    MAX_REPLICATES,
+    MAX_STEERING_RUNS,
+    check_at_most,
+    check_count,
+    check_duration,
+    check_magnitude,
+)
 from morphevo.physics import SAMPLE_RATE, recorded_physics
 from morphevo.sim.batch import check_threads, iter_batch
 from morphevo.sim.simulate import Simulator
@@ -178,7 +187,7 @@ class Agent:
 
 def check_gains(gains: Sequence[float]) -> tuple[float, ...]:
     """The gains as floats (-0.0 as 0.0), in the order given; ``MorphevoError`` for none, a value that is
-    not a finite number, or one given twice."""
+    not a finite number or beyond ``limits.MAX_GAIN``, or one given twice."""
     values = []
     for gain in gains:
         try:
@@ -187,6 +196,7 @@ def check_gains(gains: Sequence[float]) -> tuple[float, ...]:
             raise MorphevoError(f"gain {gain!r} is not a number") from None
         if not math.isfinite(value):
             raise MorphevoError(f"gain {gain!r} is not finite")
+        check_magnitude("gain", value, MAX_GAIN)
         if value in values:
             raise MorphevoError(f"gain {value:g} is given twice")
         values.append(value)
@@ -487,6 +497,8 @@ def run_steering(
         found = find_experiment(session, experiment)
         setup = new_runs_setup(found, input_hinge, physics, duration, dynamics)
         agents, notes = steerable_agents(session, found, setup)
+        runs = len(agents) * len(values) * replicates
+        check_at_most("steering runs (agents x gains x replicates)", runs, MAX_STEERING_RUNS)
         done = stored_replicates(session, [a.chosen.individual_id for a in agents], setup)
     if export is not None:
         ids = [str(a.chosen.individual_id) for a in agents]
