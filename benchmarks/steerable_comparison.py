@@ -105,10 +105,14 @@ def say(text: str) -> None:
     print(text, flush=True)
 
 
-def evolve(db: str, arm: str, workers: int) -> None:
-    s = settings(arm)
+def run_evolution(db: str, s: EvolutionSettings, seed: int, workers: int) -> None:
+    """Run (or continue) the experiment of ``s``."""
     say(f"evolve {s.name}: {s.repetitions} x ({s.population_size} + {s.generations} x {s.offspring_size})")
-    run_experiment(s, db, seed=SEED, workers=workers, resume=True, progress=False)
+    run_experiment(s, db, seed=seed, workers=workers, resume=True, progress=False)
+
+
+def evolve(db: str, arm: str, workers: int) -> None:
+    run_evolution(db, settings(arm), SEED, workers)
 
 
 def study(db: str, arm: str) -> None:

@@ -47,7 +47,6 @@ from morphevo.analysis.significance import SteeringVerdict, holm, judge
 from morphevo.body.measures import PAPER_MEASURES
 from morphevo.errors import MorphevoError
 from morphevo.evolve.evaluation import default_workers
-from morphevo.evolve.run import run_experiment
 from morphevo.evolve.settings import EvolutionSettings, preset
 from morphevo.goto.evaluate import GotoDesign, goto_results, run_goto_eval
 from morphevo.steering.calibrate import Design, run_calibration, stored_calibration
@@ -61,10 +60,12 @@ from morphevo.steering.steer import (
 )
 from morphevo.store.db import find_experiment, open_store
 from morphevo.store.schema import GotoEvaluation
-from steerable_comparison import median_text, per_repetition_values, proportion, resampler
+from steerable_comparison import median_text, per_repetition_values, proportion, resampler, run_evolution, say
 
-#: The common settings: targeted-quick's sizes, physics, dynamics and duration, 3 repetitions.
-COMMON = {"repetitions": 3}
+#: The common settings: targeted-quick's sizes, physics, dynamics and duration, 30 generations of 3
+#: repetitions; the targeted arm scored on its worst of 3 replicates (as targeted-pop10).
+COMMON = {"repetitions": 3, "generations": 30}
+TARGETED = {"fitness_replicates": 3}
 SEED = 18
 #: Agents chosen per arm, and the steering replicates 1..FRESH judged (0 is the evolution's own run).
 AGENTS = 9
@@ -72,6 +73,8 @@ FRESH = 6
 #: The calibration of the displacement arm: the paper's gain and 4x it at every hinge, on replicates
 #: 0-2, judged on 3-8 (the steering verdict's FRESH replicates, other seeds than the evolution's).
 CALIBRATION = Design(magnitudes=(0.05, 0.2), calibration=3, held_out=FRESH)
+#: Simulated seconds of a steering run: long enough for the course turning rate's windows (the verdict).
+STEERING_DURATION = 20.0
 #: goto-eval's replicates per target.
 GOTO_REPLICATES = 2
 ARMS = ("displacement", "targeted")
@@ -81,7 +84,7 @@ def settings(arm: str) -> EvolutionSettings:
     """The evolution settings of one arm."""
     base = preset("targeted-quick").replace(name=f"targeted-compare-{arm}", **COMMON)
     if arm == "targeted":
-        return base
+        return base.replace(**TARGETED)
     return EvolutionSettings.from_dict(
         {
             k: v
@@ -92,14 +95,8 @@ def settings(arm: str) -> EvolutionSettings:
     )
 
 
-def say(text: str) -> None:
-    print(text, flush=True)
-
-
 def evolve(db: str, arm: str, workers: int) -> None:
-    s = settings(arm)
-    say(f"evolve {s.name}: {s.repetitions} x ({s.population_size} + {s.generations} x {s.offspring_size})")
-    run_experiment(s, db, seed=SEED, workers=workers, resume=True, progress=False)
+    run_evolution(db, settings(arm), SEED, workers)
 
 
 def study(db: str, arm: str) -> None:
@@ -113,10 +110,10 @@ def study(db: str, arm: str) -> None:
             choose_agents(store, s.name, n=AGENTS, top=30, min_distance=0.5)
         if arm == "targeted":
             gains = (-s.fitness_gain, 0.0, s.fitness_gain)
-            summary = run_steering(store, s.name, gains, replicates=FRESH + 1, duration=s.duration)
+            summary = run_steering(store, s.name, gains, replicates=FRESH + 1, duration=STEERING_DURATION)
             say(f"steer {s.name}: {summary.ran} runs simulated, {summary.already_stored} stored")
         else:
-            result = run_calibration(store, s.name, CALIBRATION, duration=s.duration)
+            result = run_calibration(store, s.name, CALIBRATION, duration=STEERING_DURATION)
             say(f"calibrate {s.name}: {result.ran} runs simulated, {result.already_stored} stored")
         goto = run_goto_eval(store, s.name, replicates=GOTO_REPLICATES)
         say(f"goto-eval {s.name}: {goto.ran} runs simulated, {goto.already_stored} stored")
@@ -148,14 +145,14 @@ def _verdicts(db: str, arm: str) -> dict[int, str]:
     store = open_store(db, create=False)
     try:
         if arm == "displacement":
-            result = stored_calibration(store, s.name, CALIBRATION, duration=s.duration)
+            result = stored_calibration(store, s.name, CALIBRATION, duration=STEERING_DURATION)
             verdicts = {a.robot: a.calibrated.verdict for a in result.agents}
             with store.session() as session:
                 chosen = chosen_agents(session, find_experiment(session, s.name).id)
             return {c.individual_id: verdicts.get(c.individual_id, "failed") for c in chosen}
         with store.session() as session:
             chosen = chosen_agents(session, find_experiment(session, s.name).id)
-            setup = SteeringSetup(EVOLVED_CHANNEL, s.physics, s.duration, s.dynamics)
+            setup = SteeringSetup(EVOLVED_CHANNEL, s.physics, STEERING_DURATION, s.dynamics)
             runs = stored_replicates(session, [c.individual_id for c in chosen], setup)
         gains = (-s.fitness_gain, 0.0, s.fitness_gain)
         groups, failed = {}, set()

@@ -61,7 +61,7 @@ def test_steer_feeds_s_through_the_evolved_channel_unless_a_hinge_is_given(chose
     assert _setups(db) == {EVOLVED_CHANNEL, 1}
     agent = load_stored_agent(f"sqlite:///{db}", NAME, "1", None)
     assert agent.choice.input_hinge == EVOLVED_CHANNEL and agent.choice.source == "evolved channel"
-    assert agent.choice.left_gain == SETTINGS.fitness_gain and agent.cpg.sensory_limit == 1.0
+    assert agent.choice.left_gain == SETTINGS.fitness_gain and agent.cpg.carrier == SETTINGS.carrier
     channel = run_brain(agent.cpg, 4, 1, 0.2, 0, EVOLVED_CHANNEL)
     np.testing.assert_array_equal(channel.input_weights, agent.cpg.input_weights)
     paper = run_brain(agent.cpg, 4, 1, 0.2, 0, 1)

@@ -17,8 +17,9 @@ Under both, s enters oscillator i as +-v_i s lambda_i on dx and dy with lambda_i
 is the authors' (lambda = 0.1 with omega = A = 0.5). The sensory channel v (docs/cpg.md, "Sensory
 channel") is the paper's, v = e_input (s into the input hinge only), or any (n,) weights, such as
 those the CPPN evolves (``input_weights``). An optional saturation s <- S tanh(s / S)
-(``sensory_limit`` S) bounds what enters. The ``carrier`` of s is the IMU (Eq. 3, the paper's) or, as a
-baseline that takes the IMU out, the gain alone (s = g: docs/cpg.md, "Sensory channel").
+(``sensory_limit`` S) bounds what enters. The ``carrier`` of s is the IMU (Eq. 3, the paper's), the size
+of Eq. 3's IMU term signed by the gain, or, as a baseline that takes the IMU out, the gain alone (s = g:
+docs/cpg.md, "Sensory channel").
 """
 
 from __future__ import annotations
@@ -47,8 +48,9 @@ from morphevo.sim.controller import Sensors
 
 #: The two oscillator dynamics a CpgBrain can run (docs/cpg.md).
 DYNAMICS = ("continuous", "paper-code")
-#: What carries the gain into s: the IMU (Eq. 3, s = atan2(Fy, Fx) (Fx + Fy) g) or nothing (s = g).
-CARRIERS = ("imu", "command")
+#: What carries the gain into s: the IMU (Eq. 3, s = atan2(Fy, Fx) (Fx + Fy) g), the size of Eq. 3's
+#: IMU term with the gain's sign (s = |atan2(Fy, Fx) (Fx + Fy)| g), or nothing (s = g).
+CARRIERS = ("imu", "imu-magnitude", "command")
 #: Intrinsic frequency of every oscillator under ``continuous``, rad/s: a 1 Hz joint oscillation.
 DEFAULT_OMEGA = 2 * math.pi
 #: Amplitude of every oscillator under ``continuous`` (the radius of its limit cycle, in state units).
@@ -136,16 +138,16 @@ class CpgBrain:
     ``paper-code`` the diagonal is each oscillator's internal x-y weight and ``weights[a, b]`` (a < b)
     the pair's external x-x weight (``hopf.coupling_matrix``). ``omega``, ``amplitude``: floats or (n,)
     arrays, ``None`` for the dynamics' defaults; ``oscillator_omega`` and ``oscillator_amplitude`` give
-    the (n,) values used. The sensory signal s (Eq. 3, with ``sensory_gain``) enters oscillator i as
-    +v_i s lambda_i on dx and -v_i s lambda_i on dy, lambda_i = ``steering_strength`` * omega_i * A_i,
-    with the channel v = ``input_weights`` ((n,), |v_i| <= ``MAX_INPUT_WEIGHT``) or, when that is
-    ``None``, the paper's channel: v = 1 at ``input_hinge``, 0 elsewhere (``channel`` gives the v used).
-    ``sensory_limit`` S > 0 saturates s to S tanh(s / S) before it enters (``None``: no saturation,
-    the paper's Eq. 2). ``carrier`` is one of ``CARRIERS``: "imu" (Eq. 3) or "command" (s = the gain,
-    the IMU left out). ``initial_state``: (2, n), rows x and y; ``None`` for the dynamics' start
-    (``start_state``). ``max_step``: longest RK4 substep under ``continuous``, s. ``dynamics``: one of
-    ``DYNAMICS``. Unset fields stay unset, so ``dataclasses.replace(brain, dynamics=...)`` gives the
-    other dynamics with its own defaults.
+    the (n,) values used. The sensory signal s (Eq. 3, with ``sensory_gain``) enters oscillator i as +v_i
+    s lambda_i on dx and -v_i s lambda_i on dy, lambda_i = ``steering_strength`` * omega_i * A_i, with
+    the channel v = ``input_weights`` ((n,), |v_i| <= ``MAX_INPUT_WEIGHT``) or, when that is ``None``,
+    the paper's channel: v = 1 at ``input_hinge``, 0 elsewhere (``channel`` gives the v used).
+    ``sensory_limit`` S > 0 saturates s to S tanh(s / S) before it enters (``None``: no saturation, the
+    paper's Eq. 2). ``carrier`` is one of ``CARRIERS``: "imu" (Eq. 3), "imu-magnitude" (the size of Eq.
+    3's IMU term, signed by the gain) or "command" (s = the gain, the IMU left out). ``initial_state``:
+    (2, n), rows x and y; ``None`` for the dynamics' start (``start_state``). ``max_step``: longest RK4
+    substep under ``continuous``, s. ``dynamics``: one of ``DYNAMICS``. Unset fields stay unset, so
+    ``dataclasses.replace(brain, dynamics=...)`` gives the other dynamics with its own defaults.
     """
 
     weights: np.ndarray
@@ -299,7 +301,7 @@ class CpgController:
         self._amplitude = brain.oscillator_amplitude
         self._input_scale = brain.channel * brain.oscillator_lambda  # v_i lambda_i
         self._limit = brain.sensory_limit
-        self._command = brain.carrier == "command"
+        self._carrier = brain.carrier
         self._inputs_for: float | None = None  # the s the inputs were made for
         self._propagators: dict[float, np.ndarray] = {}
         self._s = math.nan
@@ -325,7 +327,12 @@ class CpgController:
             raise MorphevoError(f"control period must be > 0 s, not {dt!r}")
         accelerometer = sensors.accelerometer
         fx, fy = float(accelerometer[0]), float(accelerometer[1])
-        s = self.sensory_gain if self._command else sensory_signal(fx, fy, self.sensory_gain)
+        if self._carrier == "command":
+            s = self.sensory_gain
+        elif self._carrier == "imu-magnitude":
+            s = abs(sensory_signal(fx, fy, 1.0)) * self.sensory_gain
+        else:
+            s = sensory_signal(fx, fy, self.sensory_gain)
         if not math.isfinite(s):
             raise EvaluationError(f"sensory signal not finite at t = {sensors.t:.3f} s (IMU {fx}, {fy})")
         if self._limit is not None:

@@ -92,8 +92,9 @@ class EvolutionSettings:
     ``fitness_statistic`` ("mean" or a quantile in [0, 1]).
     ``channel`` is where s enters the CPG, one of ``CHANNELS``: the paper's input hinge, or the
     channel the CPPN evolves (the genomes get the channel output); ``sensory_limit`` saturates s to
-    S tanh(s / S) in every run (None: no saturation, the paper's Eq. 2); ``carrier`` is "imu" (Eq. 3) or
-    "command" (s = the gain, a baseline without the IMU; docs/cpg.md). ``body`` names a standard body
+    S tanh(s / S) in every run (None: no saturation, the paper's Eq. 2); ``carrier`` is "imu" (Eq. 3),
+    "imu-magnitude" (its IMU term's size, signed by the gain) or "command" (s = the gain, a baseline
+    without the IMU; docs/cpg.md). ``body`` names a standard body
     (``morphevo bodies``) that every individual has instead of the one its GRN grows (brains evolved on
     a fixed body), None for bodies and brains evolved together.
     """
