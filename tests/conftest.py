@@ -341,3 +341,15 @@ class ConstantBrain:
     def controller(self) -> ConstantController:
         self.last = ConstantController(self.targets, self.report_s)
         return self.last
+
+
+def diverging_simulator(body):
+    """A simulator of ``body`` whose servos are a billion times too stiff and unlimited in force: any motion
+    blows the integration up (MuJoCo warns of a bad qacc and resets)."""
+    from morphevo.sim.simulate import Simulator
+
+    simulator = Simulator(body)
+    simulator.model.actuator_gainprm[:, 0] = 1e9
+    simulator.model.actuator_biasprm[:, 1] = -1e9
+    simulator.model.actuator_forcelimited[:] = 0
+    return simulator

@@ -1,5 +1,5 @@
-"""The open loop: a CPG at sensory gain 0 plans its targets and the simulator steps through them; the
-trajectory and every failure are those of the closed loop, bit for bit (real MuJoCo)."""
+"""The open loop: a CPG at sensory gain 0 plans its targets and MuJoCo's rollout steps through them in C;
+the trajectory and every failure are those of the closed loop, bit for bit (real MuJoCo)."""
 
 from __future__ import annotations
 
@@ -16,7 +16,8 @@ from morphevo.brain.cpg import CpgBrain, random_cpg_brain
 from morphevo.errors import EvaluationError
 from morphevo.genome.genome import develop, random_genome
 from morphevo.physics import CONTROL_RATE
-from morphevo.sim.simulate import Simulator
+from morphevo.sim.simulate import _CHUNK_STEPS, Simulator
+from tests.conftest import diverging_simulator
 
 FIELDS = ("t", "x", "y", "z", "heading", "theta", "tick_t")
 
@@ -69,7 +70,7 @@ def test_the_controller_plans_only_at_gain_zero_and_its_plan_is_its_ticks():
 
 @pytest.mark.parametrize("physics", ["paper", "RK4@5ms"])
 @pytest.mark.parametrize("dynamics", ["continuous", "paper-code"])
-@pytest.mark.parametrize("name", ["spider", "snake"])
+@pytest.mark.parametrize("name", ["spider", "snake", "gecko"])
 def test_open_and_closed_loop_give_the_same_bits(name, dynamics, physics):
     body = standard_body(name)
     brain = random_cpg_brain(body, np.random.default_rng(2), dynamics=dynamics)
@@ -83,6 +84,24 @@ def test_any_genome_runs_the_same_open_and_closed_loop(seed, dynamics):
     body, brain = develop(random_genome(np.random.default_rng(seed)), dynamics)
     simulator = Simulator(body, "RK4@5ms")
     assert_same(outcome(simulator, brain, 2.0), outcome(simulator, ClosedLoop(brain), 2.0))
+
+
+def test_a_run_longer_than_one_rollout_is_the_closed_loop_across_its_chunks():
+    body = standard_body("spider")
+    brain = random_cpg_brain(body, np.random.default_rng(5), dynamics="paper-code")
+    simulator = Simulator(body, "paper")
+    duration = 16.8
+    assert duration * 1000 > _CHUNK_STEPS  # two rollout calls, the second from the first's state
+    assert_same(outcome(simulator, brain, duration), outcome(simulator, ClosedLoop(brain), duration))
+
+
+def test_diverging_physics_fails_open_loop_with_the_closed_loops_message():
+    body = standard_body("gecko")
+    simulator = diverging_simulator(body)  # MuJoCo warns, the rollout stops there, the run is stepped again
+    brain = random_cpg_brain(body, np.random.default_rng(6), dynamics="paper-code")
+    open_loop, closed_loop = outcome(simulator, brain, 2.0), outcome(simulator, ClosedLoop(brain), 2.0)
+    assert isinstance(open_loop, str) and open_loop.startswith("physics diverged after t = ")
+    assert open_loop == closed_loop == outcome(simulator, brain, 2.0)  # and again after the fallback
 
 
 def test_a_state_that_blows_up_fails_at_the_same_tick_after_the_same_physics():

@@ -18,7 +18,7 @@ from morphevo.physics import CONTROL_RATE
 from morphevo.sim.simulate import Simulator, simulate
 from morphevo.sim.sine import SineBrain, random_sine_brain
 from morphevo.sim.trajectory import Trajectory
-from tests.conftest import ConstantBrain, body_trees
+from tests.conftest import ConstantBrain, body_trees, diverging_simulator
 
 
 def _finite(trajectory: Trajectory) -> bool:
@@ -174,11 +174,7 @@ def test_fitness_and_summary():
 
 def test_diverging_physics_raises_an_evaluation_error_with_the_reason():
     body = standard_body("gecko")
-    simulator = Simulator(body)
-    # Servos a billion times too stiff and unlimited in force blow the integration up.
-    simulator.model.actuator_gainprm[:, 0] = 1e9
-    simulator.model.actuator_biasprm[:, 1] = -1e9
-    simulator.model.actuator_forcelimited[:] = 0
+    simulator = diverging_simulator(body)
     with pytest.raises(EvaluationError, match=r"physics diverged after t = .* s \(MuJoCo warning: bad q"):
         simulator.run(random_sine_brain(body, np.random.default_rng(0)), duration=1.0)
 

@@ -6,9 +6,10 @@ are MuJoCo's sensor values of the last physics step (one timestep old); the hing
 trajectory samples are the state at the tick.
 
 A controller whose targets do not depend on the sensors (``plan``: a CPG at sensory gain 0, as in
-evolution) runs open loop when nothing observes the run: its targets are computed first, then the
-physics steps through them with nothing else per tick, which is the bare ``mj_step`` replay of the same
-controls; the trajectory and any failure are the closed loop's, bit for bit.
+evolution) runs open loop when nothing observes the run: its targets are computed first, then MuJoCo's
+``rollout`` steps the physics through them in C, with no Python per tick or per step; the trajectory
+and any failure are the closed loop's, bit for bit. A run in which MuJoCo warns (``rollout`` stops at a
+warning) is stepped again tick by tick, which gives the closed loop's failure and message.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from collections.abc import Callable
 
 import mujoco
 import numpy as np
+from mujoco import rollout
 
 from morphevo.body.body import Body
 from morphevo.body.mjcf import IMU_SENSORS, build_model
@@ -44,6 +46,12 @@ _FAILURES = {
     "bad ctrl": mujoco.mjtWarning.mjWARN_BADCTRL,
 }
 _FAILURE_INDEX = np.array([int(w) for w in _FAILURES.values()])
+
+#: The most physics steps of one ``rollout`` call: its states, which it writes at every step, take
+#: at most ``_CHUNK_STEPS`` x nstate x 8 bytes (about 10 MB for the largest bodies).
+_CHUNK_STEPS = 2**14
+_FULL_PHYSICS = mujoco.mjtState.mjSTATE_FULLPHYSICS
+_CTRL = int(mujoco.mjtState.mjSTATE_CTRL)
 
 #: Called at every control tick (before the controller) and once at the end, with the simulation's data.
 Observer = Callable[[mujoco.MjData], None]
@@ -167,28 +175,81 @@ class Simulator:
         """``_loop`` for planned ``targets`` (s = 0 at every tick): the physics steps through them and
         stops where the closed loop would, at a failing physics step, at bad targets, or at the tick
         of ``failure`` (the controller's error there; the plan holds the ticks before it)."""
-        model, data, n_hinges = self.model, self.data, len(self.body.hinges)
+        n_hinges = len(self.body.hinges)
         if targets.ndim != 2 or targets.shape[1] != n_hinges or (len(targets) != n_ticks and failure is None):
             raise MorphevoError(f"the controller planned targets of shape {targets.shape}, {n_ticks} ticks")
-        nstep, dt, half_step = self.physics.steps_per_tick, 1.0 / CONTROL_RATE, self.physics.timestep / 2
-        qpos, ctrl, step = data.qpos, data.ctrl, mujoco.mj_step
         poses = np.empty((n_ticks // TICKS_PER_SAMPLE + 1, 7))
         finite = np.isfinite(targets).all(axis=1)
         good = len(targets) if finite.all() else int(np.argmin(finite))
-        for tick in range(good):
+        if not self._roll_out(targets[:good], poses):
+            self._step_through(targets[:good], poses)
+        dt = 1.0 / CONTROL_RATE
+        if good < len(targets):
+            bad = targets[good]
+            raise EvaluationError(f"controller returned bad targets at t = {good * dt:.2f} s: {bad}")
+        if failure is not None:
+            raise EvaluationError(f"controller failed at t = {good * dt:.2f} s: {failure}") from failure
+        poses[-1] = self.data.qpos[:7]
+        return poses, np.zeros(n_ticks)
+
+    def _roll_out(self, targets: np.ndarray, poses: np.ndarray) -> bool:
+        """Step the physics through ``targets`` (one row per tick, held for its steps) with MuJoCo's
+        ``rollout``, in chunks of whole samples, and fill ``poses`` at the samples' ticks; False when
+        MuJoCo warned (before or during the run), which leaves the physics to ``_step_through``.
+
+        A chunk starts from the last one's state and warm start, so the steps are those of
+        ``mj_step(model, data, nstep)`` tick by tick, bit for bit.
+        """
+        model, data, nstep = self.model, self.data, self.physics.steps_per_tick
+        if data.warning.number.any():
+            return False
+        nstate = mujoco.mj_stateSize(model, _FULL_PHYSICS)
+        start = np.empty((1, nstate))
+        mujoco.mj_getState(model, data, start[0], _FULL_PHYSICS)
+        warmstart = data.qacc_warmstart.reshape(1, -1).copy()
+        qpos = slice(1, 8)  # the core's pose in the state: time, then qpos
+        ticks = max(TICKS_PER_SAMPLE, _CHUNK_STEPS // nstep // TICKS_PER_SAMPLE * TICKS_PER_SAMPLE)
+        roller = rollout.Rollout(nthread=0)
+        poses[0] = data.qpos[:7]
+        for first in range(0, len(targets), ticks):
+            chunk = targets[first : first + ticks]
+            steps = len(chunk) * nstep
+            control = np.repeat(chunk, nstep, axis=0).reshape(1, steps, -1)
+            states = np.empty((1, steps, nstate))
+            roller.rollout(
+                [model],
+                [data],
+                start,
+                control,
+                control_spec=_CTRL,
+                skip_checks=True,
+                nstep=steps,
+                initial_warmstart=warmstart,
+                state=states,
+            )
+            if data.warning.number.any():
+                mujoco.mj_resetData(model, data)
+                mujoco.mj_forward(model, data)
+                return False
+            sampled = np.arange(TICKS_PER_SAMPLE, len(chunk) + 1, TICKS_PER_SAMPLE)
+            poses[(first + sampled) // TICKS_PER_SAMPLE] = states[0, sampled * nstep - 1, qpos]
+            start[0] = states[0, -1]
+            warmstart[0] = data.qacc_warmstart
+        return True
+
+    def _step_through(self, targets: np.ndarray, poses: np.ndarray) -> None:
+        """The physics through ``targets`` tick by tick (``mj_step`` with nstep, the time check), from
+        the reset state: where a run that MuJoCo warned in fails as the closed loop does."""
+        model, data = self.model, self.data
+        nstep, dt, half_step = self.physics.steps_per_tick, 1.0 / CONTROL_RATE, self.physics.timestep / 2
+        qpos, ctrl, step = data.qpos, data.ctrl, mujoco.mj_step
+        for tick in range(len(targets)):
             if tick % TICKS_PER_SAMPLE == 0:
                 poses[tick // TICKS_PER_SAMPLE] = qpos[:7]
             ctrl[:] = targets[tick]
             step(model, data, nstep)
             if data.time < (tick + 1) * dt - half_step:  # MuJoCo met a bad qpos, qvel or qacc and reset
                 self._fail(tick * dt)
-        if good < len(targets):
-            bad = targets[good]
-            raise EvaluationError(f"controller returned bad targets at t = {good * dt:.2f} s: {bad}")
-        if failure is not None:
-            raise EvaluationError(f"controller failed at t = {good * dt:.2f} s: {failure}") from failure
-        poses[-1] = qpos[:7]
-        return poses, np.zeros(n_ticks)
 
     def _fail(self, t: float) -> None:
         """Raise ``EvaluationError`` naming the MuJoCo warnings raised since ``t``."""
