@@ -291,19 +291,27 @@ class CpgController:
         the sensors (sensory gain 0: s = 0 at every tick), else None; the run starts at t = 0.
 
         What ``control`` returns tick by tick, the same bits (s = 0 instead of the IMU's +-0, which no
-        update can tell apart). A state that blows up ends the plan: the targets before it and the
-        ``EvaluationError`` that ``control`` raises at that tick.
+        update can tell apart): the oscillators step through every tick, then the blow-up check and the
+        targets run once over all of them. A state that blows up ends the plan: the targets before it
+        and the ``EvaluationError`` that ``control`` raises at that tick (the state is left at the end).
         """
         if not dt > 0:
             raise MorphevoError(f"control period must be > 0 s, not {dt!r}")
         if self.sensory_gain != 0:
             return None
-        targets = np.empty((ticks, self._brain.num_hinges))
-        for tick in range(ticks):
-            try:
-                targets[tick] = self._tick(0.0, tick * dt, dt)
-            except EvaluationError as exc:
-                return targets[:tick], exc
+        self._s = 0.0
+        self._set_inputs(0.0)
+        states = np.empty((ticks, *self._z.shape))
+        with np.errstate(all="ignore"):  # a state that blows up runs on to the end as inf or NaN
+            for tick in range(ticks):
+                self._step(dt)
+                states[tick] = self._z
+            peaks = np.abs(states).reshape(ticks, -1).max(axis=1, initial=0.0)
+            bad = ~(peaks <= BLOW_UP)
+            good = int(np.argmax(bad)) if bad.any() else ticks
+            targets = self._targets(np.ascontiguousarray(states[:good, 0]))  # as each tick's x
+        if good < ticks:
+            return targets, _blew_up(good * dt, peaks[good])
         return targets, None
 
     def _tick(self, s: float, t: float, dt: float) -> np.ndarray:
@@ -311,17 +319,23 @@ class CpgController:
         the targets; ``EvaluationError`` when the state grows beyond ``BLOW_UP``."""
         self._s = s
         self._set_inputs(s)
+        self._step(dt)
+        peak = np.abs(self._z, out=self._abs).max(initial=0.0)
+        if not peak <= BLOW_UP:
+            raise _blew_up(t, peak)
+        return self._targets(self._x)
+
+    def _step(self, dt: float) -> None:
+        """The oscillators' update over one tick of ``dt`` s, the inputs held (``DYNAMICS``)."""
         if self._paper_code:
             self._network.unit_step()
             self._network.apply(self._propagator(dt))
         else:
             self._network.rk4(dt, max(1, math.ceil(dt / self._brain.max_step - 1e-9)))
-        peak = np.abs(self._z, out=self._abs).max(initial=0.0)
-        if not peak <= BLOW_UP:
-            raise EvaluationError(
-                f"CPG state blew up at t = {t:.3f} s (largest |x|, |y| {peak:.3g} > {BLOW_UP:g})"
-            )
-        targets = np.tanh(self._x) if self._paper_code else np.tanh(self._x / self._amplitude)
+
+    def _targets(self, x: np.ndarray) -> np.ndarray:
+        """The hinge targets of oscillator states ``x`` (n,) or (ticks, n), rad."""
+        targets = np.tanh(x) if self._paper_code else np.tanh(x / self._amplitude)
         targets *= HINGE_RANGE
         return targets
 
@@ -341,6 +355,11 @@ class CpgController:
             propagator = rk4_propagator(coupling_matrix(self._brain.weights), dt)
             self._propagators[dt] = propagator
         return propagator
+
+
+def _blew_up(t: float, peak: float) -> EvaluationError:
+    """The error of a state beyond ``BLOW_UP`` at the tick at ``t`` s."""
+    return EvaluationError(f"CPG state blew up at t = {t:.3f} s (largest |x|, |y| {peak:.3g} > {BLOW_UP:g})")
 
 
 def random_cpg_brain(
