@@ -1,34 +1,38 @@
 """Paper-scale speed: the projected wall time of ``morphevo paper --preset paper`` on this machine's 2 cores,
-in ``default`` and in ``paper`` physics, from evaluations/s of the real evaluation path measured against
-raw MuJoCo in the same run; and a Dask cluster of 2 local workers against the process pool.
+in ``default`` and in ``paper`` physics, from the real evaluation path measured against raw MuJoCo on the
+same 2 cores in the same run.
 
 The evaluation path is ``morphevo.evolve.evaluation``: ``evaluate_genome`` (develop, measures, model
-build, closed loop at 20 Hz) on a ``ProcessEvaluator`` of 2 persistent worker processes, or through an
-``ExecutorEvaluator`` on a Dask ``LocalCluster`` of 2 single-threaded worker processes on 127.0.0.1.
-The raw limit is bare ``mj_step(model, data, nstep)`` over the same models, steps and controls (each
-evaluation's recorded and replayed, checked bit for bit), one process on one core, in each physics; a
-2-worker ratio is evaluations/s / (2 x the raw limit's). Genomes: ``--genomes`` random ones and, with
-``--db``, ``--evolved`` ones of distinct phenotypes of those stores' final populations (evolved bodies
-cost more per step than random ones, and they are what an evolution evaluates after its first
-generation). The host
-is shared, so every genome's raw replays are followed by its evaluations in every configuration (2
-copies each, side by side), ``--repeat`` passes, medians of the per-pass rates.
+build, the plan and MuJoCo's rollout) on a ``ProcessEvaluator`` of 2 persistent worker processes, each
+genome evaluated twice side by side; with ``--dask``, also through an ``ExecutorEvaluator`` on a Dask
+``LocalCluster`` of 2 single-threaded workers. The raw limit is bare ``mj_step(model, data, nstep)``
+over the same models, steps and controls (each evaluation's recorded and replayed, checked bit for bit),
+on 2 processes side by side as well, so both cores are busy in both and the load of other work on a
+shared host falls on both alike: ``per worker / raw limit`` is evaluations/s over raw replays/s. Every
+genome's raw pair is followed by its evaluation pairs, ``--repeat`` passes, medians of the per-pass
+rates.
 
-The projection: the job's evaluations (paper-pop10 and paper-pop50, 10 repetitions each: 45,600 of 30
-s), each evolution less the share the phenotype cache gives without simulating
-(``evolve.evaluation.PhenotypeCache``) in the evolutions of the ``--reuse`` stores of its shape (population,
-offspring, generations, dynamics; the physics and repetitions may differ): the individuals whose
-phenotype came earlier in their experiment (0 without one), plus the steering study with its replicates
-(2 x ``selection.n`` = 20 agents x 12 replicates x
-3 gains x 30 s) and the calibration of each agent (``job.estimate.calibration_runs`` of 30 s for a body
-of the evolved genomes' median number of hinges), all at the measured 2-worker rate of the evolved
-genomes (the random ones without ``--db``) in the job's CPG dynamics; selection, statistics and the
-report take seconds and are left out. ``paper`` keeps paper physics for everything, ``--physics
-default`` moves everything to ``default``. The floor beside it: the same simulated seconds with both
-cores at the raw limit of one (bare ``mj_step``, nothing else): no evaluation path can beat it.
+Genomes: ``--genomes`` random ones (seed ``--seed``: the first generation's cost) and the evolved-like
+genomes shipped with morphevo (``morphevo.job.estimate.evolved_sample``, ``src/morphevo/job/evolved.json``:
+distinct phenotypes of the final populations of 150-generation evolutions of both paper shapes; its
+``source`` says how they were made), or with ``--db`` those of the final populations in those stores.
 
-Run: ``python benchmarks/bench_paper.py [--genomes 4] [--db STORE ... --evolved 4] [--reuse STORE ...]
-[--repeat 3]``; ends with
+The projection is ``morphevo.job.estimate.project`` (what ``morphevo paper`` prints as its estimate)
+of the paper job's work (``job_work``: 45,600 evaluations of 30 s less the phenotype cache's share
+``REUSE``, the steering runs with their replicates and the calibration of agents of the evolved genomes'
+median number of hinges) at the costs measured here: the random genomes' for the first generation, the
+evolved ones' for the rest, steering and calibration included, and the parent's phenotype key per
+individual (timed here). The floor beside it: the same simulated seconds with both cores at the raw
+limit (bare ``mj_step``, nothing else): no evaluation path can beat it.
+
+The cache's shares, ``REUSE``, were measured once, in ``default`` physics under MuJoCo 4.2.0, from one
+repetition of the ``paper-pop50`` shape (seed 21) and two of ``paper-pop10`` (seed 22), 150 generations
+each: ``morphevo evolve --config C --db S --repetitions R --seed N --workers 2`` with C the presets
+``paper-pop50``/``paper-pop10`` with ``physics = "default"``, then ``python benchmarks/bench_paper.py
+--reuse S ...``, which prints them per block of generations in ``REUSE``'s form and projects with them.
+
+Run: ``python benchmarks/bench_paper.py [--genomes 4] [--evolved 6] [--db STORE ...] [--reuse STORE ...]
+[--repeat 3] [--dask]``; ends with ``floor: ...`` and
 ``projection: paper job X.X h default physics, Y.Y h paper physics (2 workers)``.
 """
 
@@ -36,11 +40,13 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import dataclasses
 import logging
+import multiprocessing
 import os
 import time
 from collections.abc import Iterator
+from concurrent.futures import Executor, ProcessPoolExecutor
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -57,54 +63,100 @@ from morphevo.evolve.evaluation import (
 from morphevo.evolve.settings import EvolutionSettings
 from morphevo.genome.genome import develop, random_genome
 from morphevo.genome.serialize import genome_from_dict, genome_to_dict
-from morphevo.job.estimate import calibration_runs
+from morphevo.job.estimate import (
+    REUSE,
+    REUSE_BLOCK,
+    Costs,
+    evolved_sample,
+    job_work,
+    median_hinges,
+    project,
+)
 from morphevo.job.settings import job_preset
 from morphevo.physics import PHYSICS_PRESETS
 from morphevo.sim.simulate import Simulator
 from morphevo.store.db import experiments, final_individuals, open_store
-from morphevo.store.schema import Individual, Repetition
+from morphevo.store.schema import Generation, Individual, Repetition
 
 #: Workers of every configuration measured (the machine's 2 cores).
 WORKERS = 2
+PHYSICS = ("default", "paper")
 
 
-@dataclasses.dataclass
 class Replay:
     """One genome's model in one physics and the controls its evaluation applied, tick by tick."""
 
-    simulator: Simulator
-    controls: np.ndarray
-    final_qpos: np.ndarray
-
-    @classmethod
-    def record(cls, genome: GenomeData, physics: str, duration: float, dynamics: str) -> Replay:
+    def __init__(self, genome: GenomeData, physics: str, duration: float, dynamics: str) -> None:
         body, brain = develop(genome_from_dict(genome), dynamics)
-        simulator = Simulator(body, physics)
+        self.simulator = Simulator(body, physics)
         seen: list[np.ndarray] = []
-        simulator.run(brain, duration, observe=lambda data: seen.append(data.ctrl.copy()))
+        self.simulator.run(brain, duration, observe=lambda data: seen.append(data.ctrl.copy()))
         # The observer sees data.ctrl before each tick's controller: the previous tick's targets.
-        return cls(simulator, np.array(seen[1:]), simulator.data.qpos.copy())
+        self.controls, final = np.array(seen[1:]), self.simulator.data.qpos.copy()
+        self.step()
+        if not np.array_equal(self.simulator.data.qpos, final):
+            raise SystemExit("the raw replay does not reproduce the evaluation's physics")
 
     def step(self) -> None:
         """The bare physics of the evaluation: reset, then per tick set ctrl and ``mj_step`` with nstep."""
         model, data = self.simulator.model, self.simulator.data
         mujoco.mj_resetData(model, data)
         mujoco.mj_forward(model, data)
+        nstep = self.simulator.physics.steps_per_tick
         for control in self.controls:
             data.ctrl[:] = control
-            mujoco.mj_step(model, data, self.simulator.physics.steps_per_tick)
-
-    def check(self) -> None:
-        self.step()
-        if not np.array_equal(self.simulator.data.qpos, self.final_qpos):
-            raise SystemExit("the raw replay does not reproduce the evaluation's physics")
+            mujoco.mj_step(model, data, nstep)
 
 
-def wall(function, *args) -> float:
-    """Wall seconds of one call."""
-    start = time.perf_counter()
+#: A raw worker's replays: (genome index, physics) -> Replay, made as it starts.
+_replays: dict[tuple[int, str], Replay] = {}
+
+
+def _record(genomes: list[GenomeData], duration: float, dynamics: str) -> None:
+    """A raw worker's initializer: record (and check) the replay of every genome in every physics."""
+    for i, genome in enumerate(genomes):
+        for physics in PHYSICS:
+            _replays[i, physics] = Replay(genome, physics, duration, dynamics)
+
+
+def raw_replay(index: int, physics: str) -> None:
+    """In a raw worker: replay genome ``index``'s evaluation in ``physics``."""
+    _replays[index, physics].step()
+
+
+def started(seconds: float) -> int:
+    """In a worker, once its initializer is done: wait ``seconds``, then say which process it is."""
+    time.sleep(seconds)
+    return os.getpid()
+
+
+def cpu_seconds() -> float:
+    """CPU seconds so far of this process and every child process multiprocessing started (the worker
+    pools, idle or not), every thread, from Linux's /proc/PID/task/TID/schedstat (nanoseconds)."""
+    total = 0
+    for pid in [os.getpid(), *(child.pid for child in multiprocessing.active_children())]:
+        for task in Path(f"/proc/{pid}/task").glob("*/schedstat"):
+            with contextlib.suppress(OSError):
+                total += int(task.read_text().split()[0])
+    return total / 1e9
+
+
+def measured(function, *args) -> tuple[float, float]:
+    """Wall seconds and CPU seconds (``cpu_seconds``) of one call."""
+    cpu, start = cpu_seconds(), time.perf_counter()
     function(*args)
-    return time.perf_counter() - start
+    return time.perf_counter() - start, cpu_seconds() - cpu
+
+
+@contextlib.contextmanager
+def stored(db: str) -> Iterator[object]:
+    """A session of the store at ``db`` (which must exist), closed after."""
+    store = open_store(db, create=False)
+    try:
+        with store.session() as session:
+            yield session
+    finally:
+        store.close()
 
 
 def evolved_genomes(dbs: list[str], count: int) -> list[GenomeData]:
@@ -125,55 +177,40 @@ def evolved_genomes(dbs: list[str], count: int) -> list[GenomeData]:
     return [genome for key, genome in distinct.items() if key is not None][:count]
 
 
-#: What makes two evolutions alike for the phenotype cache's share: its population, offspring and
-#: generations (convergence) and the CPG dynamics; the physics and the repetitions may differ.
-Shape = tuple[int, int, int, str]
-
-
-def shape(settings: EvolutionSettings) -> Shape:
-    return settings.population_size, settings.offspring_size, settings.generations, settings.dynamics
-
-
-def reused_shares(db: str) -> dict[Shape, tuple[int, int]]:
-    """Per shape of evolution in ``db``: how many individuals ``PhenotypeCache`` gives from an earlier
-    individual of their experiment (the same ``phenotype_key`` under the experiment's settings), of how
-    many."""
-    counts: dict[Shape, tuple[int, int]] = {}
-    with stored(db) as session:
-        for experiment in experiments(session):
-            settings = EvolutionSettings.from_dict(experiment.settings)
-            fitness = settings.fitness_function(experiment.seed)
-            seen: set[str | None] = set()
-            reused = total = 0
-            genomes = session.scalars(
-                select(Individual.genome)
-                .join(Repetition)
-                .where(Repetition.experiment_id == experiment.id)
-                .order_by(Individual.id)
-            )
-            for genome in genomes:
-                key = phenotype_key(genome, settings.physics, settings.duration, settings.dynamics, fitness)
-                reused += key is not None and key in seen
-                seen.add(key)
-                total += 1
-            before = counts.get(shape(settings), (0, 0))
-            counts[shape(settings)] = (before[0] + reused, before[1] + total)
-    return counts
+def reuse_blocks(dbs: list[str]) -> dict[tuple[int, int, str], tuple[float, ...]]:
+    """Per shape (population, offspring, dynamics) of the evolutions in ``dbs``: the share of each block
+    of ``REUSE_BLOCK`` generations' offspring whose phenotype (``phenotype_key`` under the experiment's
+    settings) came earlier in its experiment, which ``PhenotypeCache`` gives without simulating."""
+    counts: dict[tuple[int, int, str], dict[int, list[int]]] = {}
+    for db in dbs:
+        with stored(db) as session:
+            for experiment in experiments(session):
+                s = EvolutionSettings.from_dict(experiment.settings)
+                fitness = s.fitness_function(experiment.seed)
+                blocks = counts.setdefault((s.population_size, s.offspring_size, s.dynamics), {})
+                seen: set[str | None] = set()
+                rows = session.execute(
+                    select(Individual.genome, Generation.index)
+                    .join(Repetition, Individual.repetition_id == Repetition.id)
+                    .join(Generation, Individual.generation_id == Generation.id)
+                    .where(Repetition.experiment_id == experiment.id)
+                    .order_by(Individual.id)
+                )
+                for genome, generation in rows:
+                    key = phenotype_key(genome, s.physics, s.duration, s.dynamics, fitness)
+                    if generation > 0:
+                        block = blocks.setdefault((generation - 1) // REUSE_BLOCK, [0, 0])
+                        block[0] += key is not None and key in seen
+                        block[1] += 1
+                    seen.add(key)
+    return {
+        shape: tuple(round(blocks[b][0] / blocks[b][1], 3) for b in sorted(blocks))
+        for shape, blocks in counts.items()
+    }
 
 
 @contextlib.contextmanager
-def stored(db: str) -> Iterator[object]:
-    """A session of the store at ``db`` (which must exist), closed after."""
-    store = open_store(db, create=False)
-    try:
-        with store.session() as session:
-            yield session
-    finally:
-        store.close()
-
-
-@contextlib.contextmanager
-def dask_cluster(workers: int) -> Iterator[object]:
+def dask_cluster(workers: int) -> Iterator[Executor]:
     """A Dask LocalCluster of ``workers`` single-threaded processes on 127.0.0.1 and its executor, with
     ``pure=False``: every submission runs, as in the process pool (Dask's default, ``pure=True``, runs
     the equal copies of one evaluation the comparison submits once)."""
@@ -193,124 +230,150 @@ def dask_cluster(workers: int) -> Iterator[object]:
         yield client.get_executor(pure=False)
 
 
-def paper_job_seconds(shares: dict[Shape, tuple[int, int]], hinges: int) -> tuple[float, float, list[str]]:
-    """Simulated seconds of ``morphevo paper --preset paper``: its evolutions, each less the share the
-    phenotype cache reused in ``shares``' evolutions of its shape (none without one), and the steering
-    study and calibration of agents of ``hinges`` hinges; and a line per evolution saying its share."""
-    job = job_preset("paper")
-    evolution, said = 0.0, []
-    for e in job.experiments:
-        reused, total = shares.get(shape(e.settings), (0, 0))
-        share = reused / total if total else 0.0
-        evaluations = e.settings.repetitions * e.settings.evaluations_until(e.settings.generations)
-        evolution += evaluations * e.settings.duration * (1 - share)
-        source = f"{reused} of {total} individuals of --reuse" if total else "no evolution of its shape given"
-        said.append(f"{e.settings.name}: {evaluations} evaluations, {share:.1%} reused ({source})")
-    agents = len(job.experiments) * job.selection.n
-    steering = job.steering
-    runs = steering.replicates * len(steering.gains) * steering.duration
-    calibration = calibration_runs(job, hinges) * (job.calibration.duration if job.calibration else 0.0)
-    return evolution, agents * (runs + calibration), said
+def parent_seconds(genomes: list[GenomeData], dynamics: str) -> float:
+    """CPU seconds of one phenotype key (what the parent computes per individual), mean over ``genomes``."""
+    started = time.process_time()
+    for genome in genomes:
+        phenotype_key(genome, "default", 30.0, dynamics)
+    return (time.process_time() - started) / len(genomes)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--genomes", type=int, default=4, help="random genomes (default 4)")
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--evolved", type=int, default=6, help="evolved genomes (default 6)")
     parser.add_argument("--db", nargs="+", help="stores whose final populations give the evolved genomes")
-    parser.add_argument("--evolved", type=int, default=4, help="evolved genomes from --db (default 4)")
-    parser.add_argument(
-        "--reuse", nargs="+", default=[], help="stores of evolutions shaped as the job's (the cache's share)"
-    )
+    parser.add_argument("--reuse", nargs="+", default=[], help="stores to measure the cache's shares from")
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--duration", type=float, default=30.0)
+    parser.add_argument("--dask", action="store_true", help="also a Dask LocalCluster of 2 workers")
     args = parser.parse_args()
 
-    genomes = [
+    job = job_preset("paper")
+    dynamics = {e.settings.dynamics for e in job.experiments}.pop()
+    randoms = [
         genome_to_dict(random_genome(np.random.default_rng((args.seed, i)))) for i in range(args.genomes)
     ]
-    kinds = ["random"] * len(genomes)
     if args.db:
         evolved = evolved_genomes(args.db, args.evolved)
-        genomes += evolved
-        kinds += ["evolved"] * len(evolved)
-    physics = ["default", "paper"]
-    dynamics = {e.settings.dynamics for e in job_preset("paper").experiments}.pop()
-    replays = {p: [Replay.record(g, p, args.duration, dynamics) for g in genomes] for p in physics}
-    for replay in (r for rs in replays.values() for r in rs):
-        replay.check()
-    configurations = {
-        (p, "processes"): Evaluation(evaluate_genome, p, args.duration, dynamics) for p in physics
-    }
+    else:
+        evolved = [entry["genome"] for entry in evolved_sample()[: args.evolved]]
+    genomes, kinds = randoms + evolved, ["random"] * len(randoms) + ["evolved"] * len(evolved)
     print(f"load average before: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
-    # Seconds per pass and genome: raw stepping by physics, evaluations by configuration (2 copies).
-    raw = {p: np.zeros((args.repeat, len(genomes))) for p in physics}
-    seconds = {key: np.zeros((args.repeat, len(genomes))) for key in [*configurations, ("default", "dask")]}
+    shape = (2, args.repeat, len(genomes))  # wall, CPU seconds of each pair
+    raw = {p: np.zeros(shape) for p in PHYSICS}
+    configurations = {
+        (p, "processes"): Evaluation(evaluate_genome, p, args.duration, dynamics) for p in PHYSICS
+    }
+    seconds = {key: np.zeros(shape) for key in configurations}
+    context = multiprocessing.get_context("forkserver")
     with contextlib.ExitStack() as stack:
+        recording = (genomes, args.duration, dynamics)
+        raws = stack.enter_context(ProcessPoolExecutor(WORKERS, context, _record, recording))
         evaluators = {key: ProcessEvaluator(e, WORKERS) for key, e in configurations.items()}
         for evaluator in evaluators.values():
             stack.callback(evaluator.close)
-        executor = stack.enter_context(dask_cluster(WORKERS))
-        evaluators["default", "dask"] = ExecutorEvaluator(
-            Evaluation(evaluate_genome, "default", args.duration, dynamics), executor
-        )
+        if args.dask:
+            executor = stack.enter_context(dask_cluster(WORKERS))
+            evaluation = Evaluation(evaluate_genome, "default", args.duration, dynamics)
+            evaluators["default", "dask"] = ExecutorEvaluator(evaluation, executor)
+            seconds["default", "dask"] = np.zeros(shape)
+
+        def raw_pair(index: int, physics: str) -> None:
+            for future in [raws.submit(raw_replay, index, physics) for _ in range(WORKERS)]:
+                future.result()
+
+        # Both raw workers started, with every replay recorded, before any timing (a task runs after its
+        # worker's initializer; one that waits is not taken by the same worker twice).
+        while len({f.result() for f in [raws.submit(started, 0.5) for _ in range(WORKERS)]}) < WORKERS:
+            pass
         for evaluator in evaluators.values():
-            evaluator([genomes[0]] * WORKERS)  # every worker started and warm
+            for _ in range(2):
+                evaluator([genomes[0]] * WORKERS)  # every worker started and warm
         for repeat in range(args.repeat):
             for i, genome in enumerate(genomes):
-                for p in physics:
-                    raw[p][repeat, i] = wall(replays[p][i].step)
+                for p in PHYSICS:
+                    raw[p][:, repeat, i] = measured(raw_pair, i, p)
                 for key, evaluator in evaluators.items():
-                    seconds[key][repeat, i] = wall(evaluator, [genome] * WORKERS)
+                    seconds[key][:, repeat, i] = measured(evaluator, [genome] * WORKERS)
     print(f"load average after: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
     kind_of = np.array(kinds)
-    basis = "evolved" if "evolved" in kinds else "random"
+    basis = "evolved" if evolved else "random"
+    hinges = median_hinges([g for g, kind in zip(genomes, kinds, strict=True) if kind == basis])
     print(
-        f"{len(genomes)} genomes ({kinds.count('random')} random from seed {args.seed}, "
-        f"{kinds.count('evolved')} evolved), {args.duration:g} s evaluations, {dynamics} dynamics, "
-        f"{args.repeat} passes; "
+        f"{len(genomes)} genomes ({len(randoms)} random from seed {args.seed}, {len(evolved)} evolved"
+        f"{' from --db' if args.db else ', shipped'}: median {hinges} hinges), {args.duration:g} s "
+        f"evaluations, {dynamics} dynamics, {args.repeat} passes, MuJoCo {mujoco.__version__}; "
         f"default = {PHYSICS_PRESETS['default'].spec}, paper = {PHYSICS_PRESETS['paper'].spec}"
     )
     print(
-        "| physics | evaluator | genomes | evaluations/s | per worker / raw limit | raw limit, evaluations/s "
-        "(1 core) | vs paper physics |"
+        "Pairs of runs side by side on 2 workers; CPU: seconds of every process involved (workers, parent), "
+        "which the load of other work barely changes; wall: as it ran here, under that load"
     )
-    print("|---|---|---|---|---|---|---|")
-    rates, limits = {}, {}
+    print(
+        "| physics | evaluator | genomes | CPU s per evaluation | raw CPU s per replay | per worker / raw "
+        "limit (CPU) | evaluations/s (wall) | per worker / raw limit (wall) | vs paper physics (CPU) |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|")
+    per_evaluation, per_replay, rates, limits = {}, {}, {}, {}
     for key, table in seconds.items():
         for kind in sorted(set(kinds)):
-            mask = kind_of == kind
-            rates[(*key, kind)] = float(np.median(WORKERS * mask.sum() / table[:, mask].sum(axis=1)))
-            limits[key[0], kind] = float(np.median(mask.sum() / raw[key[0]][:, mask].sum(axis=1)))
-    for (p, evaluator, kind), rate in rates.items():
-        limit, versus = limits[p, kind], rate / rates["paper", "processes", kind]
+            mask, p = kind_of == kind, key[0]
+            per_evaluation[(*key, kind)] = float(
+                np.median(table[1][:, mask].sum(axis=1) / (WORKERS * mask.sum()))
+            )
+            per_replay[p, kind] = float(np.median(raw[p][1][:, mask].sum(axis=1) / (WORKERS * mask.sum())))
+            rates[(*key, kind)] = float(np.median(WORKERS * mask.sum() / table[0][:, mask].sum(axis=1)))
+            limits[p, kind] = float(np.median(WORKERS * mask.sum() / raw[p][0][:, mask].sum(axis=1)))
+    for (p, evaluator, kind), cpu in per_evaluation.items():
+        rate, limit = rates[p, evaluator, kind], limits[p, kind]
+        versus = per_evaluation["paper", "processes", kind] / cpu
         print(
-            f"| {p} | {evaluator} | {kind} | {rate:.3f} | {rate / (WORKERS * limit):.3f} | {limit:.3f} "
-            f"| {versus:.2f}x |"
+            f"| {p} | {evaluator} | {kind} | {cpu:.3f} | {per_replay[p, kind]:.3f} | "
+            f"{per_replay[p, kind] / cpu:.3f} | {rate:.3f} | {rate / limit:.3f} | {versus:.2f}x |"
         )
-    dask = rates["default", "dask", basis] / rates["default", "processes", basis]
-    print(f"Dask LocalCluster (2 workers) / process pool (2 workers), default physics, {basis}: {dask:.3f}")
-    bodies = [r.simulator.body for r, kind in zip(replays["paper"], kinds, strict=True) if kind == basis]
-    hinges = int(np.median([len(body.hinges) for body in bodies]))
-    shares: dict[Shape, tuple[int, int]] = {}
-    for store in args.reuse:
-        for key, (reused, total) in reused_shares(store).items():
-            before = shares.get(key, (0, 0))
-            shares[key] = (before[0] + reused, before[1] + total)
-    evolution, study, said = paper_job_seconds(shares, hinges)
-    hours = {
-        p: (evolution + study) / (rates[p, "processes", basis] * args.duration) / 3600
-        for p in ("default", "paper")
+    hinge_counts = [len(develop(genome_from_dict(g))[0].hinges) for g in genomes]
+    for p in PHYSICS:
+        ratio = np.median(seconds[p, "processes"][1], axis=0) / np.median(raw[p][1], axis=0)
+        cells = ", ".join(f"{k} {h}: {r:.3f}" for k, h, r in zip(kinds, hinge_counts, ratio, strict=True))
+        print(f"evaluation / raw per genome ({p}, CPU; kind, hinges: ratio): {cells}")
+    if args.dask:
+        dask = rates["default", "dask", basis] / rates["default", "processes", basis]
+        print(
+            f"Dask LocalCluster (2 workers) / process pool (2 workers), default physics, {basis}, wall: "
+            f"{dask:.3f}"
+        )
+
+    reuse = REUSE
+    if args.reuse:
+        reuse = reuse_blocks(args.reuse)
+        print(f"REUSE measured from --reuse (per block of {REUSE_BLOCK} generations): {reuse}")
+    remaining = {
+        e.settings.name: e.settings.repetitions * e.settings.evaluations_until(e.settings.generations)
+        for e in job.experiments
     }
-    job = job_preset("paper")
-    print("phenotype cache: " + "; ".join(said))
-    print(
-        f"paper job: {evolution:.0f} simulated s of evolution to simulate, {study:.0f} of steering "
-        f"({job.steering.replicates} replicates) and calibration ({calibration_runs(job, hinges)} runs per "
-        f"agent of {hinges} hinges), at the {basis} genomes' rates"
+    work = job_work(job, remaining, hinges, reuse)
+    parent = parent_seconds(genomes, dynamics)
+    hours, floor = {}, {}
+    for p in PHYSICS:
+        # Per worker on 2 idle cores: an evaluation's CPU seconds (its share of the pair's) per simulated s.
+        cost = {kind: per_evaluation[p, "processes", kind] / args.duration for kind in set(kinds)}
+        costs = Costs(cost.get("random", cost[basis]), cost[basis], cost[basis], parent)
+        hours[p] = project(work, costs, WORKERS).total / 3600
+        limit = per_replay[p, basis] / args.duration
+        floor[p] = (work.evolution_seconds + work.study_seconds) * limit / WORKERS / 3600
+    shares = "; ".join(
+        f"{e.name}: {e.evaluations:,} evaluations, {e.share:.1%} given by the cache" for e in work.experiments
     )
-    floor = {p: (evolution + study) / (WORKERS * limits[p, basis] * args.duration) / 3600 for p in hours}
+    print(f"phenotype cache ({'--reuse' if args.reuse else 'REUSE, recorded'}): {shares}")
+    print(
+        f"paper job: {work.evolution_seconds:.0f} simulated s of evolution to simulate, "
+        f"{work.steering_seconds:.0f} of steering ({work.steering_runs} runs, {job.steering.replicates} "
+        f"replicates) and {work.calibration_seconds:.0f} of calibration ({work.calibration_runs} runs, "
+        f"agents of {hinges} hinges); the parent's phenotype key {parent * 1000:.1f} ms per individual"
+    )
     print(
         f"floor: {floor['default']:.1f} h default physics, {floor['paper']:.1f} h paper physics "
         f"(both cores at the raw limit of bare mj_step, nothing else)"

@@ -6,13 +6,15 @@ Run: ``python benchmarks/bench_simulation.py [--repeat 9] [--duration 30] [--phy
 continuous paper-code continuous-open paper-code-open hold] [--bodies snake spider gecko genome:0
 genome:1]``.
 
-Bodies: the standard ones and ``genome:K``, the K-th random genome (``random_genome`` from seed 2024,
-those with at least 4 hinges) developed. Brains: ``continuous`` and ``paper-code`` CPGs (docs/cpg.md;
-random weights uniform in [-1, 1] on a standard body, the genome's own CPPN weights on a genome), both
-with sensory gain 0.05 into hinge 0 (so s changes every tick: the closed loop of a steering run);
-``continuous-open`` and ``paper-code-open`` the same at gain 0, as evolution runs them (the simulator
-plans the targets and runs open loop, ``sim.simulate``); ``sine`` the open-loop sine; ``hold`` a
-controller that returns the same array every tick (what the simulator's own loop costs).
+Bodies: the standard ones, ``genome:K``, the K-th random genome (``random_genome`` from seed 2024,
+those with at least 4 hinges) developed, and ``evolved:K``, the K-th evolved-like genome shipped with
+morphevo (``morphevo.job.estimate.evolved_sample``). Brains: ``continuous`` and ``paper-code`` CPGs
+(docs/cpg.md; random weights uniform in [-1, 1] on a standard body, the genome's own CPPN weights on a
+genome), both with sensory gain 0.05 into hinge 0 (so s changes every tick: the closed loop of a
+steering run); ``continuous-open`` and ``paper-code-open`` the same at gain 0, as evolution runs them
+(the simulator plans the targets and MuJoCo's rollout steps through them, ``sim.simulate``); ``sine``
+the open-loop sine; ``hold`` a controller that returns the same array every tick (what the simulator's
+own loop costs).
 Evaluation and raw runs alternate, ``--repeat`` times each, timed in process CPU seconds (other jobs on
 the machine then count less). The ratio is of the fastest runs of each kind (the least disturbed, as
 ``timeit`` advises); the median ratio of each evaluation to the raw run after it is printed beside it,
@@ -34,6 +36,8 @@ import numpy as np
 from morphevo.body.io import standard_body, standard_body_names
 from morphevo.brain.cpg import random_cpg_brain
 from morphevo.genome.genome import develop, random_genome
+from morphevo.genome.serialize import genome_from_dict
+from morphevo.job.estimate import evolved_sample
 from morphevo.physics import CONTROL_RATE, physics_settings
 from morphevo.sim.simulate import Simulator
 from morphevo.sim.sine import random_sine_brain
@@ -59,6 +63,9 @@ def body_and_brain(name: str, kind: str):
     dynamics = "continuous" if kind in ("sine", "hold") else kind.removesuffix("-open")
     if name.startswith("genome:"):
         body, brain = genome_body_and_brain(int(name.removeprefix("genome:")), dynamics)
+    elif name.startswith("evolved:"):
+        genome = evolved_sample()[int(name.removeprefix("evolved:"))]["genome"]
+        body, brain = develop(genome_from_dict(genome), dynamics)
     else:
         body = standard_body(name)
         brain = random_cpg_brain(body, np.random.default_rng(0), dynamics=dynamics)

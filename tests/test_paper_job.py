@@ -4,11 +4,9 @@ input (exit 2 before any work, files untouched)."""
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import html
 import json
-import math
 import os
 import re
 import shlex
@@ -20,7 +18,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -32,7 +29,7 @@ from morphevo.cli import main
 from morphevo.errors import MorphevoError
 from morphevo.genome.genome import develop
 from morphevo.genome.serialize import genome_from_dict
-from morphevo.job.estimate import calibration_runs, estimate_job
+from morphevo.job.estimate import calibration_runs
 from morphevo.job.settings import JOB_PRESET_NAMES, JobSettings, job_preset, load_job
 from morphevo.physics import PHYSICS_PRESETS, recorded_physics
 from morphevo.report.replicates import effect_cell
@@ -93,8 +90,8 @@ def _calibration_json(database: Path, name: str, tmp_path: Path) -> dict:
 def test_the_tiny_job_stores_every_stage_draws_the_figures_and_reports_it(finished, tmp_path):
     out, stdout, stderr = finished
     gains, replicates = TINY.steering.gains, TINY.steering.replicates
-    assert "estimate from timing 2 random genome(s) here" in stderr and "on 2 workers" in stderr
-    assert re.search(r"calibration \d+-\d+ runs \(bodies of \d+ hinges", stderr)
+    assert re.search(r"estimate: \d+ s on 2 workers \(evolution \d+ s: ", stderr)
+    assert "from timing 2 random and 2 evolved-like genome(s) here" in stderr
     for line in (f"database:   {out / 'morphevo.sqlite'}", f"report:     {out / 'report.html'}"):
         assert line in stdout
     page = out / "report.html"
@@ -351,45 +348,6 @@ def test_seed_and_physics_change_every_experiment():
     } and paper.steering_setup.physics == "paper"
     assert paper.to_dict()["physics"] == "paper"
     assert [e.seed for e in paper.experiments] == [e.seed for e in TINY.experiments]
-
-
-def test_the_estimate_scales_a_real_timing_to_the_remaining_work():
-    job = dataclasses.replace(TINY, timing_sample=1)
-    remaining = {"tiny-pop10": 14, "tiny-pop50": 4}
-    estimate = estimate_job(job, remaining, np.random.default_rng(0))
-    runs = 2 * TINY.selection.n * 3 * TINY.steering.replicates
-    assert estimate.evaluations == 18 and estimate.steering_runs == runs
-    speed = estimate.per_simulated_second[PHYSICS_PRESETS["default"].spec]
-    assert speed > 0 and estimate.evolution_core_seconds == pytest.approx(18 * 0.6 * speed)
-    assert estimate.steering_seconds == pytest.approx(runs * TINY.steering.duration * speed)
-    # Calibration, for bodies of the timed genome's number of hinges n: +-0.05 at the n - 1 hinges
-    # other than 0 on 2 calibration replicates, and a choice's +-g on 2 held-out replicates; every
-    # other run of it (hinge 0, gains 0 and +-0.05, replicates 0-3) is a steering run.
-    n = math.ceil(estimate.hinges)
-    assert estimate.hinges >= 1 and estimate.calibration_runs == 2 * TINY.selection.n * (4 * (n - 1) + 4)
-    assert estimate.calibration_seconds == pytest.approx(
-        estimate.calibration_runs * TINY.calibration.duration * speed
-    )
-    assert "18 evaluations" in estimate.describe(2) and "on 2 workers" in estimate.describe(2)
-    # At most: bodies of 29 hinges, the most a body has (evolved bodies reach it).
-    assert estimate.calibration_runs_most == 2 * TINY.selection.n * 4 * 29 == calibration_runs(TINY, 29) * 2
-    assert estimate.calibration_seconds_most == pytest.approx(
-        estimate.calibration_runs_most * TINY.calibration.duration * speed
-    )
-    runs = f"calibration {estimate.calibration_runs}-{estimate.calibration_runs_most} runs (bodies of"
-    assert runs in estimate.describe(2)
-    assert "divided by the cluster's cores" in estimate.describe(None)
-
-
-def test_the_estimate_counts_the_calibration_runs_the_steering_runs_do_not_store():
-    paper = job_preset("paper")
-    # 12 replicates of hinge 0 at 0 and +-0.05 are steering runs; the calibration adds +-0.1 at hinge 0
-    # and +-0.05, +-0.1 at the 7 others on 4 calibration replicates, and the choice on 8 held-out ones.
-    assert calibration_runs(paper, 8) == 2 * 4 + 7 * 2 * 2 * 4 + 2 * 8 == 136
-    # Steering runs of another duration share nothing: every run of Kc (1 + 2 n M) + 5 Kh is new.
-    other = dataclasses.replace(paper, steering=dataclasses.replace(paper.steering, duration=20.0))
-    assert calibration_runs(other, 8) == paper.calibration.design.runs_per_agent(8) == 172
-    assert calibration_runs(dataclasses.replace(paper, calibration=None), 8) == 0
 
 
 _MIXED = 'overrides = { physics = "paper" }\n[[experiments]]\nlabel = "b"\nevolution = "tiny"\n'

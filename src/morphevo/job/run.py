@@ -135,8 +135,8 @@ def _evolve(
     remaining = {e.settings.name: remaining_evaluations(store, e) for e in job.experiments}
     if job.timing_sample and any(remaining.values()):
         rng = np.random.default_rng(np.random.SeedSequence(job.seed, spawn_key=(ESTIMATE_STREAM,)))
-        estimate = estimate_job(job, remaining, rng)
-        say(estimate.describe(None if executor else workers or default_workers()))
+        cores = None if executor else workers or default_workers()
+        say(estimate_job(job, remaining, rng, cores).describe(cores))
     for experiment in job.experiments:
         s = experiment.settings
         left = remaining[s.name]

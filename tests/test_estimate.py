@@ -1,0 +1,124 @@
+"""The job's estimate: its work (the phenotype cache's share, steering, calibration), the projection of that
+work at timed costs, and the evolved-like genomes shipped for the timing (real evaluations)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from morphevo.genome.genome import develop
+from morphevo.genome.serialize import genome_from_dict
+from morphevo.job.estimate import (
+    REUSE,
+    REUSE_BLOCK,
+    Costs,
+    cache_share,
+    calibration_runs,
+    estimate_job,
+    evolved_sample,
+    experiment_work,
+    job_work,
+    project,
+)
+from morphevo.job.settings import job_preset
+
+TINY = job_preset("tiny")
+PAPER = job_preset("paper")
+
+
+def test_the_cache_share_follows_the_recorded_blocks_of_the_nearest_population_size():
+    reuse = {(10, 5, "paper-code"): (0.1, 0.2, 0.4), (50, 25, "paper-code"): (0.5,)}
+    pop10 = PAPER.experiments[0].settings
+    assert cache_share(pop10, range(1, REUSE_BLOCK + 1), reuse) == pytest.approx(0.1)
+    assert cache_share(pop10, range(1, 2 * REUSE_BLOCK + 1), reuse) == pytest.approx(0.15)
+    assert cache_share(pop10, range(141, 151), reuse) == pytest.approx(0.4)  # the last block holds on
+    assert cache_share(pop10.replace(population_size=16), range(1, 11), reuse) == pytest.approx(0.1)
+    assert cache_share(pop10.replace(population_size=40), range(1, 11), reuse) == pytest.approx(0.5)
+    assert cache_share(pop10.replace(dynamics="continuous"), range(1, 11), reuse) == 0.0
+    assert cache_share(pop10, range(1, 1), reuse) == 0.0
+
+
+def test_the_work_of_an_experiment_counts_what_is_left_and_what_the_cache_gives():
+    reuse = {(10, 5, "paper-code"): (0.2,)}
+    s = PAPER.experiments[0].settings  # 10 + 5, 150 generations, 10 repetitions
+    fresh = experiment_work(s, s.name, s.repetitions * s.evaluations_until(s.generations), reuse)
+    assert (fresh.first, fresh.offspring) == (100, 7500) and fresh.evaluations == 7600
+    assert fresh.reused == pytest.approx(0.2 * 7500) and fresh.batches == 151
+    assert fresh.seconds == 30.0 and fresh.share == pytest.approx(1500 / 7600)
+    # Resumed after generation 99 of every repetition: generations 100-150 are left.
+    left = s.repetitions * (s.evaluations_until(s.generations) - s.evaluations_until(99))
+    resumed = experiment_work(s, s.name, left, reuse)
+    assert (resumed.first, resumed.offspring, resumed.batches) == (0, 51 * 5 * 10, 51)
+    assert experiment_work(s, s.name, 0, reuse).evaluations == 0
+
+
+def test_the_projection_spreads_each_batch_over_the_workers_and_adds_the_parent_in_series():
+    reuse = {(10, 5, "paper-code"): (0.2,)}
+    work = job_work(PAPER, {"paper-pop10": 7600, "paper-pop50": 0}, 20, reuse)
+    e = work.experiments[0]
+    costs = Costs(initial=0.01, evolved=0.02, steering=0.03, parent=0.005)
+    got = project(work, costs, 2)
+    evaluations = e.evaluations - e.reused
+    task = (100 * 0.01 + (7500 - 1500) * 0.02) / evaluations * 30.0
+    assert got.evolution == pytest.approx((evaluations + 151 / 2) * task / 2 + 7600 * 0.005)
+    assert got.steering == pytest.approx(work.steering_seconds * 0.03 / 2)
+    assert got.calibration == pytest.approx(work.calibration_seconds * 0.03 / 2)
+    assert got.total == pytest.approx(got.evolution + got.steering + got.calibration)
+    # Batches no larger than the workers take their longest evaluation each.
+    one = project(work, costs, 1000)
+    assert one.evolution == pytest.approx(151 * task + 7600 * 0.005)
+
+
+def test_the_job_work_counts_every_steering_run_and_the_calibration_of_its_agents():
+    remaining = {"tiny-pop10": 14, "tiny-pop50": 4}
+    work = job_work(TINY, remaining, 3)
+    agents = 2 * TINY.selection.n
+    assert [e.evaluations for e in work.experiments] == [14, 4]
+    assert work.steering_runs == agents * 3 * TINY.steering.replicates
+    assert work.steering_seconds == work.steering_runs * TINY.steering.duration
+    assert work.calibration_runs == agents * calibration_runs(TINY, 3)
+    assert work.calibration_seconds == work.calibration_runs * TINY.calibration.duration
+
+
+def test_the_estimate_times_real_evaluations_and_projects_the_work_left():
+    job = dataclasses.replace(TINY, timing_sample=1)
+    remaining = {"tiny-pop10": 14, "tiny-pop50": 4}
+    estimate = estimate_job(job, remaining, np.random.default_rng(0), 2)
+    c = estimate.costs
+    assert c.initial > 0 and c.evolved > 0 and c.steering > 0 and c.parent > 0
+    assert estimate.work.hinges == evolved_sample()[0]["hinges"]
+    assert estimate.projection == project(estimate.work, c, 2)
+    text = estimate.describe(2)
+    assert "on 2 workers" in text and "18 evaluations" in text and "1 random and 1 evolved-like" in text
+    assert "a cluster divides it by its cores" in estimate_job(
+        job, remaining, np.random.default_rng(0), None
+    ).describe(None)
+
+
+def test_the_shipped_evolved_genomes_develop_into_their_recorded_bodies():
+    sample = evolved_sample()
+    assert len(sample) >= 6
+    for entry in sample:
+        body, brain = develop(genome_from_dict(entry["genome"]), "paper-code")
+        assert len(body.hinges) == entry["hinges"] == brain.num_hinges
+
+
+def test_the_recorded_cache_shares_are_shares():
+    assert REUSE and all(0 <= share < 1 for blocks in REUSE.values() for share in blocks)
+
+
+def test_the_estimate_counts_the_calibration_runs_the_steering_runs_do_not_store():
+    paper = job_preset("paper")
+    design = paper.calibration.design
+    kc, kh = design.calibration, design.held_out
+    m = len(design.magnitudes)
+    # The steering runs hold hinge 0 at 0 and +-0.05 on its 12 replicates: the calibration adds the other
+    # magnitudes at hinge 0 and every magnitude at the 7 other hinges on Kc calibration replicates, and
+    # the choice on Kh held-out ones.
+    assert calibration_runs(paper, 8) == 2 * kc * (m - 1) + 7 * 2 * m * kc + 2 * kh
+    # Steering runs of another duration share nothing: every run of Kc (1 + 2 n M) + 5 Kh is new.
+    other = dataclasses.replace(paper, steering=dataclasses.replace(paper.steering, duration=20.0))
+    assert calibration_runs(other, 8) == design.runs_per_agent(8) == kc * (1 + 16 * m) + 5 * kh
+    assert calibration_runs(dataclasses.replace(paper, calibration=None), 8) == 0
