@@ -330,8 +330,8 @@ def test_every_preset_loads_and_the_paper_preset_is_the_papers_study():
         c = job.calibration
         assert c is not None and job.steering.replicates == c.calibration_replicates + c.held_out_replicates
         assert c.duration == job.steering.duration
-    assert paper.steering.replicates == 12 and paper.calibration.magnitudes == (0.05, 0.1)
-    assert paper.calibration.held_out_replicates == 8 and paper.calibration.duration == 30.0
+    assert paper.steering.replicates == 25 and paper.calibration.magnitudes == (0.05,)
+    assert paper.calibration.held_out_replicates == 15 and paper.calibration.duration == 30.0
     assert {e.settings.dynamics for e in (*paper.experiments, *job_preset("quick").experiments)} == {
         "paper-code"
     }
@@ -423,7 +423,7 @@ def test_bad_steering_settings_exit_2(tmp_path, capsys, steering, message):
         ("magnitudes = []", "calibration: no gains given"),
         ("calibration_replicates = 1", "calibration: calibration replicates must be >= 2, not 1"),
         ("held_out_replicates = 0", "calibration: held-out replicates must be >= 2, not 0"),
-        ("held_out_replicates = 999", "calibration: replicates in all 1,003 is above the limit of 1,000"),
+        ("held_out_replicates = 999", "calibration: replicates in all 1,009 is above the limit of 1,000"),
         ("duration = 10.0", "calibration: duration 10 s is too short to calibrate"),
         ("duration = 10.3", "calibration: duration 10.3 s is not a positive multiple of 0.2 s"),
         ("duration = 4000.0", "calibration: duration 4000 s is above the limit of 3600 s"),

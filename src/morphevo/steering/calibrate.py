@@ -62,11 +62,13 @@ from morphevo.steering.steer import (
 from morphevo.store.db import Store, find_experiment
 from morphevo.store.schema import Calibration, SteeringRun
 
-#: Gain magnitudes tried at every hinge, each with both signs: the paper's and four times it.
-DEFAULT_MAGNITUDES: tuple[float, ...] = (0.05, 0.2)
-#: Replicates the choice is made on, and replicates it is judged on (other seeds).
-DEFAULT_CALIBRATION_REPLICATES = 4
-DEFAULT_HELD_OUT_REPLICATES = 8
+#: The design sized by power (``steering.power.sized_design``; docs/paper-job.md, "The calibration's
+#: size"): the paper's gain at every hinge, with both signs; the replicates the choice is made on and
+#: those it is judged on (other seeds): the fewest runs that find a steering hinge of an evolved
+#: agent's size (8-29 hinges) moving the course by +-6 deg/s with 80 % power at the measured scatter.
+DEFAULT_MAGNITUDES: tuple[float, ...] = (0.05,)
+DEFAULT_CALIBRATION_REPLICATES = 10
+DEFAULT_HELD_OUT_REPLICATES = 15
 #: Simulated seconds of every calibration run, as the paper's steering runs.
 DEFAULT_DURATION = 30.0
 #: Smallest share of the zero-gain displacement a steering gain must keep.
