@@ -67,9 +67,10 @@ from morphevo.job.estimate import (
     REUSE,
     REUSE_BLOCK,
     Costs,
+    Sizes,
     evolved_sample,
     job_work,
-    median_hinges,
+    mean_hinges,
     project,
 )
 from morphevo.job.settings import job_preset
@@ -301,11 +302,15 @@ def main() -> None:
 
     kind_of = np.array(kinds)
     basis = "evolved" if evolved else "random"
-    hinges = median_hinges([g for g, kind in zip(genomes, kinds, strict=True) if kind == basis])
+    hinges = {
+        kind: mean_hinges([g for g, k in zip(genomes, kinds, strict=True) if k == kind])
+        for kind in set(kinds)
+    }
     print(
         f"{len(genomes)} genomes ({len(randoms)} random from seed {args.seed}, {len(evolved)} evolved"
-        f"{' from --db' if args.db else ', shipped'}: median {hinges} hinges), {args.duration:g} s "
-        f"evaluations, {dynamics} dynamics, {args.repeat} passes, MuJoCo {mujoco.__version__}; "
+        f"{' from --db' if args.db else ', shipped'}: {hinges[basis]:.1f} hinges on average), "
+        f"{args.duration:g} s evaluations, {dynamics} dynamics, {args.repeat} passes, "
+        f"MuJoCo {mujoco.__version__}; "
         f"default = {PHYSICS_PRESETS['default'].spec}, paper = {PHYSICS_PRESETS['paper'].spec}"
     )
     print(
@@ -354,13 +359,16 @@ def main() -> None:
         e.settings.name: e.settings.repetitions * e.settings.evaluations_until(e.settings.generations)
         for e in job.experiments
     }
-    work = job_work(job, remaining, hinges, reuse)
+    counts = [len(develop(genome_from_dict(g))[0].hinges) for g in randoms] or [round(hinges[basis])]
+    work = job_work(job, remaining, Sizes(tuple(counts), hinges[basis]), reuse)
     parent = parent_seconds(genomes, dynamics)
     hours, floor = {}, {}
     for p in PHYSICS:
         # Per worker on 2 idle cores: an evaluation's CPU seconds (its share of the pair's) per simulated s.
         cost = {kind: per_evaluation[p, "processes", kind] / args.duration for kind in set(kinds)}
-        costs = Costs(cost.get("random", cost[basis]), cost[basis], cost[basis], parent)
+        # Steering and calibration runs in threads, one per core: at the evaluations' cost per core.
+        random = cost.get("random", cost[basis]), hinges.get("random", hinges[basis])
+        costs = Costs(random[0], cost[basis], cost[basis] / WORKERS, random[1], hinges[basis], parent)
         hours[p] = project(work, costs, WORKERS).total / 3600
         limit = per_replay[p, basis] / args.duration
         floor[p] = (work.evolution_seconds + work.study_seconds) * limit / WORKERS / 3600
@@ -372,7 +380,8 @@ def main() -> None:
         f"paper job: {work.evolution_seconds:.0f} simulated s of evolution to simulate, "
         f"{work.steering_seconds:.0f} of steering ({work.steering_runs} runs, {job.steering.replicates} "
         f"replicates) and {work.calibration_seconds:.0f} of calibration ({work.calibration_runs} runs, "
-        f"agents of {hinges} hinges); the parent's phenotype key {parent * 1000:.1f} ms per individual"
+        f"agents of {work.experiments[0].agent_hinges:.0f} hinges); the parent's phenotype key "
+        f"{parent * 1000:.1f} ms per individual"
     )
     print(
         f"floor: {floor['default']:.1f} h default physics, {floor['paper']:.1f} h paper physics "

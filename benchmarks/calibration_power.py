@@ -120,7 +120,8 @@ def main() -> None:
     magnitudes = tuple(args.magnitudes)
     print(
         f"fewest runs per agent with 80 % power for +-{args.effect:g} deg/s at sd {spread:.2f} deg/s, "
-        f"alpha 0.05, magnitudes {magnitudes} (runs the paper job's calibration adds to its steering runs)"
+        f"alpha 0.05, magnitudes {magnitudes} (runs: per agent, the paper job's steering and calibration "
+        "with the design)"
     )
     print("| hinges | calibration replicates | held-out replicates | runs | power |")
     print("|---|---|---|---|---|")

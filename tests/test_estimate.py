@@ -14,6 +14,7 @@ from morphevo.job.estimate import (
     REUSE,
     REUSE_BLOCK,
     Costs,
+    Sizes,
     cache_share,
     calibration_runs,
     estimate_job,
@@ -43,43 +44,60 @@ def test_the_cache_share_follows_the_recorded_blocks_of_the_nearest_population_s
 def test_the_work_of_an_experiment_counts_what_is_left_and_what_the_cache_gives():
     reuse = {(10, 5, "paper-code"): (0.2,)}
     s = PAPER.experiments[0].settings  # 10 + 5, 150 generations, 10 repetitions
-    fresh = experiment_work(s, s.name, s.repetitions * s.evaluations_until(s.generations), reuse)
+    sizes = Sizes((4, 12), 28)
+    fresh = experiment_work(PAPER, s, s.repetitions * s.evaluations_until(s.generations), sizes, reuse)
     assert (fresh.first, fresh.offspring) == (100, 7500) and fresh.evaluations == 7600
     assert fresh.reused == pytest.approx(0.2 * 7500) and fresh.batches == 151
     assert fresh.seconds == 30.0 and fresh.share == pytest.approx(1500 / 7600)
     # Resumed after generation 99 of every repetition: generations 100-150 are left.
     left = s.repetitions * (s.evaluations_until(s.generations) - s.evaluations_until(99))
-    resumed = experiment_work(s, s.name, left, reuse)
+    resumed = experiment_work(PAPER, s, left, sizes, reuse)
     assert (resumed.first, resumed.offspring, resumed.batches) == (0, 51 * 5 * 10, 51)
-    assert experiment_work(s, s.name, 0, reuse).evaluations == 0
+    assert resumed.hinges == 28 and fresh.hinges == pytest.approx(28 - 20 * 12 / 150)
+    assert experiment_work(PAPER, s, 0, sizes, reuse).evaluations == 0
 
 
 def test_the_projection_spreads_each_batch_over_the_workers_and_adds_the_parent_in_series():
     reuse = {(10, 5, "paper-code"): (0.2,)}
-    work = job_work(PAPER, {"paper-pop10": 7600, "paper-pop50": 0}, 20, reuse)
+    work = job_work(PAPER, {"paper-pop10": 7600, "paper-pop50": 0}, Sizes((5,), 25), reuse)
     e = work.experiments[0]
-    costs = Costs(initial=0.01, evolved=0.02, steering=0.03, parent=0.005)
+    assert (e.first_hinges, e.agent_hinges) == (5, 25) and e.hinges == pytest.approx(25 - 20 * 12 / 150)
+    # 0.01 s per simulated s at 5 hinges, 0.02 at 25: linear between (the mean offspring body is smaller).
+    costs = Costs(0.01, 0.02, steering=0.03, random_hinges=5, evolved_hinges=25, parent=0.005, experiment=4.0)
+    assert costs.evaluation(15) == pytest.approx(0.015) and costs.steered(15) == pytest.approx(0.0225)
     got = project(work, costs, 2)
     evaluations = e.evaluations - e.reused
-    task = (100 * 0.01 + (7500 - 1500) * 0.02) / evaluations * 30.0
-    assert got.evolution == pytest.approx((evaluations + 151 / 2) * task / 2 + 7600 * 0.005)
-    assert got.steering == pytest.approx(work.steering_seconds * 0.03 / 2)
-    assert got.calibration == pytest.approx(work.calibration_seconds * 0.03 / 2)
+    task = (100 * 0.01 + (7500 - 1500) * costs.evaluation(e.hinges)) / evaluations * 30.0
+    fixed = 7600 * 0.005 + 2 * 4.0  # the parent's keys, and each experiment's own seconds
+    assert got.evolution == pytest.approx((evaluations + 151 / 2) * task / 2 + fixed)
+    steering = sum(x.steering_seconds for x in work.experiments)
+    assert got.steering == pytest.approx(steering * 0.03)  # the threads' cost per run, evolved bodies
+    assert got.calibration == pytest.approx(work.calibration_seconds * 0.03)
     assert got.total == pytest.approx(got.evolution + got.steering + got.calibration)
     # Batches no larger than the workers take their longest evaluation each.
     one = project(work, costs, 1000)
-    assert one.evolution == pytest.approx(151 * task + 7600 * 0.005)
+    assert one.evolution == pytest.approx(151 * task + fixed)
 
 
 def test_the_job_work_counts_every_steering_run_and_the_calibration_of_its_agents():
     remaining = {"tiny-pop10": 14, "tiny-pop50": 4}
-    work = job_work(TINY, remaining, 3)
+    # After 2 generations 8 % of the bodies are evolved ones (MATURITY 25), the rest random: the
+    # calibration's runs are expected over both sizes (they grow with the hinges).
+    work = job_work(TINY, remaining, Sizes((1, 3), 27))
     agents = 2 * TINY.selection.n
     assert [e.evaluations for e in work.experiments] == [14, 4]
+    sizes = work.experiments[0].agent_sizes
+    assert [h for _, h in sizes] == [1, 3, 27] and [w for w, _ in sizes] == pytest.approx([0.46, 0.46, 0.08])
+    assert work.experiments[0].agent_hinges == pytest.approx(0.92 * 2 + 0.08 * 27)
     assert work.steering_runs == agents * 3 * TINY.steering.replicates
     assert work.steering_seconds == work.steering_runs * TINY.steering.duration
-    assert work.calibration_runs == agents * calibration_runs(TINY, 3)
-    assert work.calibration_seconds == work.calibration_runs * TINY.calibration.duration
+    expected = (
+        0.46 * calibration_runs(TINY, 1)
+        + 0.46 * calibration_runs(TINY, 3)
+        + 0.08 * calibration_runs(TINY, 27)
+    )
+    assert work.calibration_seconds == pytest.approx(agents * expected * TINY.calibration.duration)
+    assert work.calibration_runs == round(agents * expected)
 
 
 def test_the_estimate_times_real_evaluations_and_projects_the_work_left():
@@ -87,8 +105,8 @@ def test_the_estimate_times_real_evaluations_and_projects_the_work_left():
     remaining = {"tiny-pop10": 14, "tiny-pop50": 4}
     estimate = estimate_job(job, remaining, np.random.default_rng(0), 2)
     c = estimate.costs
-    assert c.initial > 0 and c.evolved > 0 and c.steering > 0 and c.parent > 0
-    assert estimate.work.hinges == evolved_sample()[0]["hinges"]
+    assert c.random > 0 and c.evolved > 0 and c.steering > 0 and c.parent > 0 and c.experiment > 0
+    assert c.evolved_hinges == evolved_sample()[0]["hinges"]
     assert estimate.projection == project(estimate.work, c, 2)
     text = estimate.describe(2)
     assert "on 2 workers" in text and "18 evaluations" in text and "1 random and 1 evolved-like" in text
