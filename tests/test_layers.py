@@ -23,8 +23,9 @@ LAYERS: list[set[str]] = [
     {"brain"},
     {"sim"},
     {"body"},
-    {"store", "files", "tomlfile"},
-    {"limits", "physics"},
+    {"store", "tomlfile"},
+    {"files", "physics"},
+    {"limits"},
     {"errors"},
     {"morphevo"},
 ]

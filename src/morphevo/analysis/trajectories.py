@@ -20,6 +20,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+import os
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -29,6 +30,8 @@ import numpy as np
 
 from morphevo.body.measures import PAPER_MEASURES
 from morphevo.errors import MorphevoError
+from morphevo.files import read_text
+from morphevo.limits import MAX_GAIN, MAX_TABLE_VALUE
 from morphevo.sim import trajectory as sim
 
 RUN_VALUE_NAMES = ("energy_used_mean", "energy_used_max", "efficiency_mean", "efficiency_max", "fitness")
@@ -127,12 +130,7 @@ def _robot_sort_key(robot_id: str) -> tuple[int, int, str]:
 
 def _parse_table(path: Path) -> dict[str, np.ndarray]:
     """Columns of one CSV file as float arrays; any defect raises ``MorphevoError`` naming the file."""
-    try:
-        text = path.read_bytes().decode("utf-8")
-    except OSError as exc:
-        raise MorphevoError(f"{path}: cannot read ({exc.strerror or exc})") from None
-    except UnicodeDecodeError:
-        raise MorphevoError(f"{path}: not a UTF-8 text file") from None
+    text = read_text(path, "trajectory")
     try:
         rows = list(csv.reader(io.StringIO(text)))
     except csv.Error as exc:
@@ -160,9 +158,12 @@ def _parse_table(path: Path) -> dict[str, np.ndarray]:
                 raise MorphevoError(
                     f"{path}: line {number}, column {header[column]!r}: {cell!r} is not a number"
                 ) from None
-        if not np.all(np.isfinite(values[index])):
-            column = int(np.flatnonzero(~np.isfinite(values[index]))[0])
-            raise MorphevoError(f"{path}: line {number}, column {header[column]!r} is not finite")
+        if not np.all(np.abs(values[index]) <= MAX_TABLE_VALUE):  # NaN too
+            column = int(np.flatnonzero(~(np.abs(values[index]) <= MAX_TABLE_VALUE))[0])
+            raise MorphevoError(
+                f"{path}: line {number}, column {header[column]!r} is not finite or beyond "
+                f"+-{MAX_TABLE_VALUE:g} (docs/limits.md)"
+            )
     return {name: values[:, i] for i, name in enumerate(header)}
 
 
@@ -217,12 +218,16 @@ def _replicate_of(path: Path, text: str | None) -> int:
 
 
 def _index_folder(folder: Path) -> Files:
-    if not folder.exists():
+    if not os.path.exists(folder):  # os.path: False for a name too long, not an error
         raise MorphevoError(f"{folder}: does not exist (expected a folder of steering trajectories)")
-    if not folder.is_dir():
+    if not os.path.isdir(folder):
         raise MorphevoError(f"{folder}: not a folder of steering trajectories")
     files: Files = {}
-    for path in sorted(folder.iterdir()):
+    try:
+        paths = sorted(folder.iterdir())
+    except OSError as exc:
+        raise MorphevoError(f"{folder}: cannot read the folder ({exc.strerror or exc})") from None
+    for path in paths:
         if not path.name.endswith(FILE_SUFFIX):
             continue
         match = _FILE_NAME.fullmatch(path.name)
@@ -232,8 +237,11 @@ def _index_folder(folder: Path) -> Files:
             gain = float(match["gain"]) + 0.0
         except ValueError:
             gain = math.nan
-        if not math.isfinite(gain):
-            raise MorphevoError(f"{path}: gain {match['gain']!r} in the file name is not a finite number")
+        if not abs(gain) <= MAX_GAIN:  # NaN too
+            raise MorphevoError(
+                f"{path}: gain {match['gain']!r} in the file name is not a finite number within "
+                f"+-{MAX_GAIN:g} (docs/limits.md)"
+            )
         replicate = _replicate_of(path, match["replicate"])
         runs = files.setdefault(match["robot"], {})
         if (gain, replicate) in runs:

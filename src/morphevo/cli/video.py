@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import argparse
 
-from morphevo.cli._common import output_file, positive_int
+from morphevo.cli._common import at_most, output_file
 from morphevo.cli.simulate import add_phenotype_arguments, evaluation_failed, phenotype_from_args
 from morphevo.errors import EvaluationError
-from morphevo.limits import MAX_VIDEO_DURATION
+from morphevo.limits import MAX_PICTURE_SIZE, MAX_VIDEO_DURATION
 
 GROUP = "bodies and brains"
 
@@ -29,8 +29,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="walk.mp4",
         help="the video to write (.mp4 or .gif)",
     )
-    parser.add_argument("--width", type=positive_int, default=640, help="width in pixels")
-    parser.add_argument("--height", type=positive_int, default=480, help="height in pixels")
+    width, height = MAX_PICTURE_SIZE
+    parser.add_argument("--width", type=at_most(width), default=640, help="width in pixels (even for MP4)")
+    parser.add_argument("--height", type=at_most(height), default=480, help="height in pixels (even for MP4)")
     parser.set_defaults(func=run)
 
 

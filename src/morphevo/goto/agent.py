@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 from dataclasses import dataclass
-from pathlib import Path
 
 from sqlalchemy import select
 from sqlalchemy.orm import Session
@@ -24,6 +24,7 @@ from morphevo.brain.perturb import replicate_brain
 from morphevo.errors import MorphevoError
 from morphevo.genome.genome import develop
 from morphevo.genome.serialize import genome_from_dict
+from morphevo.limits import MAX_SEED
 from morphevo.physics import physics_settings
 from morphevo.steering.steer import experiment_dynamics
 from morphevo.store.db import Store, find_experiment, open_store
@@ -85,7 +86,7 @@ class SteeredAgent:
 def split_agent_spec(spec: str) -> tuple[str, str, str] | None:
     """(URL, experiment, robot) of ``DB_URL:EXPERIMENT:ROBOT``, or None when ``spec`` names a file or has
     fewer than two ':'."""
-    if Path(spec).exists() or spec.count(":") < 2:
+    if os.path.exists(spec) or spec.count(":") < 2:  # os.path: False for a name too long
         return None
     url, experiment, robot = spec.rsplit(":", 2)
     if not url or not experiment or not robot:
@@ -112,8 +113,8 @@ def calibrated_choice(session: Session, individual_id: int, dynamics: str, physi
 def experiment_individual(session: Session, experiment: Experiment, robot: int | str) -> Individual:
     """Individual ``robot`` (its id) of ``experiment``, else ``MorphevoError``."""
     text = str(robot)
-    if not text.isdigit():
-        raise MorphevoError(f"robot {text!r} is not an individual id (a whole number)")
+    if not (text.isascii() and text.isdigit() and int(text) <= MAX_SEED):  # ids are signed 64-bit
+        raise MorphevoError(f"robot {text[:40]!r} is not an individual id (a whole number below 2^63)")
     individual = session.get(Individual, int(text))
     repetition = None if individual is None else session.get(Repetition, individual.repetition_id)
     if repetition is None or repetition.experiment_id != experiment.id:
