@@ -8,9 +8,12 @@ genome evaluated twice side by side; with ``--dask``, also through an ``Executor
 ``LocalCluster`` of 2 single-threaded workers. The raw limit is bare ``mj_step(model, data, nstep)``
 over the same models, steps and controls (each evaluation's recorded and replayed, checked bit for bit),
 on 2 processes side by side as well, so both cores are busy in both and the load of other work on a
-shared host falls on both alike: ``per worker / raw limit`` is evaluations/s over raw replays/s. Every
-genome's raw pair is followed by its evaluation pairs, ``--repeat`` passes, medians of the per-pass
-rates.
+shared host falls on both alike. Every genome's raw pair is followed by its evaluation pairs,
+``--repeat`` passes, medians of the per-pass values. Each pair is timed in wall seconds and in the CPU
+seconds of every process involved (``cpu_seconds``: Linux schedstat of this process and every child
+multiprocessing started, every thread), which other work on the host changes much less: ``per worker /
+raw limit`` is a replay's CPU seconds over an evaluation's (and, beside it, the same of wall rates), and
+the projection takes the CPU seconds as an idle machine's wall.
 
 Genomes: ``--genomes`` random ones (seed ``--seed``: the first generation's cost) and the evolved-like
 genomes shipped with morphevo (``morphevo.job.estimate.evolved_sample``, ``src/morphevo/job/evolved.json``:
@@ -19,11 +22,12 @@ distinct phenotypes of the final populations of 150-generation evolutions of bot
 
 The projection is ``morphevo.job.estimate.project`` (what ``morphevo paper`` prints as its estimate)
 of the paper job's work (``job_work``: 45,600 evaluations of 30 s less the phenotype cache's share
-``REUSE``, the steering runs with their replicates and the calibration of agents of the evolved genomes'
-median number of hinges) at the costs measured here: the random genomes' for the first generation, the
-evolved ones' for the rest, steering and calibration included, and the parent's phenotype key per
-individual (timed here). The floor beside it: the same simulated seconds with both cores at the raw
-limit (bare ``mj_step``, nothing else): no evaluation path can beat it.
+``REUSE``, the steering runs with their replicates and the calibration of the agents, for bodies from
+the random genomes' sizes to the evolved ones') at the costs measured here: per worker an evaluation's
+CPU seconds, linear in the hinges between the random genomes' and the evolved ones', the steering and
+calibration runs at the evolved evaluations' cost per core (in threads, one per core), and the parent's
+phenotype key per individual (timed here). The floor beside it: the same simulated seconds with both
+cores at the raw limit (bare ``mj_step``, nothing else): no evaluation path can beat it.
 
 The cache's shares, ``REUSE``, were measured once, in ``default`` physics under MuJoCo 4.2.0, from one
 repetition of the ``paper-pop50`` shape (seed 21) and two of ``paper-pop10`` (seed 22), 150 generations

@@ -77,7 +77,9 @@ def main() -> None:
         f"(MuJoCo {mujoco.__version__}): the fittest distinct phenotypes of the final populations, round "
         "robin over the repetitions"
     )
-    args.out.write_text(json.dumps({"source": source, "genomes": shipped}, indent=1) + "\n", encoding="utf-8")
+    lines = ",\n".join(f"  {json.dumps(entry)}" for entry in shipped)  # one genome a line
+    text = f'{{\n "source": {json.dumps(source)},\n "genomes": [\n{lines}\n ]\n}}\n'
+    args.out.write_text(text, encoding="utf-8")
     print(f"{args.out}: {len(shipped)} genomes, hinges {[g['hinges'] for g in shipped]}")
 
 
