@@ -302,7 +302,7 @@ def test_a_non_finite_imu_reading_raises_evaluation_error():
         ({"sensory_limit": -1.0}, "sensory_limit -1 is below the limit"),
         ({"sensory_limit": math.inf}, "sensory_limit must be finite"),
         ({"sensory_limit": 1e7}, "sensory_limit 1e[+]07 is above the limit of 1e[+]06"),
-        ({"carrier": "gps"}, r"unknown carrier 'gps' \(carriers: imu, command\)"),
+        ({"carrier": "gps"}, r"unknown carrier 'gps' \(carriers: imu, imu-magnitude, command\)"),
     ],
 )
 def test_bad_brains_are_refused(changes, message):
