@@ -6,7 +6,8 @@ number of individuals evaluated; the simulated seconds differ and are reported):
 
 - ``displacement``: the paper's Eq. 4 with the paper's channel; its chosen agents are calibrated
   (``steering.calibrate``: every hinge, both signs, chosen on calibration replicates, judged on held-out
-  ones) and sent to targets with their calibrated choice;
+  ones) and sent to targets with their calibrated choice, those without a qualified calibration with
+  the paper's channel and gain (``PAPER``);
 - ``targeted``: the targeted fitness with the evolved sensory channel (the ``targeted-quick`` preset's
   fitness); its chosen agents are steered through their evolved channel at +-g on fresh replicates and
   sent to targets through it, no calibration.
@@ -48,8 +49,9 @@ from morphevo.body.measures import PAPER_MEASURES
 from morphevo.errors import MorphevoError
 from morphevo.evolve.evaluation import default_workers
 from morphevo.evolve.settings import EvolutionSettings, preset
+from morphevo.goto.agent import Choice
 from morphevo.goto.evaluate import GotoDesign, goto_results, run_goto_eval
-from morphevo.steering.calibrate import Design, run_calibration, stored_calibration
+from morphevo.steering.calibrate import PAPER_GAIN, PAPER_HINGE, Design, run_calibration, stored_calibration
 from morphevo.steering.choose import choose_agents, chosen_agents
 from morphevo.steering.steer import (
     EVOLVED_CHANNEL,
@@ -58,14 +60,13 @@ from morphevo.steering.steer import (
     stored_replicates,
     trajectory,
 )
-from morphevo.store.db import find_experiment, open_store
+from morphevo.store.db import Store, find_experiment, open_store
 from morphevo.store.schema import GotoEvaluation
 from steerable_comparison import median_text, per_repetition_values, proportion, resampler, run_evolution, say
 
-#: The common settings: targeted-quick's sizes, physics, dynamics and duration, 30 generations of 3
-#: repetitions; the targeted arm scored on its worst of 3 replicates (as targeted-pop10).
-COMMON = {"repetitions": 3, "generations": 30}
-TARGETED = {"fitness_replicates": 3}
+#: The common settings: targeted-quick's sizes, physics, dynamics and duration (the targeted arm scored
+#: on the worse of 2 replicates), 60 generations of 3 repetitions.
+COMMON = {"repetitions": 3, "generations": 60}
 SEED = 18
 #: Agents chosen per arm, and the steering replicates 1..FRESH judged (0 is the evolution's own run).
 AGENTS = 9
@@ -77,6 +78,9 @@ CALIBRATION = Design(magnitudes=(0.05, 0.2), calibration=3, held_out=FRESH)
 STEERING_DURATION = 20.0
 #: goto-eval's replicates per target.
 GOTO_REPLICATES = 2
+#: How a displacement agent without a qualified calibration is sent: the paper's channel and gain (the
+#: feedback learns which way each sign turns it: docs/goto.md).
+PAPER = Choice(PAPER_HINGE, PAPER_GAIN, "paper protocol")
 ARMS = ("displacement", "targeted")
 
 
@@ -84,7 +88,7 @@ def settings(arm: str) -> EvolutionSettings:
     """The evolution settings of one arm."""
     base = preset("targeted-quick").replace(name=f"targeted-compare-{arm}", **COMMON)
     if arm == "targeted":
-        return base.replace(**TARGETED)
+        return base
     return EvolutionSettings.from_dict(
         {
             k: v
@@ -99,14 +103,18 @@ def evolve(db: str, arm: str, workers: int) -> None:
     run_evolution(db, settings(arm), SEED, workers)
 
 
+def chosen_ids(store: Store, name: str) -> list[int]:
+    """The individual ids of the experiment's chosen agents."""
+    with store.session() as session:
+        return [c.individual_id for c in chosen_agents(session, find_experiment(session, name).id)]
+
+
 def study(db: str, arm: str) -> None:
     """Choose, judge the steering on fresh replicates, and run goto-eval (every step resumable)."""
     s = settings(arm)
     store = open_store(db)
     try:
-        with store.session() as session:
-            chosen = chosen_agents(session, find_experiment(session, s.name).id)
-        if not chosen:
+        if not chosen_ids(store, s.name):
             choose_agents(store, s.name, n=AGENTS, top=30, min_distance=0.5)
         if arm == "targeted":
             gains = (-s.fitness_gain, 0.0, s.fitness_gain)
@@ -115,8 +123,19 @@ def study(db: str, arm: str) -> None:
         else:
             result = run_calibration(store, s.name, CALIBRATION, duration=STEERING_DURATION)
             say(f"calibrate {s.name}: {result.ran} runs simulated, {result.already_stored} stored")
-        goto = run_goto_eval(store, s.name, replicates=GOTO_REPLICATES)
-        say(f"goto-eval {s.name}: {goto.ran} runs simulated, {goto.already_stored} stored")
+        try:
+            goto = run_goto_eval(store, s.name, replicates=GOTO_REPLICATES)
+            say(f"goto-eval {s.name}: {goto.ran} runs simulated, {goto.already_stored} stored")
+            uncalibrated = goto.uncalibrated
+        except MorphevoError as exc:  # no chosen agent has a qualified calibration
+            say(f"goto-eval {s.name}: {exc}")
+            uncalibrated = chosen_ids(store, s.name)
+        for robot in uncalibrated:  # sent as the paper would send them
+            try:
+                goto = run_goto_eval(store, s.name, replicates=GOTO_REPLICATES, robots=[robot], choice=PAPER)
+                say(f"goto-eval {s.name} robot {robot} (paper protocol): {goto.ran} runs simulated")
+            except MorphevoError as exc:
+                say(f"goto-eval {s.name} robot {robot}: {exc}")
     finally:
         store.close()
 

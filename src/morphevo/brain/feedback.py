@@ -10,7 +10,9 @@ command gives (an exponential average over ``tau`` seconds, starting from the ca
 r_u = u x ``prior``), and after at least ``dwell`` seconds under one command chooses the next: with
 the target outside +-``aligned`` deg, the command that brings the course onto it soonest (the short
 way round or, when that command turns the other way, the long way); within, the command whose rate is
-closest to e / ``align_time``.
+closest to e / ``align_time``. A turn under which the core stops (no course for ``window`` + ``dwell``
+seconds) gives way to no turn: a strong input can hold a gait still, and without a course the law
+would never choose again.
 """
 
 from __future__ import annotations
@@ -215,6 +217,8 @@ class FeedbackController:
             self._steer(past, now, dt)
         else:
             self._course = None
+            if self.turn != 0 and self._held >= self._window + self._dwell:  # stopped under a turn
+                self.turn, self._held = 0, 0
         self._cpg.sensory_gain = self.turn * self._turn_gain
         return self._cpg.control(sensors, dt)
 

@@ -105,6 +105,8 @@ def _print(summary: GotoSummary) -> None:
         )
     if summary.uncalibrated:
         print(f"left out (no qualified calibration): robot(s) {', '.join(map(str, summary.uncalibrated))}")
+    if summary.without_hinges:
+        print(f"left out (a body without a hinge): robot(s) {', '.join(map(str, summary.without_hinges))}")
     print(
         f"share with >= 6 of 8: feedback {data['share_6_of_8']}, open loop {data['baseline_share_6_of_8']}, "
         f"best fixed gain {data['best_fixed_share_6_of_8']}"

@@ -51,6 +51,10 @@ class Choice:
         object.__setattr__(self, "left_gain", gain)
 
 
+class NoHinge(MorphevoError):
+    """An agent whose body has no hinge: nothing can receive the sensory input."""
+
+
 @dataclass(frozen=True)
 class SteeredAgent:
     """A body and its CPG (in the dynamics to run), the steering choice, and the replicate seeds.
@@ -70,7 +74,7 @@ class SteeredAgent:
     def __post_init__(self) -> None:
         hinges = len(self.body.hinges)
         if hinges == 0:
-            raise MorphevoError(f"{self.name}: the body has no hinge, nothing can receive the sensory input")
+            raise NoHinge(f"{self.name}: the body has no hinge, nothing can receive the sensory input")
         if self.choice.input_hinge >= hinges:
             raise MorphevoError(
                 f"{self.name}: input hinge {self.choice.input_hinge} does not exist (the body has "

@@ -31,6 +31,7 @@ from morphevo.brain.feedback import DEFAULT_LAW, FeedbackLaw
 from morphevo.errors import EvaluationError, MorphevoError
 from morphevo.goto.agent import (
     Choice,
+    NoHinge,
     SteeredAgent,
     calibrated_choice,
     evolved_choice,
@@ -214,13 +215,15 @@ class AgentResult:
 
 @dataclass
 class GotoSummary:
-    """What ``run_goto_eval`` did and found; ``uncalibrated``: chosen agents left out (no calibration)."""
+    """What ``run_goto_eval`` did and found; ``uncalibrated`` and ``without_hinges``: chosen agents left
+    out (no calibration; a body without a hinge)."""
 
     experiment: str
     evaluation_id: int
     key: str
     replicates: int
     uncalibrated: list[int] = field(default_factory=list)
+    without_hinges: list[int] = field(default_factory=list)
     ran: int = 0
     already_stored: int = 0
     results: list[AgentResult] = field(default_factory=list)
@@ -253,6 +256,7 @@ class GotoSummary:
             "already_stored": self.already_stored,
             "agents": agents,
             "uncalibrated": self.uncalibrated,
+            "without_hinges": self.without_hinges,
             "share_6_of_8": self.share(lambda r: r.successes(r.feedback)),
             "baseline_share_6_of_8": self.share(lambda r: r.successes(r.open_loop)),
             "best_fixed_share_6_of_8": self.share(best),
@@ -274,13 +278,14 @@ def _reason(exc: BaseException) -> str:
 
 def _agents(
     session: Session, experiment: Experiment, robots: Sequence[int] | None, choice: Choice | None
-) -> tuple[list[SteeredAgent], list[int]]:
-    """The agents to evaluate and the chosen agents left out for want of a qualified calibration.
+) -> tuple[list[SteeredAgent], list[int], list[int]]:
+    """The agents to evaluate, the chosen agents left out for want of a qualified calibration, and those
+    left out for want of a hinge.
 
     ``choice`` None takes each agent's evolved channel (an experiment that evolved it: no calibration
     needed), else its calibration: ``robots`` (individual ids) must then all be calibrated; of the chosen
-    agents those without a calibration are left out, unless none has one. Everything is checked before
-    any run.
+    agents those without a calibration are left out, unless none has one, and so are those whose body
+    has no hinge (a named robot without one is an error). Everything is checked before any run.
     """
     if robots is None:
         individuals = [c.individual for c in chosen_agents(session, experiment.id)]
@@ -293,7 +298,7 @@ def _agents(
         check_count("robots", len(robots), MAX_CHOSEN)
         individuals = [experiment_individual(session, experiment, r) for r in dict.fromkeys(robots)]
     dynamics, physics = experiment_setup(experiment)
-    agents, uncalibrated, problems = [], [], []
+    agents, uncalibrated, without_hinges, problems = [], [], [], []
     for individual in individuals:
         own = (
             choice
@@ -305,13 +310,18 @@ def _agents(
             continue
         try:
             agents.append(stored_agent(session, experiment, individual, own))
+        except NoHinge as exc:
+            if robots is not None:
+                problems.append(str(exc))
+            else:
+                without_hinges.append(individual.id)
         except MorphevoError as exc:
             problems.append(str(exc))
     if problems:
         raise MorphevoError("; ".join(problems))
     if uncalibrated and (robots is not None or not agents):
         raise no_calibration(experiment, uncalibrated)
-    return agents, uncalibrated
+    return agents, uncalibrated, without_hinges
 
 
 def _evaluation(store: Store, experiment: Experiment, key: str) -> int:
@@ -424,13 +434,18 @@ def run_goto_eval(
     check_threads(threads)
     with store.session() as session:
         found = find_experiment(session, experiment)
-        agents, uncalibrated = _agents(session, found, robots, choice)
+        agents, uncalibrated, without_hinges = _agents(session, found, robots, choice)
     dynamics, physics = experiment_setup(found)
     for table in TABLES:
         table.create(store.engine, checkfirst=True)
     design_key = design.key(dynamics, physics)
     summary = GotoSummary(
-        found.name, _evaluation(store, found, design_key), design_key, replicates, uncalibrated
+        found.name,
+        _evaluation(store, found, design_key),
+        design_key,
+        replicates,
+        uncalibrated,
+        without_hinges,
     )
     rows = [_agent_row(store, summary.evaluation_id, agent) for agent in agents]
     total = len(agents) * design.runs_per_agent(replicates)
