@@ -45,6 +45,7 @@ import json
 import math
 import sys
 from collections import Counter
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -371,13 +372,18 @@ def table(a: Outcome, b: Outcome) -> str:
             else:
                 cells.append(median_text(values, unit))
         d = difference(a, b, name)
-        reps = [per_repetition(o, name) for o in (a, b)]
-        shown = "; ".join(" ".join(f"{v:.2f}" for v in r) for r in reps)
-        lines.append(
-            f"| {label} | {cells[0]} | {cells[1]} | {d.estimate:+.2f} [{d.low:+.2f}, {d.high:+.2f}] | "
-            f"{d.test}, {d.p:.2g} | {d.delta:g} | {d.call} | {shown} | {permutation_p(*reps):.2g} |"
-        )
+        lines.append(table_row(label, cells, d, [per_repetition(o, name) for o in (a, b)]))
     return "\n".join(lines)
+
+
+def table_row(label: str, cells: Sequence[str], d: Difference, reps: Sequence[np.ndarray]) -> str:
+    """One row of a comparison table: the arms' cells, the difference B - A with its interval, test,
+    minimum and call, the repetitions' own values and the permutation test over them."""
+    shown = "; ".join(" ".join(f"{v:.2f}" for v in r) for r in reps)
+    return (
+        f"| {label} | {cells[0]} | {cells[1]} | {d.estimate:+.2f} [{d.low:+.2f}, {d.high:+.2f}] | "
+        f"{d.test}, {d.p:.2g} | {d.delta:g} | {d.call} | {shown} | {permutation_p(*reps):.2g} |"
+    )
 
 
 def traits(arms: list[Arm]) -> list[tuple[str, float, float, float, int]]:
@@ -457,20 +463,33 @@ def main(argv: list[str]) -> int:
     if args.step in ("evolve", "study", "export") and args.arm is None:
         parser.error(f"{args.step} needs an arm ({', '.join(ARMS)})")
     Path(args.db).parent.mkdir(parents=True, exist_ok=True)
+    if args.step == "export":
+        export(args.db, args.arm, args.out)
+    else:
+        run_step(args, args.arms, evolve, study, analyse)
+    return 0
+
+
+def run_step(
+    args: argparse.Namespace,
+    arms: Sequence[str],
+    evolve: Callable[[str, str, int], None],
+    study: Callable[[str, str], None],
+    analyse: Callable[[str, bool], None],
+) -> None:
+    """A comparison's step: ``all`` (evolve and study every arm, then analyse), ``analyse``, or
+    ``evolve`` / ``study`` of ``args.arm``."""
     if args.step == "all":
-        for arm in args.arms:
+        for arm in arms:
             evolve(args.db, arm, args.workers)
             study(args.db, arm)
         analyse(args.db, args.json)
     elif args.step == "analyse":
         analyse(args.db, args.json)
-    elif args.step == "export":
-        export(args.db, args.arm, args.out)
     elif args.step == "evolve":
         evolve(args.db, args.arm, args.workers)
     else:
         study(args.db, args.arm)
-    return 0
 
 
 if __name__ == "__main__":

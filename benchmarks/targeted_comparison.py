@@ -43,7 +43,7 @@ import numpy as np
 from scipy import stats
 from sqlalchemy import select
 
-from morphevo.analysis.groups import median_difference, permutation_p, share_difference
+from morphevo.analysis.groups import median_difference, share_difference
 from morphevo.analysis.significance import SteeringVerdict, holm, judge
 from morphevo.body.measures import PAPER_MEASURES
 from morphevo.errors import MorphevoError
@@ -62,7 +62,16 @@ from morphevo.steering.steer import (
 )
 from morphevo.store.db import Store, find_experiment, open_store
 from morphevo.store.schema import GotoEvaluation
-from steerable_comparison import median_text, per_repetition_values, proportion, resampler, run_evolution, say
+from steerable_comparison import (
+    median_text,
+    per_repetition_values,
+    proportion,
+    resampler,
+    run_evolution,
+    run_step,
+    say,
+    table_row,
+)
 
 #: The common settings: targeted-quick's sizes, physics, dynamics and duration (the targeted arm scored
 #: on the worse of 2 replicates), 60 generations of 3 repetitions.
@@ -266,11 +275,7 @@ def table(a: list[Agent], b: list[Agent]) -> str:
             per_repetition_values(v, np.array([g.repetition for g in agents]), kind)
             for v, agents in ((x, a), (y, b))
         ]
-        shown = "; ".join(" ".join(f"{v:.2f}" for v in r) for r in reps)
-        lines.append(
-            f"| {label} | {cells[0]} | {cells[1]} | {d.estimate:+.2f} [{d.low:+.2f}, {d.high:+.2f}] | "
-            f"{d.test}, {d.p:.2g} | {d.delta:g} | {d.call} | {shown} | {permutation_p(*reps):.2g} |"
-        )
+        lines.append(table_row(label, cells, d, reps))
     return "\n".join(lines)
 
 
@@ -330,17 +335,7 @@ def main(argv: list[str]) -> int:
     if args.step in ("evolve", "study") and args.arm is None:
         parser.error(f"{args.step} needs an arm ({', '.join(ARMS)})")
     Path(args.db).parent.mkdir(parents=True, exist_ok=True)
-    if args.step == "all":
-        for arm in ARMS:
-            evolve(args.db, arm, args.workers)
-            study(args.db, arm)
-        analyse(args.db, args.json)
-    elif args.step == "analyse":
-        analyse(args.db, args.json)
-    elif args.step == "evolve":
-        evolve(args.db, args.arm, args.workers)
-    else:
-        study(args.db, args.arm)
+    run_step(args, ARMS, evolve, study, analyse)
     return 0
 
 

@@ -319,12 +319,13 @@ def test_a_job_on_a_dask_cluster_equals_the_job_on_local_processes(finished, tmp
 
 
 def test_every_preset_loads_and_the_paper_preset_is_the_papers_study():
-    assert JOB_PRESET_NAMES == ("paper", "quick", "steerable", "tiny")
+    assert JOB_PRESET_NAMES == ("paper", "quick", "steerable", "targeted-quick", "tiny")
     for name in JOB_PRESET_NAMES:
         job = job_preset(name)
         assert job.name == name and JobSettings.from_dict(job.to_dict()) == job
-        assert job.names == [f"{name}-{e.label}" for e in job.experiments] and len(job.names) == 2
-        assert len({e.seed for e in job.experiments}) == 2
+        assert job.names == [f"{name}-{e.label}" for e in job.experiments]
+        experiments = 1 if name == "targeted-quick" else 2
+        assert len({e.seed for e in job.experiments}) == len(job.names) == experiments
     paper = job_preset("paper")
     sizes = [(e.settings.population_size, e.settings.offspring_size) for e in paper.experiments]
     assert sizes == [(10, 5), (50, 25)]
@@ -461,7 +462,8 @@ def test_a_job_file_calibrates_only_with_a_calibration_table(tmp_path):
 def test_bad_options_exit_2_before_any_work(tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["paper", "--preset", "huge", "--out", str(out)]) == 2
-    assert "unknown job preset 'huge' (presets: paper, quick, steerable, tiny)" in capsys.readouterr().err
+    presets = "paper, quick, steerable, targeted-quick, tiny"
+    assert f"unknown job preset 'huge' (presets: {presets})" in capsys.readouterr().err
     assert main(["paper", "--preset", "tiny", "--physics", "fast", "--out", str(out)]) == 2
     assert "unknown physics preset 'fast'" in capsys.readouterr().err
     assert main(["paper", "--config", str(tmp_path / "none.toml"), "--out", str(out)]) == 2

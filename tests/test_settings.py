@@ -24,6 +24,8 @@ def test_the_paper_presets_hold_the_paper_settings():
         "quick",
         "steerable-pop10",
         "steerable-quick",
+        "targeted-pop10",
+        "targeted-quick",
         "tiny",
     }
     for name, mu, lam in (("paper-pop10", 10, 5), ("paper-pop50", 50, 25)):
@@ -137,7 +139,7 @@ def test_an_unknown_preset_names_the_presets():
     with pytest.raises(
         MorphevoError,
         match=r"unknown preset 'paper'.*paper-pop10, paper-pop50, quick, steerable-pop10, steerable-quick, "
-        r"tiny",
+        r"targeted-pop10, targeted-quick, tiny",
     ):
         preset("paper")
 

@@ -39,7 +39,7 @@ _CONFIG: dict[str, str] = {}
 def fast_config(tmp_path_factory):
     """Write ``FAST`` as the settings file every command line here names."""
     path = tmp_path_factory.mktemp("config") / "fast.toml"
-    path.write_text("".join(f"{k} = {json.dumps(v)}\n" for k, v in FAST.to_dict().items()))
+    path.write_text("".join(f"{k} = {json.dumps(v)}\n" for k, v in FAST.to_dict().items() if v is not None))
     _CONFIG["path"] = str(path)
 
 

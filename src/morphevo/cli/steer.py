@@ -6,6 +6,7 @@ import argparse
 import sys
 
 from morphevo.cli._common import add_db_argument, add_experiment_argument, output_folder
+from morphevo.errors import MorphevoError
 from morphevo.limits import MAX_DURATION, MAX_GAINS, MAX_REPLICATES
 from morphevo.steering.steer import DEFAULT_DURATION, DEFAULT_GAINS, SteeringSummary, run_steering
 from morphevo.store.db import check_writable, open_store
@@ -91,6 +92,8 @@ def _print(summary: SteeringSummary) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.input_joint is not None and args.input_joint < 0:  # the evolved channel is the default's
+        raise MorphevoError(f"input hinge must be a hinge index >= 0, not {args.input_joint}")
     store = open_store(args.db, create=False)
     try:
         check_writable(store)  # the runs are stored: a read-only store is refused before any run

@@ -164,7 +164,7 @@ class SteeringSettings:
         check_count("steering replicates", self.replicates, MAX_REPLICATES)
         check_duration(self.duration, "steering duration")
         if self.input_hinge is not None and (isinstance(self.input_hinge, bool) or self.input_hinge < 0):
-            raise MorphevoError(f"steering input_hinge must be a hinge index >= 0, not {self.input_hinge!r}")
+            raise MorphevoError(f"steering input hinge must be a hinge index >= 0, not {self.input_hinge!r}")
         setup = SteeringSetup(self.input_hinge or 0, "paper", self.duration)
         object.__setattr__(self, "duration", setup.duration)
         if self.replicates > 1:

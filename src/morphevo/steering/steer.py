@@ -557,7 +557,10 @@ def export_runs(
         own = {key: runs.get((agent.individual_id, *key)) for key in keys}
         missing = [_label(*key) for key, run in own.items() if run is None]
         failed = [f"{_label(*key)} ({run.failure})" for key, run in own.items() if run and run.failure]
-        problems = [f"no run stored for gain(s) {', '.join(missing)}"] if missing else []
+        if len(missing) == len(keys):
+            problems = ["no run stored"]
+        else:
+            problems = [f"no run stored for gain(s) {', '.join(missing)}"] if missing else []
         problems += [f"failed at gain(s) {', '.join(failed)}"] if failed else []
         if problems:
             notes.append(f"individual {agent.individual_id} left out: {'; '.join(problems)}")
