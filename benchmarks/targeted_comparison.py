@@ -85,8 +85,8 @@ FRESH = 6
 CALIBRATION = Design(magnitudes=(0.05, 0.2), calibration=3, held_out=FRESH)
 #: Simulated seconds of a steering run: long enough for the course turning rate's windows (the verdict).
 STEERING_DURATION = 20.0
-#: goto-eval's replicates per target.
-GOTO_REPLICATES = 2
+#: goto-eval's replicates per target (a direction is reached when 2 of the 3 reach it).
+GOTO_REPLICATES = 3
 #: How a displacement agent without a qualified calibration is sent: the paper's channel and gain (the
 #: feedback learns which way each sign turns it: docs/goto.md).
 PAPER = Choice(PAPER_HINGE, PAPER_GAIN, "paper protocol")
