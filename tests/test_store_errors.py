@@ -181,8 +181,9 @@ def _refused_by(refused: subprocess.CompletedProcess | tuple[int, str], writer: 
     """``refused`` (a finished process, or its exit code and stderr) was refused by the ``writer``."""
     code, stderr = (refused.returncode, refused.stderr) if not isinstance(refused, tuple) else refused
     assert code == 2 and "Traceback" not in stderr, stderr
-    assert stderr.startswith(f"error: experiment 'tiny' in {store} is being written by `morphevo evolve")
-    assert f"(process {writer} on " in stderr and "wait for that one to finish" in stderr
+    expected = f"error: experiment 'tiny' in {store} is being written by `morphevo evolve"
+    assert stderr.startswith(expected), stderr
+    assert f"(process {writer} on " in stderr and "wait for that one to finish" in stderr, stderr
 
 
 def _interrupt(writer: subprocess.Popen) -> None:

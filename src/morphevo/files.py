@@ -138,16 +138,19 @@ def _try_making(path: Path, folder: bool) -> None:
     """Prove that ``path`` (a file, or with ``folder`` a folder) can be made, names too long included:
     make it and the folders missing above it, then remove all that was made (``OSError`` if it cannot
     be). An existing file is opened for appending, writing nothing, in a folder that takes a file; an
-    existing folder must take a file."""
+    existing folder must take a file. One that another process makes meanwhile counts as existing."""
     made: list[Path] = []
     try:
         for level in [*reversed(path.parents), path]:
             if level.exists():
                 continue
-            if level == path and not folder:
-                os.close(os.open(level, os.O_WRONLY | os.O_CREAT | os.O_EXCL))
-            else:
-                level.mkdir()
+            try:
+                if level == path and not folder:
+                    os.close(os.open(level, os.O_WRONLY | os.O_CREAT | os.O_EXCL))
+                else:
+                    level.mkdir()
+            except FileExistsError:  # another process made it meanwhile: it exists, and is not ours
+                continue
             made.append(level)
         if path not in made:
             _check_writable(path if folder else path.parent)
