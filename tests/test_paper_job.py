@@ -409,6 +409,8 @@ def test_a_bad_job_file_exits_2_naming_the_file_and_the_problem(tmp_path, capsys
         ("gains = [-0.05, 0, 0, 0.05]", "gain 0 is given twice"),
         ("duration = 0.3", "is not a positive multiple of 0.2 s"),
         ("input_hinge = -1", "input hinge must be a hinge index >= 0"),
+        ('input_hinge = ""', "input hinge must be a hinge index >= 0, not ''"),
+        ("input_hinge = 1.5", "input hinge must be a hinge index >= 0, not 1.5"),
         ("speed = 1", "steering: unknown key(s) ['speed']"),
         ("replicates = 0", "steering replicates must be >= 1, not 0"),
         ("replicates = 2.5", "steering replicates must be a whole number, not 2.5"),

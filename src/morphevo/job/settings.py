@@ -163,7 +163,8 @@ class SteeringSettings:
         object.__setattr__(self, "gains", gains)
         check_count("steering replicates", self.replicates, MAX_REPLICATES)
         check_duration(self.duration, "steering duration")
-        if self.input_hinge is not None and (isinstance(self.input_hinge, bool) or self.input_hinge < 0):
+        hinge = self.input_hinge
+        if hinge is not None and (isinstance(hinge, bool) or not isinstance(hinge, int) or hinge < 0):
             raise MorphevoError(f"steering input hinge must be a hinge index >= 0, not {self.input_hinge!r}")
         setup = SteeringSetup(self.input_hinge or 0, "paper", self.duration)
         object.__setattr__(self, "duration", setup.duration)
