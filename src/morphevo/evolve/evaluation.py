@@ -75,8 +75,9 @@ class EvaluationResult:
 EvaluateFunction = Callable[[GenomeData, str, float, str], EvaluationResult]
 
 
-def _develop(genome: GenomeData, dynamics: str, body: str | None) -> tuple[Any, Any]:
-    """The body and CPG of ``genome``; on the standard body named ``body`` when one is given."""
+def develop_genome(genome: GenomeData, dynamics: str, body: str | None = None) -> tuple[Any, Any]:
+    """The body and CPG of ``genome`` (``morphevo.genome.serialize`` form) in ``dynamics``; on the
+    standard body named ``body`` when one is given."""
     from morphevo.body.io import standard_body
     from morphevo.genome.genome import develop
     from morphevo.genome.serialize import genome_from_dict
@@ -104,7 +105,7 @@ def evaluate_genome(
     from morphevo.sim.batch import run_batch
     from morphevo.sim.simulate import Simulator
 
-    body_, brain = _develop(genome, dynamics, body)
+    body_, brain = develop_genome(genome, dynamics, body)
     measures = compute_measures(body_)
     try:
         brains = fitness.brains(brain, genome)
@@ -141,7 +142,7 @@ def phenotype_key(
     from morphevo.physics import recorded_physics
 
     try:
-        body_, brain = _develop(genome, dynamics, body)
+        body_, brain = develop_genome(genome, dynamics, body)
         brains = fitness.brains(brain, genome)
         digest = hashlib.sha256(body_to_json(body_).encode())
         digest.update(repr((recorded_physics(physics), float(duration), fitness)).encode())

@@ -17,9 +17,10 @@ from pathlib import Path
 from typing import Any
 
 from morphevo.body.body import Body
-from morphevo.body.io import standard_body, standard_body_names
+from morphevo.body.io import standard_body_names
 from morphevo.brain.cpg import CpgBrain, check_dynamics
 from morphevo.errors import MorphevoError
+from morphevo.evolve.evaluation import develop_genome
 from morphevo.evolve.fitness import (
     DEFAULT_GAIN,
     DEFAULT_TARGET_DISTANCE,
@@ -28,8 +29,6 @@ from morphevo.evolve.fitness import (
     MIN_TARGETED_DURATION,
     Fitness,
 )
-from morphevo.genome.genome import develop
-from morphevo.genome.serialize import genome_from_dict
 from morphevo.limits import (
     MAX_EVALUATIONS,
     MAX_GENERATIONS,
@@ -183,15 +182,8 @@ class EvolutionSettings:
         ]
         if named:
             raise MorphevoError(f'{", ".join(named)}: not a setting of fitness "{fitness.kind}"')
-        shortest = {"steerable": MIN_STEERABLE_DURATION, "targeted": MIN_TARGETED_DURATION}.get(
-            fitness.kind, 0
-        )
+        shortest, why = _SHORTEST.get(fitness.kind, (0.0, ""))
         if self.duration < shortest:
-            why = (
-                "two windows of the course turning rate"
-                if fitness.kind == "steerable"
-                else "a course to steer by"
-            )
             raise MorphevoError(
                 f'fitness "{fitness.kind}" needs a duration of at least {shortest:g} s ({why}), not '
                 f"{self.duration:g}"
@@ -217,8 +209,7 @@ class EvolutionSettings:
         """An individual's phenotype in this experiment: its genome (``morphevo.genome.serialize`` form)
         developed on the experiment's body (the fixed ``body``, or the one its GRN grows), its CPG in
         ``dynamics`` (None: the experiment's) with the experiment's ``sensory_limit`` and ``carrier``."""
-        fixed = None if self.body is None else standard_body(self.body)
-        body, brain = develop(genome_from_dict(genome), dynamics or self.dynamics, fixed)
+        body, brain = develop_genome(genome, dynamics or self.dynamics, self.body)
         return body, dataclasses.replace(brain, sensory_limit=self.sensory_limit, carrier=self.carrier)
 
     @property
@@ -258,6 +249,11 @@ class EvolutionSettings:
 
 #: The targeted fitness's own settings and their defaults.
 _TARGETED = (("fitness_targets", DEFAULT_TARGETS), ("fitness_distance", DEFAULT_TARGET_DISTANCE))
+#: The shortest evaluation a steering fitness can score, and why.
+_SHORTEST = {
+    "steerable": (MIN_STEERABLE_DURATION, "two windows of the course turning rate"),
+    "targeted": (MIN_TARGETED_DURATION, "a course to steer by"),
+}
 
 
 def _number(key: str, value: Any) -> float:
