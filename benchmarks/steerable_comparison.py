@@ -45,13 +45,15 @@ import json
 import math
 import sys
 from collections import Counter
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from scipy import stats
 from sqlalchemy import func, select
+from sqlalchemy.orm import Session
 
 from morphevo.analysis.groups import (
     Difference,
@@ -71,8 +73,8 @@ from morphevo.evolve.settings import EvolutionSettings, preset
 from morphevo.sim.trajectory import Trajectory
 from morphevo.steering.choose import choose_agents, chosen_agents
 from morphevo.steering.steer import SteeringSetup, run_steering, stored_replicates, trajectory
-from morphevo.store.db import final_individuals, find_experiment, open_store
-from morphevo.store.schema import Generation, Repetition, RunLog
+from morphevo.store.db import Store, final_individuals, find_experiment, open_store
+from morphevo.store.schema import ChosenAgent, Experiment, Generation, Repetition, RunLog
 
 #: The fitness settings of each arm, over the common settings.
 ARMS = {
@@ -183,53 +185,69 @@ class Arm:
         return [a for a in self.agents if a.complete]
 
 
-def load_arm(db: str, arm: str) -> Arm | None:
-    """The arm with its fresh runs; None before its study has stored every run."""
-    s = settings(arm)
+@contextmanager
+def stored_arm(db: str, name: str) -> Iterator[StoredArm | None]:
+    """The store at ``db`` opened for reading an arm's experiment ``name``: the store, a session, the
+    experiment and its chosen agents; None when the experiment is not there yet."""
     store = open_store(db, create=False)
     try:
         with store.session() as session:
             try:
-                experiment = find_experiment(session, s.name)
+                experiment = find_experiment(session, name)
             except MorphevoError:
-                return None
-            chosen = chosen_agents(session, experiment.id)
-            if not chosen:
-                return None
-            setup = SteeringSetup(0, s.physics, s.duration, s.dynamics)
-            runs = stored_replicates(session, [c.individual_id for c in chosen], setup)
-            gains = (-s.fitness_gain, 0.0, s.fitness_gain)
-            agents: list[Agent] = []
-            for agent in chosen:
-                ind = agent.individual
-                found = {g: [runs.get((ind.id, g, r)) for r in range(1, FRESH + 1)] for g in gains}
-                if any(run is None for group in found.values() for run in group):
-                    return None
-                agents.append(
-                    Agent(
-                        ind.id,
-                        ind.repetition.index,
-                        json.dumps(ind.genome, sort_keys=True),
-                        {name: ind.measures[name] for name in PAPER_MEASURES},
-                        ind.fitness,
-                        ind.displacement,
-                        {
-                            g: [trajectory(r) for r in group if r.failure is None]
-                            for g, group in found.items()
-                        },
-                        [f"{g:+g}: {r.failure}" for g, group in found.items() for r in group if r.failure],
-                    )
-                )
-            seconds = session.scalar(
-                select(func.sum(RunLog.seconds))
-                .join(Generation)
-                .join(Repetition)
-                .where(Repetition.experiment_id == experiment.id)
-            )
-            # every batch holds one generation of every repetition, each row its batch's seconds
-            return Arm(arm, s, agents, float(seconds) / s.repetitions)
+                yield None
+                return
+            yield StoredArm(store, session, experiment, chosen_agents(session, experiment.id))
     finally:
         store.close()
+
+
+@dataclass
+class StoredArm:
+    """An arm's experiment as ``stored_arm`` reads it."""
+
+    store: Store
+    session: Session
+    experiment: Experiment
+    chosen: list[ChosenAgent]
+
+
+def load_arm(db: str, arm: str) -> Arm | None:
+    """The arm with its fresh runs; None before its study has stored every run."""
+    s = settings(arm)
+    with stored_arm(db, s.name) as found:
+        if found is None or not found.chosen:
+            return None
+        session, experiment, chosen = found.session, found.experiment, found.chosen
+        setup = SteeringSetup(0, s.physics, s.duration, s.dynamics)
+        runs = stored_replicates(session, [c.individual_id for c in chosen], setup)
+        gains = (-s.fitness_gain, 0.0, s.fitness_gain)
+        agents: list[Agent] = []
+        for agent in chosen:
+            ind = agent.individual
+            fresh = {g: [runs.get((ind.id, g, r)) for r in range(1, FRESH + 1)] for g in gains}
+            if any(run is None for group in fresh.values() for run in group):
+                return None
+            agents.append(
+                Agent(
+                    ind.id,
+                    ind.repetition.index,
+                    json.dumps(ind.genome, sort_keys=True),
+                    {name: ind.measures[name] for name in PAPER_MEASURES},
+                    ind.fitness,
+                    ind.displacement,
+                    {g: [trajectory(r) for r in group if r.failure is None] for g, group in fresh.items()},
+                    [f"{g:+g}: {r.failure}" for g, group in fresh.items() for r in group if r.failure],
+                )
+            )
+        seconds = session.scalar(
+            select(func.sum(RunLog.seconds))
+            .join(Generation)
+            .join(Repetition)
+            .where(Repetition.experiment_id == experiment.id)
+        )
+        # every batch holds one generation of every repetition, each row its batch's seconds
+        return Arm(arm, s, agents, float(seconds) / s.repetitions)
 
 
 def fresh_fitness(s: EvolutionSettings, agent: Agent) -> float:

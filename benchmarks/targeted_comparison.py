@@ -63,6 +63,7 @@ from morphevo.steering.steer import (
 from morphevo.store.db import Store, find_experiment, open_store
 from morphevo.store.schema import GotoEvaluation
 from steerable_comparison import (
+    StoredArm,
     median_text,
     per_repetition_values,
     proportion,
@@ -70,6 +71,7 @@ from steerable_comparison import (
     run_evolution,
     run_step,
     say,
+    stored_arm,
     table_row,
 )
 
@@ -167,78 +169,57 @@ class Agent:
         return self.verdict in (SteeringVerdict.AS_INTENDED, SteeringVerdict.SWAPPED)
 
 
-def _verdicts(db: str, arm: str) -> dict[int, str]:
+def _verdicts(found: StoredArm, s: EvolutionSettings, arm: str) -> dict[int, str]:
     """Each chosen agent's steering verdict on fresh replicates, from what is stored."""
-    s = settings(arm)
-    store = open_store(db, create=False)
-    try:
-        if arm == "displacement":
-            result = stored_calibration(store, s.name, CALIBRATION, duration=STEERING_DURATION)
-            verdicts = {a.robot: a.calibrated.verdict for a in result.agents}
-            with store.session() as session:
-                chosen = chosen_agents(session, find_experiment(session, s.name).id)
-            return {c.individual_id: verdicts.get(c.individual_id, "failed") for c in chosen}
-        with store.session() as session:
-            chosen = chosen_agents(session, find_experiment(session, s.name).id)
-            setup = SteeringSetup(EVOLVED_CHANNEL, s.physics, STEERING_DURATION, s.dynamics)
-            runs = stored_replicates(session, [c.individual_id for c in chosen], setup)
-        gains = (-s.fitness_gain, 0.0, s.fitness_gain)
-        groups, failed = {}, set()
-        for c in chosen:
-            own = {g: [runs.get((c.individual_id, g, r)) for r in range(1, FRESH + 1)] for g in gains}
-            if any(run is None or run.failure for group in own.values() for run in group):
-                failed.add(c.individual_id)
-            else:
-                groups[str(c.individual_id)] = {g: [trajectory(r) for r in group] for g, group in own.items()}
-        judged = {int(v.robot_id): str(v.verdict) for v in judge(groups)} if groups else {}
-        return {c.individual_id: judged.get(c.individual_id, "failed") for c in chosen}
-    finally:
-        store.close()
+    if arm == "displacement":
+        result = stored_calibration(found.store, s.name, CALIBRATION, duration=STEERING_DURATION)
+        verdicts = {a.robot: a.calibrated.verdict for a in result.agents}
+        return {c.individual_id: verdicts.get(c.individual_id, "failed") for c in found.chosen}
+    setup = SteeringSetup(EVOLVED_CHANNEL, s.physics, STEERING_DURATION, s.dynamics)
+    runs = stored_replicates(found.session, [c.individual_id for c in found.chosen], setup)
+    gains = (-s.fitness_gain, 0.0, s.fitness_gain)
+    groups = {}
+    for c in found.chosen:
+        own = {g: [runs.get((c.individual_id, g, r)) for r in range(1, FRESH + 1)] for g in gains}
+        if not any(run is None or run.failure for group in own.values() for run in group):
+            groups[str(c.individual_id)] = {g: [trajectory(r) for r in group] for g, group in own.items()}
+    judged = {int(v.robot_id): str(v.verdict) for v in judge(groups)} if groups else {}
+    return {c.individual_id: judged.get(c.individual_id, "failed") for c in found.chosen}
 
 
 def load_arm(db: str, arm: str) -> list[Agent] | None:
     """The arm's agents after its study (None before its goto evaluation is stored), read from the store."""
     s = settings(arm)
     design = GotoDesign()
-    store = open_store(db, create=False)
-    try:
-        with store.session() as session:
-            try:
-                experiment = find_experiment(session, s.name)
-            except MorphevoError:
-                return None
-            chosen = chosen_agents(session, experiment.id)
-            repetition = {c.individual_id: c.individual.repetition.index for c in chosen}
-            measures = {
-                c.individual_id: {m: c.individual.measures[m] for m in PAPER_MEASURES} for c in chosen
-            }
-            key = design.key(s.dynamics, s.physics)
-            evaluation = session.scalar(
-                select(GotoEvaluation).where(
-                    GotoEvaluation.experiment_id == experiment.id, GotoEvaluation.design == key
-                )
-            )
-            if evaluation is None:
-                return None
-            results = {r.robot: r for r in goto_results(session, evaluation.id, design, GOTO_REPLICATES)}
-    finally:
-        store.close()
-    verdicts = _verdicts(db, arm)
-    agents = []
-    for robot, verdict in verdicts.items():
-        result = results.get(robot)
-        agents.append(
-            Agent(
-                robot,
-                repetition[robot],
-                measures[robot],
-                verdict,
-                0 if result is None else result.successes(result.feedback),
-                0 if result is None else result.successes(result.open_loop),
-                math.nan if result is None or result.distance is None else result.distance,
+    with stored_arm(db, s.name) as found:
+        if found is None:
+            return None
+        key = design.key(s.dynamics, s.physics)
+        evaluation = found.session.scalar(
+            select(GotoEvaluation).where(
+                GotoEvaluation.experiment_id == found.experiment.id, GotoEvaluation.design == key
             )
         )
-    return agents
+        if evaluation is None:
+            return None
+        results = {r.robot: r for r in goto_results(found.session, evaluation.id, design, GOTO_REPLICATES)}
+        verdicts = _verdicts(found, s, arm)
+        individuals = {c.individual_id: c.individual for c in found.chosen}
+        agents = []
+        for robot, verdict in verdicts.items():
+            result, individual = results.get(robot), individuals[robot]
+            agents.append(
+                Agent(
+                    robot,
+                    individual.repetition.index,
+                    {m: individual.measures[m] for m in PAPER_MEASURES},
+                    verdict,
+                    0 if result is None else result.successes(result.feedback),
+                    0 if result is None else result.successes(result.open_loop),
+                    math.nan if result is None or result.distance is None else result.distance,
+                )
+            )
+        return agents
 
 
 #: Compared quantities: name -> (label, share or median, unit, minimum effect, per-agent value).
