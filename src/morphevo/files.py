@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import json
 import os
+import secrets
 import stat
 import tempfile
 from collections.abc import Sequence
@@ -136,19 +137,22 @@ def _check_writable(folder: Path) -> None:
 
 def _try_making(path: Path, folder: bool) -> None:
     """Prove that ``path`` (a file, or with ``folder`` a folder) can be made, names too long included:
-    make it and the folders missing above it, then remove all that was made (``OSError`` if it cannot
-    be). An existing file is opened for appending, writing nothing, in a folder that takes a file; an
-    existing folder must take a file. One that another process makes meanwhile counts as existing."""
+    make the folders missing above it (and a missing folder ``path``) and, for a missing file, a probe
+    beside it whose name is as long, then remove all that was made (``OSError`` if it cannot be). The
+    file itself is never made here: another process may be making it at this moment (two writers
+    starting on one new store). An existing file is opened for appending, writing nothing, in a folder
+    that takes a file; an existing folder must take a file. A folder another process makes meanwhile
+    counts as existing."""
     made: list[Path] = []
     try:
         for level in [*reversed(path.parents), path]:
             if level.exists():
                 continue
+            if level == path and not folder:
+                _probe(level)
+                return
             try:
-                if level == path and not folder:
-                    os.close(os.open(level, os.O_WRONLY | os.O_CREAT | os.O_EXCL))
-                else:
-                    level.mkdir()
+                level.mkdir()
             except FileExistsError:  # another process made it meanwhile: it exists, and is not ours
                 continue
             made.append(level)
@@ -159,7 +163,22 @@ def _try_making(path: Path, folder: bool) -> None:
                     pass
     finally:
         for level in reversed(made):
-            level.rmdir() if level.is_dir() else level.unlink()
+            level.rmdir()
+
+
+def _probe(path: Path) -> None:
+    """Make and remove a file beside ``path`` whose name has as many bytes (``OSError`` if it cannot be):
+    what making ``path`` would meet (the folder's permissions, the name's length), without ``path``."""
+    length = len(os.fsencode(path.name))
+    for _ in range(8):  # a short random name may be taken
+        probe = path.with_name(secrets.token_hex(128)[:length])
+        try:
+            os.close(os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL))
+        except FileExistsError:
+            continue
+        probe.unlink()
+        return
+    raise FileExistsError(f"no free name of {length} bytes beside {path} to probe with")
 
 
 def check_output(
