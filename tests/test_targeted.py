@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 
 from morphevo.body.io import standard_body
@@ -47,6 +47,7 @@ def _path(end_x: float, end_y: float, start=(0.0, 0.0)) -> Trajectory:
     st.floats(-3, 3),
     st.floats(0.1, 10),
 )
+@example(3, 0.0, 0.0, 0.0, 1.0, 0.1)  # three capped progresses of 0.1 average to 0.1 + 1 ulp
 def test_a_path_that_ignores_the_target_scores_at_most_zero_and_progress_toward_it_counts(
     count, start, dx, dy, a, distance
 ):

@@ -45,7 +45,8 @@ def progress(run: Trajectory, bearing: float) -> float:
 
 def targeted_score(runs: Sequence[Trajectory], bearings: Sequence[float], distance: float) -> float:
     """F = the mean of ``progress`` over the runs toward each bearing (one run per bearing), each capped
-    at the targets' ``distance``, m."""
+    at the targets' ``distance``, m (the mean capped too: its rounding can pass the cap by an ulp)."""
     if len(runs) != len(bearings) or not runs:
         raise ValueError(f"{len(runs)} runs for {len(bearings)} targets")
-    return float(np.mean([min(distance, progress(run, b)) for run, b in zip(runs, bearings, strict=True)]))
+    capped = [min(distance, progress(run, b)) for run, b in zip(runs, bearings, strict=True)]
+    return min(distance, float(np.mean(capped)))
