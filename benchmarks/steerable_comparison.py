@@ -319,9 +319,9 @@ def median_text(values: np.ndarray, unit: str) -> str:
 
 
 def per_repetition_values(values: np.ndarray, repetitions: np.ndarray, kind: str) -> np.ndarray:
-    """The share (mean, ``kind`` "share") or median of ``values`` within each repetition, in repetition
-    order."""
-    summary = np.mean if kind == "share" else np.median
+    """The share (mean, ``kind`` "share") or median of the finite ``values`` within each repetition, in
+    repetition order (an agent whose run failed has no distance)."""
+    summary = np.nanmean if kind == "share" else np.nanmedian
     return np.array([summary(values[repetitions == r]) for r in sorted(set(repetitions))])
 
 

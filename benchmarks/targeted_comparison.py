@@ -11,6 +11,11 @@ number of individuals evaluated; the simulated seconds differ and are reported):
 - ``targeted``: the targeted fitness with the evolved sensory channel (the ``targeted-quick`` preset's
   fitness); its chosen agents are steered through their evolved channel at +-g on fresh replicates and
   sent to targets through it, no calibration.
+- ``staged``: evolution in two stages of half the generations each, the same number of individuals
+  evaluated but for the second stage's first generation (evaluated anew): displacement (the
+  ``displacement`` arm's settings, paper channel) for the first half, then the ``targeted`` arm's
+  settings started from its final populations (``initial_population``; the channel added to every
+  genome); its agents are studied as the targeted arm's.
 
 The study of an arm: ``choose_agents`` (diverse agents of the final populations), then the steering
 verdict on replicates the evolution never ran (the displacement arm: the calibration's held-out
@@ -92,15 +97,20 @@ GOTO_REPLICATES = 3
 #: How a displacement agent without a qualified calibration is sent: the paper's channel and gain (the
 #: feedback learns which way each sign turns it: docs/goto.md).
 PAPER = Choice(PAPER_HINGE, PAPER_GAIN, "paper protocol")
-ARMS = ("displacement", "targeted")
+ARMS = ("displacement", "targeted", "staged")
+#: The arms that take the evolved channel (studied without calibration).
+EVOLVED_ARMS = ("targeted", "staged")
 
 
 def settings(arm: str) -> EvolutionSettings:
-    """The evolution settings of one arm."""
+    """The evolution settings of one arm (``staged``: its second stage; ``staged-first``: its first)."""
     base = preset("targeted-quick").replace(name=f"targeted-compare-{arm}", **COMMON)
+    half = COMMON["generations"] // 2
     if arm == "targeted":
         return base
-    return EvolutionSettings.from_dict(
+    if arm == "staged":
+        return base.replace(generations=half, initial_population=settings("staged-first").name)
+    displacement = EvolutionSettings.from_dict(
         {
             k: v
             for k, v in base.to_dict().items()
@@ -108,9 +118,12 @@ def settings(arm: str) -> EvolutionSettings:
         }
         | {"fitness": "displacement"}
     )
+    return displacement.replace(generations=half) if arm == "staged-first" else displacement
 
 
 def evolve(db: str, arm: str, workers: int) -> None:
+    if arm == "staged":
+        run_evolution(db, settings("staged-first"), SEED, workers)
     run_evolution(db, settings(arm), SEED, workers)
 
 
@@ -127,7 +140,7 @@ def study(db: str, arm: str) -> None:
     try:
         if not chosen_ids(store, s.name):
             choose_agents(store, s.name, n=AGENTS, top=30, min_distance=0.5)
-        if arm == "targeted":
+        if arm in EVOLVED_ARMS:
             gains = (-s.fitness_gain, 0.0, s.fitness_gain)
             summary = run_steering(store, s.name, gains, replicates=FRESH + 1, duration=STEERING_DURATION)
             say(f"steer {s.name}: {summary.ran} runs simulated, {summary.already_stored} stored")
@@ -236,11 +249,11 @@ def _values(agents: list[Agent], name: str) -> np.ndarray:
     return np.array([float(QUANTITIES[name][4](a)) for a in agents])
 
 
-def table(a: list[Agent], b: list[Agent]) -> str:
-    """B (targeted) against A (displacement): each quantity over the agents with the difference's
+def table(a: list[Agent], b: list[Agent], names: tuple[str, str]) -> str:
+    """B against A (their arms' ``names``): each quantity over the agents with the difference's
     interval, test, p, minimum effect and call, the repetitions' own values and the permutation test."""
     lines = [
-        "| quantity | displacement | targeted | B - A [95 % CI] | test, p | minimum | call "
+        f"| quantity | {names[0]} | {names[1]} | B - A [95 % CI] | test, p | minimum | call "
         "| per repetition A; B | permutation p |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
@@ -277,18 +290,22 @@ def traits(agents: list[Agent]) -> list[tuple[str, float, float, float, float]]:
 
 
 def analyse(db: str, as_json: bool) -> None:
-    arms = {arm: load_arm(db, arm) for arm in ARMS}
-    missing = [arm for arm, agents in arms.items() if agents is None]
+    """Each studied arm's agents, each other arm against ``displacement``, and the traits of the
+    steerable agents of all of them."""
+    loaded = {arm: load_arm(db, arm) for arm in ARMS}
+    arms = {arm: agents for arm, agents in loaded.items() if agents is not None}
+    missing = [arm for arm in ARMS if arm not in arms]
     if missing:
         say(f"not studied yet: {', '.join(missing)}")
+    if "displacement" not in arms or len(arms) < 2:
         return
-    a, b = arms["displacement"], arms["targeted"]
+    everyone = [agent for agents in arms.values() for agent in agents]
     cost = {
-        arm: {"simulated_s_per_evaluation": settings(arm).simulated_seconds_per_evaluation} for arm in ARMS
+        arm: {"simulated_s_per_evaluation": settings(arm).simulated_seconds_per_evaluation} for arm in arms
     }
     if as_json:
         data = {arm: [vars(agent) for agent in agents] for arm, agents in arms.items()}
-        print(json.dumps({"agents": data, "cost": cost, "traits": traits(a + b)}, indent=2, default=str))
+        print(json.dumps({"agents": data, "cost": cost, "traits": traits(everyone)}, indent=2, default=str))
         return
     say(f"common: {COMMON}, seed {SEED}, {AGENTS} agents per arm, fresh replicates 1..{FRESH}")
     for arm, agents in arms.items():
@@ -299,9 +316,10 @@ def analyse(db: str, as_json: bool) -> None:
                 f"  robot {agent.id} (repetition {agent.repetition}): {agent.verdict}, goto "
                 f"{agent.successes}/8 (open loop {agent.baseline}/8), D {agent.distance:.2f} m"
             )
-    say("\n" + table(a, b))
+    for arm in [arm for arm in arms if arm != "displacement"]:
+        say("\n" + table(arms["displacement"], arms[arm], ("displacement", arm)))
     say("\nthe nine measures, steerable agents against the others (Mann-Whitney, Holm across the nine):")
-    for name, yes, no, p, q in traits(a + b):
+    for name, yes, no, p, q in traits(everyone):
         say(f"  {name:24s} median {yes:.3f} vs {no:.3f}  p {p:.3f}  Holm p {q:.3f}")
 
 

@@ -237,7 +237,8 @@ def evolve(data: Path, spec: str, workers: int) -> None:
     settings = EvolutionSettings.from_dict(EVOLUTION | {"name": name, "physics": physics})
     config = data / f"{name}.toml"
     lines = [f"# Written by benchmarks/validate_physics.py: a pop-10 evolution in physics {physics!r}."]
-    lines += [f"{key} = {json.dumps(value)}" for key, value in settings.to_dict().items()]
+    # TOML has no null: a setting that is None is left out, which is its default.
+    lines += [f"{k} = {json.dumps(v)}" for k, v in settings.to_dict().items() if v is not None]
     config.write_text("\n".join(lines) + "\n")
     db = data / "evolution.sqlite"
     exists = False

@@ -65,7 +65,8 @@ def call(estimate: float, low: float, high: float, p: float, delta: float, alpha
 def _values(name: str, values: np.ndarray | list[float]) -> np.ndarray:
     x = np.asarray(values, dtype=float)
     if x.ndim != 1 or len(x) < 2 or not np.isfinite(x).all():
-        raise MorphevoError(f"{name}: need >= 2 finite values, got {x.size}")
+        finite = int(np.isfinite(x).sum()) if x.ndim == 1 else 0
+        raise MorphevoError(f"{name}: need >= 2 finite values and no other, got {x.size} ({finite} finite)")
     return x
 
 

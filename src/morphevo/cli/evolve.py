@@ -40,6 +40,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         choices=standard_body_names(),
         help="evolve brains (and channels) on this standard body instead of evolving bodies too",
     )
+    parser.add_argument(
+        "--initial-population",
+        metavar="EXPERIMENT",
+        help="start each repetition from the final population of this experiment's (same store) "
+        "instead of random genomes",
+    )
     add_executor_arguments(parser)
     parser.add_argument(
         "--seed", type=seed, help="the random seed (default: a fresh one, or the stored on resume)"
@@ -57,7 +63,10 @@ def continue_command(argv: list[str]) -> str:
 def settings_from_args(args: argparse.Namespace) -> EvolutionSettings:
     """The preset or config file, with the command line's overrides applied (validated)."""
     settings = preset(args.preset) if args.preset is not None else load_settings(args.config)
-    overrides = {key: getattr(args, key) for key in ("name", "repetitions", "generations", "body")}
+    overrides = {
+        key: getattr(args, key)
+        for key in ("name", "repetitions", "generations", "body", "initial_population")
+    }
     return settings.replace(**{key: value for key, value in overrides.items() if value is not None})
 
 

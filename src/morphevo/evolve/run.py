@@ -28,6 +28,7 @@ from morphevo.evolve.evaluation import (
     evaluate_genome,
     phenotype_key,
 )
+from morphevo.evolve.initial import initial_children, initial_genomes
 from morphevo.evolve.persistence import (
     check_seed,
     load_populations,
@@ -106,6 +107,7 @@ def run_experiment(
             check_unlocked(store, settings.name)
             with store.session() as session:
                 stored_experiment(session, settings, seed, resume, store.url)
+                initial = initial_genomes(session, settings)
         except MorphevoError:  # e.g. "already exists": a writer that started meanwhile is the reason
             check_unlocked(store, settings.name)
             raise
@@ -130,7 +132,7 @@ def run_experiment(
                 )
                 evaluator = PhenotypeCache(evaluator, key)
             try:
-                _evolve(store, experiment, settings, populations, evaluator, progress)
+                _evolve(store, experiment, settings, populations, initial, evaluator, progress)
             finally:
                 evaluator.close()
             return experiment.id
@@ -140,6 +142,8 @@ def run_experiment(
 
 Batch = list[tuple[int, int, np.random.Generator, list[Child[GenomeData]]]]
 Populations = dict[int, Population[GenomeData]]
+#: The genomes that start each repetition (``morphevo.evolve.initial``), none for random ones.
+Initial = dict[int, list[GenomeData]]
 Evaluator = ProcessEvaluator | ExecutorEvaluator | PhenotypeCache
 
 
@@ -148,6 +152,7 @@ def _evolve(
     experiment: Experiment,
     settings: EvolutionSettings,
     populations: Populations,
+    initial: Initial,
     evaluator: Evaluator,
     progress: bool,
 ) -> None:
@@ -163,7 +168,7 @@ def _evolve(
         dynamic_ncols=True,
     )
     with bar:
-        while batch := _next_batch(algorithm, experiment.seed, settings, populations):
+        while batch := _next_batch(algorithm, experiment.seed, settings, populations, initial):
             started = time.perf_counter()
             results = evaluator([child.genome for *_, children in batch for child in children])
             seconds = time.perf_counter() - started
@@ -182,8 +187,10 @@ def _next_batch(
     seed: int,
     settings: EvolutionSettings,
     populations: Populations,
+    initial: Initial,
 ) -> Batch:
-    """(repetition, generation, its generator, children) of every unfinished repetition, in commit order.
+    """(repetition, generation, its generator, children) of every unfinished repetition, in commit order;
+    a repetition's first children are its ``initial`` genomes when it has them, else random ones.
 
     Commits go by generation, then repetition, so every run writes its rows in one order.
     """
@@ -193,7 +200,11 @@ def _next_batch(
         generation = 0 if population is None else population.generation + 1
         if generation <= settings.generations:
             rng = generation_rng(seed, r, generation)
-            batch.append((r, generation, rng, algorithm.ask(population, rng)))
+            if population is None and r in initial:
+                children = initial_children(initial[r], settings, rng)
+            else:
+                children = algorithm.ask(population, rng)
+            batch.append((r, generation, rng, children))
     return sorted(batch, key=lambda entry: (entry[1], entry[0]))
 
 

@@ -95,7 +95,9 @@ class EvolutionSettings:
     "imu-magnitude" (its IMU term's size, signed by the gain) or "command" (s = the gain, a baseline
     without the IMU; docs/cpg.md). ``body`` names a standard body
     (``morphevo bodies``) that every individual has instead of the one its GRN grows (brains evolved on
-    a fixed body), None for bodies and brains evolved together.
+    a fixed body), None for bodies and brains evolved together. ``initial_population`` names an
+    experiment in the same store whose final populations start this one's repetitions instead of random
+    genomes (``morphevo.evolve.initial``; None: random genomes, the paper's).
     """
 
     name: str
@@ -122,6 +124,7 @@ class EvolutionSettings:
     sensory_limit: float | None = None
     carrier: str = "imu"
     body: str | None = None
+    initial_population: str | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not _NAME.match(self.name):
@@ -159,6 +162,12 @@ class EvolutionSettings:
             raise MorphevoError(
                 f"body {self.body!r} is not a standard body ({', '.join(standard_body_names())})"
             )
+        if self.initial_population is not None and (
+            not isinstance(self.initial_population, str) or not _NAME.match(self.initial_population)
+        ):
+            raise MorphevoError(f"initial_population {self.initial_population!r} is not an experiment name")
+        if self.initial_population == self.name:
+            raise MorphevoError(f"initial_population: experiment {self.name!r} cannot start from itself")
         self._check_fitness()
 
     def _check_fitness(self) -> None:

@@ -293,6 +293,20 @@ def mutate_brain(genotype: Cppn, rng: np.random.Generator) -> Cppn:
     return _OPERATORS[name][1](genotype, rng)
 
 
+def add_channel(cppn: Cppn, rng: np.random.Generator) -> Cppn:
+    """``cppn`` with the sensory channel output, every input linked to it with a uniform weight in
+    [-1, 1] as a random genotype's are (new innovation numbers); the coupling output is untouched, so
+    the CPG's weights stay the genome's. A CPPN that has the channel comes back as it is."""
+    if cppn.with_channel:
+        return cppn
+    weights = rng.uniform(-1.0, 1.0, len(INPUTS))
+    n = cppn.next_innovation
+    links = tuple(
+        Link(n + k, i, CHANNEL, float(w)) for k, (i, w) in enumerate(zip(INPUTS, weights, strict=True))
+    )
+    return Cppn(cppn.hidden, cppn.links + links, n + len(INPUTS), with_channel=True)
+
+
 def random_brain_genotype(
     rng: np.random.Generator, mutations: int = INITIAL_MUTATIONS, *, with_channel: bool = False
 ) -> Cppn:
