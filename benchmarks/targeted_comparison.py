@@ -32,7 +32,9 @@ Run everything and print the analysis (resumable: the same command continues)::
 
     nice -n 5 python benchmarks/targeted_comparison.py all --db runs/targeted-comparison.sqlite
 
-``analyse --db ...`` prints the analysis of what is stored (``--json`` for all numbers).
+``analyse --db ...`` prints the analysis of what is stored (``--json`` for all numbers). ``winners --db
+...`` measures the winner's curse of the evolved arms: each repetition's best, its stored F against its
+F under ``WINNER_SEEDS`` other fitness seeds (other bearings and replicates; simulated, not stored).
 """
 
 from __future__ import annotations
@@ -41,7 +43,9 @@ import argparse
 import json
 import math
 import sys
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -52,7 +56,7 @@ from morphevo.analysis.groups import median_difference, share_difference
 from morphevo.analysis.significance import SteeringVerdict, holm, judge
 from morphevo.body.measures import PAPER_MEASURES
 from morphevo.errors import MorphevoError
-from morphevo.evolve.evaluation import default_workers
+from morphevo.evolve.evaluation import default_workers, evaluate_genome
 from morphevo.evolve.settings import EvolutionSettings, preset
 from morphevo.goto.agent import Choice
 from morphevo.goto.evaluate import GotoDesign, goto_results, run_goto_eval
@@ -65,7 +69,7 @@ from morphevo.steering.steer import (
     stored_replicates,
     trajectory,
 )
-from morphevo.store.db import Store, find_experiment, open_store
+from morphevo.store.db import Store, final_individuals, find_experiment, open_store
 from morphevo.store.schema import GotoEvaluation
 from steerable_comparison import (
     StoredArm,
@@ -98,6 +102,8 @@ GOTO_REPLICATES = 3
 #: feedback learns which way each sign turns it: docs/goto.md).
 PAPER = Choice(PAPER_HINGE, PAPER_GAIN, "paper protocol")
 ARMS = ("displacement", "targeted", "staged")
+#: The fitness seeds a repetition's best is scored under again (``winners``): the experiment's is 18.
+WINNER_SEEDS = range(1000, 1006)
 #: The arms that take the evolved channel (studied without calibration).
 EVOLVED_ARMS = ("targeted", "staged")
 
@@ -323,9 +329,34 @@ def analyse(db: str, as_json: bool) -> None:
         say(f"  {name:24s} median {yes:.3f} vs {no:.3f}  p {p:.3f}  Holm p {q:.3f}")
 
 
+def _fresh_score(s: EvolutionSettings, genome: dict, seed: int) -> float:
+    fitness = s.fitness_function(seed)
+    return evaluate_genome(genome, s.physics, s.duration, s.dynamics, fitness, s.body).fitness
+
+
+def winners(db: str, workers: int) -> None:
+    """Each evolved arm's best individual per repetition: stored F against F under ``WINNER_SEEDS``."""
+    store = open_store(db)
+    try:
+        with store.session() as session, ProcessPoolExecutor(workers) as pool:
+            for arm in EVOLVED_ARMS:
+                s = settings(arm)
+                finals = final_individuals(session, find_experiment(session, s.name).id)
+                for r in range(s.repetitions):
+                    best = max((i for i in finals if i.repetition.index == r), key=lambda i: i.fitness)
+                    fresh = list(pool.map(partial(_fresh_score, s, best.genome), WINNER_SEEDS))
+                    say(
+                        f"{arm} repetition {r}: best {best.id} (born generation {best.generation.index}) "
+                        f"stored F {best.fitness:.3f}, under {len(fresh)} other seeds mean "
+                        f"{np.mean(fresh):.3f} [{min(fresh):.3f}, {max(fresh):.3f}]"
+                    )
+    finally:
+        store.close()
+
+
 def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("step", choices=("evolve", "study", "all", "analyse"))
+    parser.add_argument("step", choices=("evolve", "study", "all", "analyse", "winners"))
     parser.add_argument("arm", nargs="?", choices=ARMS, help="the arm of evolve, study")
     parser.add_argument("--db", default="runs/targeted-comparison.sqlite")
     parser.add_argument("--workers", type=int, default=default_workers())
@@ -334,7 +365,10 @@ def main(argv: list[str]) -> int:
     if args.step in ("evolve", "study") and args.arm is None:
         parser.error(f"{args.step} needs an arm ({', '.join(ARMS)})")
     Path(args.db).parent.mkdir(parents=True, exist_ok=True)
-    run_step(args, ARMS, evolve, study, analyse)
+    if args.step == "winners":
+        winners(args.db, args.workers)
+    else:
+        run_step(args, ARMS, evolve, study, analyse)
     return 0
 
 
