@@ -112,7 +112,7 @@ def run_experiment(
             check_unlocked(store, settings.name)
             raise
         with writing(store, settings.name):
-            with store.session() as session, session.begin():
+            with store.transaction() as session:
                 experiment = open_experiment(session, settings, seed, resume, store.url)
                 populations = load_populations(session, experiment.id)
             fitness = settings.fitness_function(experiment.seed)
@@ -175,7 +175,7 @@ def _evolve(
             for r, _, rng, children in batch:
                 own, results = results[: len(children)], results[len(children) :]
                 populations[r] = algorithm.tell(populations.get(r), children, [x.fitness for x in own], rng)
-                with store.session() as session, session.begin():
+                with store.transaction() as session:
                     how = evaluator.describe()
                     save_generation(session, experiment.id, r, children, own, populations[r], seconds, how)
                 bar.update(len(children))

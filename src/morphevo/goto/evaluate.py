@@ -326,7 +326,7 @@ def _agents(
 
 def _evaluation(store: Store, experiment: Experiment, key: str) -> int:
     """The id of the evaluation of this design, created when new."""
-    with store.session() as session, session.begin():
+    with store.transaction() as session:
         found = session.scalar(
             select(GotoEvaluation).where(
                 GotoEvaluation.experiment_id == experiment.id, GotoEvaluation.design == key
@@ -342,7 +342,7 @@ def _evaluation(store: Store, experiment: Experiment, key: str) -> int:
 def _agent_row(store: Store, evaluation_id: int, agent: SteeredAgent) -> GotoAgent:
     """The stored row of this agent and choice in the evaluation, created when new."""
     choice = agent.choice
-    with store.session() as session, session.begin():
+    with store.transaction() as session:
         row = session.scalar(
             select(GotoAgent).where(
                 GotoAgent.evaluation_id == evaluation_id,
@@ -368,7 +368,7 @@ def _measure_distance(
 ) -> None:
     """D of the agent (its unperturbed zero-gain displacement after ``distance_duration``), stored."""
     (outcome,) = iter_agent(agent, [RunSpec(0)], design.distance_duration, simulator=model)
-    with store.session() as session, session.begin():
+    with store.transaction() as session:
         stored = session.get(GotoAgent, row.id)
         assert stored is not None
         if isinstance(outcome, EvaluationError):
@@ -467,7 +467,7 @@ def run_goto_eval(
             specs = [_spec(key, targets) for key in todo]
             outcomes = iter_agent(agent, specs, design.duration, design.law, threads, model)
             for key, outcome in zip(todo, outcomes, strict=True):
-                with store.session() as session, session.begin():
+                with store.transaction() as session:
                     session.add(_row(row.id, key, outcome))
                 summary.ran += 1
                 bar.update()

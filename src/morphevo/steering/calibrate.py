@@ -390,7 +390,7 @@ def _choice(
         qualified=best is not None,
         candidates=[c.record() for c in found],
     )
-    with store.session() as session, session.begin():
+    with store.transaction() as session:
         session.add(choice)
     return choice
 

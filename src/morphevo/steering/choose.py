@@ -140,7 +140,7 @@ def choose_agents(
     names = _check_measures(measures)
     if scaling not in SCALINGS:
         raise MorphevoError(f"scaling {scaling!r} is not one of {list(SCALINGS)}")
-    with store.session() as session, session.begin():
+    with store.transaction() as session:
         found = find_experiment(session, experiment)
         individuals, vectors, without = _candidates(session, found, names)
         rows = select_diverse(None, vectors, n=n, top=top, min_distance=min_distance, scaling=scaling)

@@ -390,7 +390,7 @@ def steer_agent(
     if any(dataclasses.replace(p.setup, input_hinge=first.input_hinge) != first for p in planned):
         raise MorphevoError("the runs of one batch must share their dynamics, physics and duration")
     for plan, outcome in zip(planned, _outcomes(agent, planned, seed, threads), strict=True):
-        with store.session() as session, session.begin():
+        with store.transaction() as session:
             if plan.replaces is not None:
                 run = session.get_one(SteeringRun, plan.replaces)
             else:
@@ -528,7 +528,7 @@ def _relink(store: Store, agents: list[Agent], done: dict[RunKey, SteeringRun]) 
     orphans = [run.id for run in done.values() if run.chosen_agent_id is None]
     if not orphans:
         return
-    with store.session() as session, session.begin():
+    with store.transaction() as session:
         for run in session.scalars(select(SteeringRun).where(SteeringRun.id.in_(orphans))):
             run.chosen_agent_id = agent_of[run.individual_id]
 

@@ -12,8 +12,11 @@ rolled back, so what was committed before stays whole.
 
 from __future__ import annotations
 
+import contextlib
+import signal
+import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -175,6 +178,37 @@ class Store:
     def close(self) -> None:
         """Release the engine's connections."""
         self.engine.dispose()
+
+    @contextlib.contextmanager
+    def transaction(self) -> Iterator[Session]:
+        """A session whose block is one transaction, committed at its end (rolled back on an error),
+        with Ctrl-C held until the commit is through (``held_interrupts``)."""
+        with held_interrupts(), self.session() as session, session.begin():
+            yield session
+
+
+@contextlib.contextmanager
+def held_interrupts() -> Iterator[None]:
+    """Hold Ctrl-C (SIGINT) while the block runs and raise it (``KeyboardInterrupt``) once it is done.
+
+    An interrupt inside SQLAlchemy's flush or commit leaves the transaction half closed: its rollback
+    raises "This transaction is closed" instead of the interrupt, and SQLite's write lock stays with
+    the lost connection, so releasing the writer's lock then waits out the busy timeout. Only the main
+    thread receives signals; elsewhere, and where SIGINT is ignored, the block runs as it is.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    received: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: received.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        if received and callable(previous):
+            previous(signal.SIGINT, None)  # Python's own handler raises KeyboardInterrupt
+        elif received and previous == signal.SIG_DFL:
+            signal.raise_signal(signal.SIGINT)
 
 
 def database_url(url_or_path: str | Path) -> URL:

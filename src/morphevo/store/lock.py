@@ -26,7 +26,7 @@ from sqlalchemy import delete, insert, inspect, select
 from sqlalchemy.exc import IntegrityError, SQLAlchemyError
 
 from morphevo.errors import MorphevoError
-from morphevo.store.db import CONFLICT_EXPECTED, Store, create_tables
+from morphevo.store.db import CONFLICT_EXPECTED, Store, create_tables, held_interrupts
 from morphevo.store.schema import WriterLock
 
 #: Locks held by this process: (store, experiment) -> how many nested holders.
@@ -142,13 +142,18 @@ def writing(store: Store, experiment: str) -> Iterator[None]:
             _HELD[key] -= 1
         return
     token = uuid.uuid4().hex
-    _acquire(store, experiment, token)
-    _HELD[key] = 1
+    acquired = False
     try:
+        with held_interrupts():  # a Ctrl-C between taking the lock and holding it would leave it taken
+            _acquire(store, experiment, token)
+            acquired = True
+            _HELD[key] = 1
         yield
     finally:
-        del _HELD[key]
-        _release(store, token)
+        if acquired:
+            del _HELD[key]
+            with held_interrupts():
+                _release(store, token)
 
 
 def clear_lock(store: Store, experiment: str) -> Holder | None:
