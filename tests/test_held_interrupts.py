@@ -13,6 +13,15 @@ from morphevo.store.lock import writing
 from morphevo.store.schema import Experiment, WriterLock
 
 
+@pytest.fixture(autouse=True)
+def python_handles_sigint():
+    """Python's own Ctrl-C handler for each test, whatever this process inherited (a shell's background
+    job starts with SIGINT ignored)."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
 def _interrupt_me() -> None:
     os.kill(os.getpid(), signal.SIGINT)  # delivered to the main thread before the next bytecode
 
