@@ -293,18 +293,24 @@ def mutate_brain(genotype: Cppn, rng: np.random.Generator) -> Cppn:
     return _OPERATORS[name][1](genotype, rng)
 
 
+def _input_links(outputs: tuple[int, ...], first: int, rng: np.random.Generator) -> tuple[Link, ...]:
+    """Every input linked to each of ``outputs`` (output by output) with a uniform weight in [-1, 1],
+    innovation numbers from ``first`` on."""
+    pairs = [(i, output) for output in outputs for i in INPUTS]
+    weights = rng.uniform(-1.0, 1.0, len(pairs))
+    return tuple(
+        Link(first + k, i, o, float(w)) for k, ((i, o), w) in enumerate(zip(pairs, weights, strict=True))
+    )
+
+
 def add_channel(cppn: Cppn, rng: np.random.Generator) -> Cppn:
-    """``cppn`` with the sensory channel output, every input linked to it with a uniform weight in
-    [-1, 1] as a random genotype's are (new innovation numbers); the coupling output is untouched, so
-    the CPG's weights stay the genome's. A CPPN that has the channel comes back as it is."""
+    """``cppn`` with the sensory channel output, every input linked to it as a random genotype's are
+    (new innovation numbers); the coupling output is untouched, so the CPG's weights stay the genome's.
+    A CPPN that has the channel comes back as it is."""
     if cppn.with_channel:
         return cppn
-    weights = rng.uniform(-1.0, 1.0, len(INPUTS))
-    n = cppn.next_innovation
-    links = tuple(
-        Link(n + k, i, CHANNEL, float(w)) for k, (i, w) in enumerate(zip(INPUTS, weights, strict=True))
-    )
-    return Cppn(cppn.hidden, cppn.links + links, n + len(INPUTS), with_channel=True)
+    links = _input_links((CHANNEL,), cppn.next_innovation, rng)
+    return Cppn(cppn.hidden, cppn.links + links, cppn.next_innovation + len(links), with_channel=True)
 
 
 def random_brain_genotype(
@@ -313,13 +319,8 @@ def random_brain_genotype(
     """Every input linked to the output (and, ``with_channel``, then to the channel output) with a
     uniform weight in [-1, 1], then ``mutations`` mutations. Without the channel the draws are the
     paper's CPPN's, so a seed gives the genomes it always gave."""
-    outputs = (OUTPUT, CHANNEL) if with_channel else (OUTPUT,)
-    pairs = [(i, output) for output in outputs for i in INPUTS]
-    weights = rng.uniform(-1.0, 1.0, len(pairs))
-    links = tuple(
-        Link(OUTPUT + 1 + k, i, o, float(w)) for k, ((i, o), w) in enumerate(zip(pairs, weights, strict=True))
-    )
-    cppn = Cppn((), links, OUTPUT + 1 + len(pairs), with_channel)
+    links = _input_links((OUTPUT, CHANNEL) if with_channel else (OUTPUT,), OUTPUT + 1, rng)
+    cppn = Cppn((), links, OUTPUT + 1 + len(links), with_channel)
     for _ in range(mutations):
         cppn = mutate_brain(cppn, rng)
     return cppn
