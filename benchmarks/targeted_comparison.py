@@ -16,6 +16,9 @@ number of individuals evaluated; the simulated seconds differ and are reported):
   ``displacement`` arm's settings, paper channel) for the first half, then the ``targeted`` arm's
   settings started from its final populations (``initial_population``; the channel added to every
   genome); its agents are studied as the targeted arm's.
+- ``rescored`` and ``staged-rescored``: the ``targeted`` and ``staged`` arms with every survivor scored
+  again until it has ``RESCORES`` scores, its fitness their mean (``fitness_evaluations``,
+  docs/evolution.md, "Re-scoring survivors"): the same individuals, more simulated seconds (reported).
 
 The study of an arm: ``choose_agents`` (diverse agents of the final populations), then the steering
 verdict on replicates the evolution never ran (the displacement arm: the calibration's held-out
@@ -69,7 +72,7 @@ from morphevo.steering.steer import (
     stored_replicates,
     trajectory,
 )
-from morphevo.store.db import Store, final_individuals, find_experiment, open_store
+from morphevo.store.db import Store, final_members, find_experiment, open_store
 from morphevo.store.schema import GotoEvaluation
 from steerable_comparison import (
     StoredArm,
@@ -101,11 +104,13 @@ GOTO_REPLICATES = 3
 #: How a displacement agent without a qualified calibration is sent: the paper's channel and gain (the
 #: feedback learns which way each sign turns it: docs/goto.md).
 PAPER = Choice(PAPER_HINGE, PAPER_GAIN, "paper protocol")
-ARMS = ("displacement", "targeted", "staged")
+ARMS = ("displacement", "targeted", "staged", "rescored", "staged-rescored")
+#: Scores per survivor in the re-scored arms.
+RESCORES = 3
 #: The fitness seeds a repetition's best is scored under again (``winners``): the experiment's is 18.
 WINNER_SEEDS = range(1000, 1006)
 #: The arms that take the evolved channel (studied without calibration).
-EVOLVED_ARMS = ("targeted", "staged")
+EVOLVED_ARMS = ("targeted", "staged", "rescored", "staged-rescored")
 
 
 def settings(arm: str) -> EvolutionSettings:
@@ -114,6 +119,10 @@ def settings(arm: str) -> EvolutionSettings:
     half = COMMON["generations"] // 2
     if arm == "targeted":
         return base
+    if arm == "rescored":
+        return base.replace(fitness_evaluations=RESCORES)
+    if arm == "staged-rescored":
+        return settings("staged").replace(name=base.name, fitness_evaluations=RESCORES)
     if arm == "staged":
         return base.replace(generations=half, initial_population=settings("staged-first").name)
     displacement = EvolutionSettings.from_dict(
@@ -128,7 +137,7 @@ def settings(arm: str) -> EvolutionSettings:
 
 
 def evolve(db: str, arm: str, workers: int) -> None:
-    if arm == "staged":
+    if arm.startswith("staged"):
         run_evolution(db, settings("staged-first"), SEED, workers)
     run_evolution(db, settings(arm), SEED, workers)
 
@@ -341,14 +350,20 @@ def winners(db: str, workers: int) -> None:
         with store.session() as session, ProcessPoolExecutor(workers) as pool:
             for arm in EVOLVED_ARMS:
                 s = settings(arm)
-                finals = final_individuals(session, find_experiment(session, s.name).id)
+                try:
+                    finals = final_members(session, find_experiment(session, s.name).id)
+                except MorphevoError:
+                    continue  # an arm not evolved in this store
                 for r in range(s.repetitions):
-                    best = max((i for i in finals if i.repetition.index == r), key=lambda i: i.fitness)
+                    member = max(
+                        (m for m in finals if m.individual.repetition.index == r), key=lambda m: m.fitness
+                    )
+                    best = member.individual
                     fresh = list(pool.map(partial(_fresh_score, s, best.genome), WINNER_SEEDS))
                     say(
                         f"{arm} repetition {r}: best {best.id} (born generation {best.generation.index}) "
-                        f"stored F {best.fitness:.3f}, under {len(fresh)} other seeds mean "
-                        f"{np.mean(fresh):.3f} [{min(fresh):.3f}, {max(fresh):.3f}]"
+                        f"F {member.fitness:.3f} (mean of {member.scores} score(s)), under {len(fresh)} "
+                        f"other seeds mean {np.mean(fresh):.3f} [{min(fresh):.3f}, {max(fresh):.3f}]"
                     )
     finally:
         store.close()

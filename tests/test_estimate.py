@@ -57,6 +57,20 @@ def test_the_work_of_an_experiment_counts_what_is_left_and_what_the_cache_gives(
     assert experiment_work(PAPER, s, 0, sizes, reuse).evaluations == 0
 
 
+def test_the_work_of_an_experiment_counts_the_most_re_scores_of_its_survivors():
+    reuse = {(10, 5, "paper-code"): (0.2,)}
+    s = PAPER.experiments[0].settings.replace(fitness_evaluations=3)  # 10 + 5, 150 generations, 10 reps
+    sizes = Sizes((4, 12), 28)
+    fresh = experiment_work(PAPER, s, s.repetitions * s.evaluations_until(s.generations), sizes, reuse)
+    # Every generation after the first re-scores at most its 10 survivors: 150 x 10 per repetition.
+    assert (fresh.first, fresh.offspring) == (100, 7500 + 10 * 1500)
+    assert fresh.reused == pytest.approx(0.2 * 7500)  # the cache's share is of the offspring alone
+    left = s.repetitions * (s.evaluations_until(s.generations) - s.evaluations_until(99))
+    assert experiment_work(PAPER, s, left, sizes, reuse).offspring == 51 * 5 * 10 + 51 * 10 * 10
+    twice = s.replace(fitness_evaluations=2, generations=2)  # at most one re-score per individual
+    assert [twice.rescores_at_most(g) for g in range(3)] == [0, 10, 15]
+
+
 def test_the_projection_spreads_each_batch_over_the_workers_and_adds_the_parent_in_series():
     reuse = {(10, 5, "paper-code"): (0.2,)}
     work = job_work(PAPER, {"paper-pop10": 7600, "paper-pop50": 0}, Sizes((5,), 25), reuse)

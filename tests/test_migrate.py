@@ -21,7 +21,7 @@ from morphevo.steering.choose import chosen_agents
 from morphevo.steering.steer import SteeringSetup, export_runs, run_steering, stored_runs
 from morphevo.store.db import find_experiment, open_store
 from morphevo.store.migrate import LEGACY_DYNAMICS
-from morphevo.store.schema import SCHEMA_VERSION, Base, SteeringRun
+from morphevo.store.schema import SCHEMA_VERSION, Base, PopulationMember, SteeringRun
 from tests.conftest import digest
 
 V0 = Path(__file__).parent / "data" / "store-v0.sqlite"
@@ -62,6 +62,12 @@ def test_an_old_store_opens_keeps_every_row_and_labels_its_runs_honestly(old):
     columns, rows = after["steering_run"]
     added = [columns.index("replicate"), columns.index("dynamics")]
     assert {tuple(row[i] for i in added) for row in rows} == {(0, LEGACY_DYNAMICS)}
+    # Every population member was scored once: its fitness is its individual's.
+    columns, rows = after["population_member"]
+    birth = {row[0]: row[after["individual"][0].index("fitness")] for row in after["individual"][1]}
+    at = {c: columns.index(c) for c in ("individual_id", "fitness", "scores")}
+    assert rows and all(row[at["fitness"]] == birth[row[at["individual_id"]]] for row in rows)
+    assert {row[at["scores"]] for row in rows} == {1} and after["rescore"] == (after["rescore"][0], [])
     assert after["schema_version"] == (["version"], [(SCHEMA_VERSION,)])
     # Opened again, a current store is only read.
     migrated = digest(old)
@@ -140,11 +146,11 @@ def test_two_processes_opening_one_old_store_migrate_it_once(old, tmp_path):
 
 def test_an_old_postgresql_store_is_migrated_keeping_every_row(postgres_url, tmp_path):
     """The rows of ``tests/data/store-v0.sqlite`` (written by morphevo 0.1.0+g0a5890c) in a PostgreSQL
-    store of that version's schema: the current schema less what version 1 added."""
+    store of that version's schema: the current schema less what versions 1 and 2 added."""
     old = Path(shutil.copyfile(V0, tmp_path / "v0.sqlite"))
     open_store(postgres_url).close()
     source, target = create_engine(f"sqlite:///{old}"), create_engine(postgres_url)
-    added = {"replicate", "dynamics"}
+    added = {"steering_run": {"replicate", "dynamics"}, "population_member": {"fitness", "scores"}}
     with target.begin() as connection, source.connect() as reading:
         old_tables = set(inspect(reading).get_table_names())
         new_tables = [t.name for t in reversed(Base.metadata.sorted_tables) if t.name not in old_tables]
@@ -153,10 +159,11 @@ def test_an_old_postgresql_store_is_migrated_keeping_every_row(postgres_url, tmp
             connection.exec_driver_sql(f"DROP TABLE {name}")
         connection.exec_driver_sql("DROP INDEX steering_run_key")
         connection.exec_driver_sql("ALTER TABLE steering_run DROP COLUMN replicate, DROP COLUMN dynamics")
+        connection.exec_driver_sql("ALTER TABLE population_member DROP COLUMN fitness, DROP COLUMN scores")
         for table in Base.metadata.sorted_tables:
             if table.name in new_tables:
                 continue
-            columns = [c for c in table.columns if c.name not in added]
+            columns = [c for c in table.columns if c.name not in added.get(table.name, ())]
             rows = [dict(row._mapping) for row in reading.execute(select(*columns))]
             if rows:
                 connection.execute(table.insert(), rows)
@@ -185,6 +192,12 @@ def test_an_old_postgresql_store_is_migrated_keeping_every_row(postgres_url, tmp
         assert contents[0] == contents[1] and len(contents[0]) == 18
         assert {row[2:4] for row in contents[0][:15]} == {(0, LEGACY_DYNAMICS)}
         assert {row[3] for row in contents[0][15:]} == {"continuous"}
+        members = []
+        for store in (migrated, alone):
+            with store.session() as session:
+                rows = session.scalars(select(PopulationMember).order_by(PopulationMember.individual_id))
+                members.append([(m.individual_id, m.fitness, m.scores, m.individual.fitness) for m in rows])
+        assert members[0] == members[1] and all(m[1] == m[3] and m[2] == 1 for m in members[0])
     finally:
         migrated.close()
         alone.close()

@@ -14,6 +14,7 @@ from morphevo.errors import MorphevoError
 from morphevo.store.db import (
     experiments,
     final_individuals,
+    final_members,
     find_experiment,
     individual_genome,
     open_store,
@@ -58,10 +59,13 @@ def fill(store) -> dict[str, int]:
             session.flush()
             born[2].parent1_id, born[2].parent2_id = born[0].id, born[1].id
             session.add_all(
-                PopulationMember(generation_id=g0.id, slot=i, individual_id=born[i].id) for i in (0, 1)
+                PopulationMember(
+                    generation_id=g0.id, slot=i, individual_id=born[i].id, fitness=born[i].fitness, scores=1
+                )
+                for i in (0, 1)
             )
             session.add_all(
-                PopulationMember(generation_id=g1.id, slot=i, individual_id=born[j].id)
+                PopulationMember(generation_id=g1.id, slot=i, individual_id=born[j].id, fitness=0.5, scores=2)
                 for i, j in enumerate((2, 0))
             )
         session.flush()
@@ -103,13 +107,10 @@ def check_contents(store, ids) -> None:
         final = final_individuals(session, experiment.id)
         assert [(i.repetition.index, i.serial) for i in final] == [(0, 2), (0, 0), (1, 2), (1, 0)]
         assert individual_genome(session, ids["last"]) == {"genes": [0.2, 1 / 3], "r": 1}
-        rows = population_fitness(session, experiment.id)
-        assert rows == [
-            (0, 0, 1 / 7, 0.5 / 7),
-            (0, 1, 2 / 7, 1 / 7),
-            (1, 0, 2 / 7, 1.5 / 7),
-            (1, 1, 3 / 7, 2 / 7),
-        ]
+        rows = population_fitness(session, experiment.id)  # the members' fitness, not their birth scores
+        assert rows == [(0, 0, 1 / 7, 0.5 / 7), (0, 1, 0.5, 0.5), (1, 0, 2 / 7, 1.5 / 7), (1, 1, 0.5, 0.5)]
+        members = final_members(session, experiment.id)
+        assert [(m.individual.serial, m.fitness, m.scores) for m in members] == [(2, 0.5, 2), (0, 0.5, 2)] * 2
         run = session.scalar(select(SteeringRun))
         t = np.linspace(0, 30, 151)
         np.testing.assert_array_equal(run.t, t)

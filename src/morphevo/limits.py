@@ -48,6 +48,8 @@ MAX_WORKERS = 1_024
 #: Steering: gains of one study, replicates per gain.
 MAX_GAINS = 100
 MAX_REPLICATES = 1_000
+#: Evolution: the most scores one individual's fitness averages (``fitness_evaluations``).
+MAX_FITNESS_EVALUATIONS = 100
 #: Targeted fitness: targets per replicate, and their farthest distance from the start (m; no body
 #: walks that far in an evaluation of ``MAX_DURATION``).
 MAX_TARGETS = 360

@@ -46,6 +46,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="start each repetition from the final population of this experiment's (same store) "
         "instead of random genomes",
     )
+    parser.add_argument(
+        "--fitness-evaluations",
+        type=positive_int,
+        metavar="M",
+        help="score each survivor again, on fresh replicates, in every generation it survives until it "
+        "has M scores; its fitness is their mean (default: the settings', 1 = scored once)",
+    )
     add_executor_arguments(parser)
     parser.add_argument(
         "--seed", type=seed, help="the random seed (default: a fresh one, or the stored on resume)"
@@ -65,7 +72,7 @@ def settings_from_args(args: argparse.Namespace) -> EvolutionSettings:
     settings = preset(args.preset) if args.preset is not None else load_settings(args.config)
     overrides = {
         key: getattr(args, key)
-        for key in ("name", "repetitions", "generations", "body", "initial_population")
+        for key in ("name", "repetitions", "generations", "body", "initial_population", "fitness_evaluations")
     }
     return settings.replace(**{key: value for key, value in overrides.items() if value is not None})
 

@@ -45,11 +45,12 @@ class Child(Generic[G]):
 
 @dataclass(frozen=True)
 class Member(Generic[G]):
-    """An evaluated individual in a population."""
+    """An evaluated individual in a population: its fitness, the mean of its ``scores`` scores so far."""
 
     serial: int
     genome: G
     fitness: float
+    scores: int = 1
 
 
 @dataclass(frozen=True)
@@ -109,7 +110,9 @@ class SteadyState(Generic[G]):
     Each child has two distinct parents, each the winner of a tournament; it is their crossover with
     probability ``crossover_probability`` (else a copy of the first parent), then mutated with
     probability ``mutation_probability``. Survivors: ``population_size`` distinct tournament winners
-    among parents and children, the fittest first when ``elitism`` is on.
+    among parents and children, the fittest first when ``elitism`` is on. With ``fitness_evaluations``
+    M > 1 the survivors with fewer than M scores are scored again alongside the next children
+    (``to_rescore``, ``rescored``), so a lucky first score does not stand for the rest of the run.
     """
 
     def __init__(self, settings: EvolutionSettings, operators: Operators[G]) -> None:
@@ -136,6 +139,29 @@ class SteadyState(Generic[G]):
             children.append(Child(population.next_serial + i, genome, parents))
         return children
 
+    def to_rescore(self, population: Population[G] | None) -> list[int]:
+        """Indices of the members of ``population`` to score again with the next children: those with
+        fewer than ``fitness_evaluations`` scores (none before the first population)."""
+        if population is None:
+            return []
+        most = self.settings.fitness_evaluations
+        return [i for i, member in enumerate(population.members) if member.scores < most]
+
+    def rescored(
+        self, population: Population[G], indices: Sequence[int], scores: Sequence[float]
+    ) -> Population[G]:
+        """``population`` with one more score for each member at ``indices`` (from ``to_rescore``): its
+        fitness becomes the running mean f + (s - f) / (n + 1) of its n scores and the new one s."""
+        if len(scores) != len(indices):
+            raise ValueError(f"{len(scores)} scores for {len(indices)} members")
+        _check_finite(scores)
+        members = list(population.members)
+        for i, score in zip(indices, scores, strict=True):
+            m = members[i]
+            fitness = m.fitness + (float(score) - m.fitness) / (m.scores + 1)
+            members[i] = Member(m.serial, m.genome, fitness, m.scores + 1)
+        return Population(population.generation, tuple(members), population.next_serial)
+
     def tell(
         self,
         population: Population[G] | None,
@@ -146,8 +172,7 @@ class SteadyState(Generic[G]):
         """The next population, given the fitness of the children ``ask`` returned, in their order."""
         if len(fitness) != len(children):
             raise ValueError(f"{len(fitness)} fitness values for {len(children)} children")
-        if not all(math.isfinite(f) for f in fitness):
-            raise ValueError(f"fitness values must be finite: {list(fitness)}")
+        _check_finite(fitness)
         born = tuple(Member(c.serial, c.genome, float(f)) for c, f in zip(children, fitness, strict=True))
         next_serial = max(c.serial for c in children) + 1
         if population is None:
@@ -160,3 +185,8 @@ class SteadyState(Generic[G]):
         )
         survivors = tuple(pool[i] for i in elite + rest)
         return Population(population.generation + 1, survivors, next_serial)
+
+
+def _check_finite(fitness: Sequence[float]) -> None:
+    if not all(math.isfinite(f) for f in fitness):
+        raise ValueError(f"fitness values must be finite: {list(fitness)}")

@@ -71,8 +71,9 @@ class EvaluationResult:
         return cls(0.0, failure=reason[:MAX_REASON], measures=measures)
 
 
-#: ``evaluate(genome, physics, duration, dynamics)``: what workers run for each individual.
-EvaluateFunction = Callable[[GenomeData, str, float, str], EvaluationResult]
+#: ``evaluate(genome, physics, duration, dynamics)``: what workers run for each individual; a re-score
+#: (``Fitness.rescore`` n >= 1) adds the keyword ``rescore=n``.
+EvaluateFunction = Callable[..., EvaluationResult]
 
 
 def develop_genome(genome: GenomeData, dynamics: str, body: str | None = None) -> tuple[Any, Any]:
@@ -92,10 +93,12 @@ def evaluate_genome(
     dynamics: str = "continuous",
     fitness: Fitness = DISPLACEMENT,
     body: str | None = None,
+    rescore: int = 0,
 ) -> EvaluationResult:
     """Develop a genome (``morphevo.genome.serialize`` form) with a CPG of ``dynamics`` (on the fixed
     standard body ``body`` when given), measure its body and score it by ``fitness``
-    (``morphevo.evolve.fitness``; by default one run with s = 0, Eq. 4).
+    (``morphevo.evolve.fitness``; by default one run with s = 0, Eq. 4), its ``rescore``-th re-score
+    when that is >= 1 (``Fitness.rescore``).
 
     The runs of one body go through ``sim.batch.run_batch`` (threads over one model). The behaviour
     summary is that of the fitness's ``summary_run`` (replicate 0: unperturbed). A failing run gives
@@ -105,6 +108,8 @@ def evaluate_genome(
     from morphevo.sim.batch import run_batch
     from morphevo.sim.simulate import Simulator
 
+    if rescore:
+        fitness = dataclasses.replace(fitness, rescore=rescore)
     body_, brain = develop_genome(genome, dynamics, body)
     measures = compute_measures(body_)
     try:
@@ -134,13 +139,16 @@ def phenotype_key(
     dynamics: str,
     fitness: Fitness = DISPLACEMENT,
     body: str | None = None,
+    rescore: int = 0,
 ) -> str | None:
-    """A digest of all that ``evaluate_genome`` gives for ``genome`` depends on: its developed body, the
-    brain of every run ``fitness`` makes, the physics, the duration and the fitness; None when the
-    genome does not develop (its evaluation reports why)."""
+    """A digest of all that ``evaluate_genome`` gives for ``genome`` (and ``rescore``) depends on: its
+    developed body, the brain of every run ``fitness`` makes, the physics, the duration and the fitness;
+    None when the genome does not develop (its evaluation reports why)."""
     from morphevo.body.io import body_to_json
     from morphevo.physics import recorded_physics
 
+    if rescore:
+        fitness = dataclasses.replace(fitness, rescore=rescore)
     try:
         body_, brain = develop_genome(genome, dynamics, body)
         brains = fitness.brains(brain, genome)
@@ -171,17 +179,18 @@ def _digest_brain(digest: Any, brain: Any) -> None:
 
 @dataclass(frozen=True)
 class Evaluation:
-    """One task for a worker: ``evaluate(genome, physics, duration, dynamics)``, any exception turned into a
-    failure."""
+    """One task for a worker: ``evaluate(genome, physics, duration, dynamics)`` (with ``rescore=n`` for
+    a re-score), any exception turned into a failure."""
 
     evaluate: EvaluateFunction
     physics: str
     duration: float
     dynamics: str = "continuous"
 
-    def __call__(self, genome: GenomeData) -> EvaluationResult:
+    def __call__(self, genome: GenomeData, rescore: int = 0) -> EvaluationResult:
+        extra = {"rescore": rescore} if rescore else {}
         try:
-            result = self.evaluate(genome, self.physics, self.duration, self.dynamics)
+            result = self.evaluate(genome, self.physics, self.duration, self.dynamics, **extra)
         except Exception as exc:
             return EvaluationResult.failed(exc)
         if not isinstance(result, EvaluationResult):
@@ -239,16 +248,19 @@ class ProcessEvaluator:
             broken.shutdown(wait=True, cancel_futures=True)
             self._pool = self._new_pool()
 
-    def _submit(self, genome: GenomeData) -> tuple[Future[EvaluationResult], ProcessPoolExecutor]:
+    def _submit(self, task: Task) -> tuple[Future[EvaluationResult], ProcessPoolExecutor]:
         """Submit to the pool, replacing it first when it is already known to be broken."""
         try:
-            return self._pool.submit(self.evaluation, genome), self._pool
+            return self._pool.submit(self.evaluation, *task), self._pool
         except BrokenProcessPool:
             self._replace_pool(self._pool)
-            return self._pool.submit(self.evaluation, genome), self._pool
+            return self._pool.submit(self.evaluation, *task), self._pool
 
-    def __call__(self, genomes: Sequence[GenomeData]) -> list[EvaluationResult]:
-        """The results of ``genomes``, in their order."""
+    def __call__(
+        self, genomes: Sequence[GenomeData], rescores: Sequence[int] | None = None
+    ) -> list[EvaluationResult]:
+        """The results of ``genomes`` (each its re-score of ``rescores``; default 0, at birth), in order."""
+        tasks = _tasks(genomes, rescores)
         results: dict[int, EvaluationResult] = {}
         todo = deque(range(len(genomes)))
         in_flight: dict[Future[EvaluationResult], tuple[int, ProcessPoolExecutor]] = {}
@@ -256,7 +268,7 @@ class ProcessEvaluator:
         while todo or in_flight:
             while todo and len(in_flight) < self.workers:
                 i = todo.popleft()
-                future, pool = self._submit(genomes[i])
+                future, pool = self._submit(tasks[i])
                 in_flight[future] = (i, pool)
             done, _ = wait(in_flight, return_when=FIRST_COMPLETED)
             for future in done:
@@ -269,12 +281,12 @@ class ProcessEvaluator:
                 except Exception as exc:
                     results[i] = _lost(exc)
         for i in sorted(suspects):
-            results[i] = self._alone(genomes[i])
+            results[i] = self._alone(tasks[i])
         return [results[i] for i in range(len(genomes))]
 
-    def _alone(self, genome: GenomeData) -> EvaluationResult:
+    def _alone(self, task: Task) -> EvaluationResult:
         """Run one evaluation with nothing else in flight (a retry after a worker died)."""
-        future, pool = self._submit(genome)
+        future, pool = self._submit(task)
         try:
             return future.result()
         except BrokenProcessPool:
@@ -304,9 +316,11 @@ class ExecutorEvaluator:
         self.evaluation = evaluation
         self.executor = executor
 
-    def __call__(self, genomes: Sequence[GenomeData]) -> list[EvaluationResult]:
-        """The results of ``genomes``, in their order."""
-        futures = [self.executor.submit(self.evaluation, genome) for genome in genomes]
+    def __call__(
+        self, genomes: Sequence[GenomeData], rescores: Sequence[int] | None = None
+    ) -> list[EvaluationResult]:
+        """The results of ``genomes`` (each its re-score of ``rescores``; default 0, at birth), in order."""
+        futures = [self.executor.submit(self.evaluation, *task) for task in _tasks(genomes, rescores)]
         return [self._result(future) for future in futures]
 
     @staticmethod
@@ -335,16 +349,19 @@ class PhenotypeCache:
     cache stores what one without it stores."""
 
     def __init__(
-        self, evaluator: ProcessEvaluator | ExecutorEvaluator, key: Callable[[GenomeData], str | None]
+        self, evaluator: ProcessEvaluator | ExecutorEvaluator, key: Callable[..., str | None]
     ) -> None:
         self.evaluator = evaluator
         self._key = key
         self._known: dict[str, EvaluationResult] = {}
         self.reused = 0
 
-    def __call__(self, genomes: Sequence[GenomeData]) -> list[EvaluationResult]:
-        """The results of ``genomes``, in their order."""
-        keys = [self._key(genome) for genome in genomes]
+    def __call__(
+        self, genomes: Sequence[GenomeData], rescores: Sequence[int] | None = None
+    ) -> list[EvaluationResult]:
+        """The results of ``genomes`` (each its re-score of ``rescores``; default 0, at birth), in order."""
+        tasks = _tasks(genomes, rescores)
+        keys = [self._key(genome, rescore=n) if n else self._key(genome) for genome, n in tasks]
         results: dict[int, EvaluationResult] = {}
         first: set[str] = set()
         todo: list[int] = []
@@ -358,24 +375,26 @@ class PhenotypeCache:
                 if key is not None:
                     first.add(key)
                 todo.append(i)
-        self._run(genomes, keys, todo, results)
+        self._run(tasks, keys, todo, results)
         served = {i: self._known[key] for i in twins if (key := keys[i]) is not None and key in self._known}
         results.update(served)
-        self._run(genomes, keys, [i for i in twins if i not in served], results)
+        self._run(tasks, keys, [i for i in twins if i not in served], results)
         self.reused += len(genomes) - len(todo) - len(twins) + len(served)
         return [results[i] for i in range(len(genomes))]
 
     def _run(
         self,
-        genomes: Sequence[GenomeData],
+        tasks: Sequence[Task],
         keys: list[str | None],
         todo: list[int],
         results: dict[int, EvaluationResult],
     ) -> None:
-        """Evaluate the genomes at ``todo`` into ``results`` and keep those that did not fail."""
+        """Evaluate the tasks at ``todo`` into ``results`` and keep those that did not fail."""
         if not todo:
             return
-        for i, result in zip(todo, self.evaluator([genomes[i] for i in todo]), strict=True):
+        genomes = [tasks[i][0] for i in todo]
+        rescores = [tasks[i][1] for i in todo]
+        for i, result in zip(todo, self.evaluator(genomes, rescores), strict=True):
             results[i] = result
             key = keys[i]
             if key is not None and result.failure is None:
@@ -389,6 +408,19 @@ class PhenotypeCache:
     def close(self) -> None:
         """Close the evaluator."""
         self.evaluator.close()
+
+
+#: One evaluation to run: a genome and which of its scores (``Fitness.rescore``; 0 at birth).
+Task = tuple[GenomeData, int]
+
+
+def _tasks(genomes: Sequence[GenomeData], rescores: Sequence[int] | None) -> list[Task]:
+    """The genomes paired with their re-score indices (0 for all when ``rescores`` is None)."""
+    if rescores is None:
+        return [(genome, 0) for genome in genomes]
+    if len(rescores) != len(genomes):
+        raise ValueError(f"{len(rescores)} re-score indices for {len(genomes)} genomes")
+    return list(zip(genomes, rescores, strict=True))
 
 
 def _lost(exc: Exception) -> EvaluationResult:

@@ -16,6 +16,9 @@ targeted locomotion, over one replicate or K perturbed ones.
   noise model of ``morphevo.brain.perturb`` (the same draw at every gain: a paired design), drawn from
   ``noise_rng(seed, genome, r)``; replicate 0 is the unperturbed run. The score is the mean of the
   replicates' scores, or their q-quantile (``statistic`` q in [0, 1], NumPy's linear interpolation).
+- **Re-scores**: the n-th re-score of an individual (``rescore`` n >= 1, ``fitness_evaluations`` in
+  docs/evolution.md) runs its next K replicates, nK..nK + K - 1 (all perturbed, with their own bearings),
+  so every score of one genome is a fresh draw and a function of the genome and n alone.
 """
 
 from __future__ import annotations
@@ -37,6 +40,7 @@ from morphevo.brain.perturb import perturbed
 from morphevo.errors import MorphevoError
 from morphevo.evolve.targeted import target_bearings, target_points, targeted_score
 from morphevo.limits import (
+    MAX_FITNESS_EVALUATIONS,
     MAX_GAIN,
     MAX_REPLICATES,
     MAX_TARGET_DISTANCE,
@@ -90,7 +94,8 @@ class Fitness:
     ``distance`` D > 0 in m (``targeted`` only), ``replicates`` K >= 1 aggregated by ``statistic``
     ("mean" or a quantile), ``seed`` the experiment's (it seeds the replicates' noise and the targets'
     bearings), ``sensory_limit`` the saturation S of s and ``carrier`` what carries the gain into s in
-    every run (``CpgBrain``: None, no saturation; "imu", Eq. 3)."""
+    every run (``CpgBrain``: None, no saturation; "imu", Eq. 3); ``rescore`` n which score of an
+    individual this is (0 at birth; n >= 1 runs replicates nK..nK + K - 1, module docstring)."""
 
     kind: str = "displacement"
     gain: float = DEFAULT_GAIN
@@ -103,6 +108,7 @@ class Fitness:
     distance: float = DEFAULT_TARGET_DISTANCE
     sensory_limit: float | None = None
     carrier: str = "imu"
+    rescore: int = 0
 
     def __post_init__(self) -> None:
         check_fitness_name(self.kind)
@@ -115,6 +121,7 @@ class Fitness:
         object.__setattr__(self, "gain", float(check_at_most("fitness_gain", gain, MAX_GAIN)))
         check_count("fitness_input_hinge", self.input_hinge, MAX_MODULES - 2, minimum=0)  # 29 hinges at most
         check_count("fitness_replicates", self.replicates, MAX_REPLICATES)
+        check_count("rescore", self.rescore, MAX_FITNESS_EVALUATIONS - 1, minimum=0)
         object.__setattr__(self, "statistic", check_statistic(self.statistic))
         m0 = self.threshold
         if isinstance(m0, bool) or not isinstance(m0, int | float) or not (math.isfinite(m0) and m0 >= 0):
@@ -154,6 +161,11 @@ class Fitness:
         or under ``targeted`` its run toward the first target."""
         return 0 if self.kind == "targeted" else self.gains.index(0.0)
 
+    @property
+    def replicate_indices(self) -> range:
+        """The replicates this score runs: 0..K-1 at birth, nK..nK + K - 1 for the n-th re-score."""
+        return range(self.rescore * self.replicates, (self.rescore + 1) * self.replicates)
+
     def bearings(self, genome: dict[str, Any], replicate: int) -> np.ndarray:
         """The targets' bearings (rad) of one replicate of ``genome`` under ``targeted``
         (``morphevo.evolve.targeted.target_bearings``, drawn from ``genome_rng`` of ``TARGET_STREAM``)."""
@@ -167,7 +179,7 @@ class Fitness:
         if self.kind != "displacement":
             steered = dataclasses.replace(steered, input_hinge=self.input_hinge)
         out: list[CpgBrain | FeedbackBrain] = []
-        for r in range(self.replicates):
+        for r in self.replicate_indices:
             start = steered if r == 0 else perturbed(steered, noise_rng(self.seed, genome, r))
             if self.kind == "targeted":
                 points = target_points(self.bearings(genome, r), self.distance)
@@ -178,7 +190,8 @@ class Fitness:
 
     def describe_run(self, index: int) -> str:
         """Which run ``index`` of ``brains`` is, e.g. "gain +0.05, replicate 2" or "target 1, replicate 0"."""
-        replicate, run = divmod(index, self.runs_per_replicate)
+        offset, run = divmod(index, self.runs_per_replicate)
+        replicate = self.replicate_indices[offset]
         what = f"target {run}" if self.kind == "targeted" else f"gain {self.gains[run]:+g}"
         return f"{what}, replicate {replicate}"
 
@@ -188,7 +201,8 @@ class Fitness:
             raise ValueError(f"{len(runs)} runs for a fitness of {self.runs}")
         width = self.runs_per_replicate
         per_replicate = [
-            self._replicate_score(runs[i : i + width], genome, i // width) for i in range(0, len(runs), width)
+            self._replicate_score(runs[i * width : (i + 1) * width], genome, r)
+            for i, r in enumerate(self.replicate_indices)
         ]
         return aggregate(per_replicate, self.statistic)
 

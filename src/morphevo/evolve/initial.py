@@ -23,7 +23,7 @@ from morphevo.genome.cppn import INPUTS, add_channel
 from morphevo.genome.genome import Genome
 from morphevo.genome.serialize import genome_from_dict, genome_to_dict
 from morphevo.limits import MAX_BRAIN_LINKS
-from morphevo.store.db import final_individuals, find_experiment, last_generation
+from morphevo.store.db import final_members, find_experiment, last_generation
 from morphevo.store.schema import Repetition
 
 
@@ -60,10 +60,9 @@ def initial_genomes(session: Session, settings: EvolutionSettings) -> dict[int, 
                 f"at generation {at} of {generations}); resume it first"
             )
     members: dict[int, list[tuple[float, int, GenomeData]]] = {}
-    for slot, individual in enumerate(final_individuals(session, source.id)):
-        members.setdefault(individual.repetition.index, []).append(
-            (individual.fitness, slot, individual.genome)
-        )
+    for slot, member in enumerate(final_members(session, source.id)):
+        individual = member.individual
+        members.setdefault(individual.repetition.index, []).append((member.fitness, slot, individual.genome))
     genomes = {}
     for r in range(settings.repetitions):
         found = sorted(members.get(r, []), key=lambda m: (-m[0], m[1]))

@@ -1,9 +1,10 @@
 """An evolutionary run in the store: the experiment row, one atomic commit per generation, and resume.
 
-A generation's commit holds its new individuals (with their evaluation results), its population and a
-``run_log`` row; a run killed at any moment keeps whole generations only. Rows are written in a fixed
-order (generation, then repetition), so an interrupted and resumed run writes the same rows, with the
-same SQLite ids, as one that was never stopped.
+A generation's commit holds its new individuals (with their evaluation results), the re-scores of the
+survivors it scored again (``fitness_evaluations``), its population (each member with the fitness it
+was selected by) and a ``run_log`` row; a run killed at any moment keeps whole generations only. Rows
+are written in a fixed order (generation, then repetition), so an interrupted and resumed run writes
+the same rows, with the same SQLite ids, as one that was never stopped.
 """
 
 from __future__ import annotations
@@ -24,7 +25,15 @@ from morphevo.evolve.evaluation import EvaluationResult, GenomeData
 from morphevo.evolve.settings import EvolutionSettings
 from morphevo.limits import MAX_SEED
 from morphevo.store.db import last_generation
-from morphevo.store.schema import Experiment, Generation, Individual, PopulationMember, Repetition, RunLog
+from morphevo.store.schema import (
+    Experiment,
+    Generation,
+    Individual,
+    PopulationMember,
+    Repetition,
+    Rescore,
+    RunLog,
+)
 
 
 def code_version() -> str:
@@ -100,8 +109,9 @@ def load_populations(session: Session, experiment_id: int) -> dict[int, Populati
         generation = last_generation(session, repetition.id)
         if generation is None:
             continue
-        individuals = [member.individual for member in generation.members]
-        members = tuple(Member(i.serial, i.genome, i.fitness) for i in individuals)
+        members = tuple(
+            Member(m.individual.serial, m.individual.genome, m.fitness, m.scores) for m in generation.members
+        )
         last_serial = select(func.max(Individual.serial)).where(Individual.repetition_id == repetition.id)
         born = session.scalar(last_serial)
         populations[repetition.index] = Population(generation.index, members, born + 1)
@@ -117,8 +127,10 @@ def save_generation(
     population: Population[GenomeData],
     seconds: float,
     workers: str,
+    rescores: Sequence[tuple[Member[GenomeData], EvaluationResult]] = (),
 ) -> None:
-    """Add one generation of one repetition: its individuals, its population and its run-log row."""
+    """Add one generation of one repetition: its individuals, the ``rescores`` of its survivors (each
+    member as it was before, and its new score), its population and its run-log row."""
     same = (Repetition.experiment_id == experiment_id) & (Repetition.index == repetition_index)
     repetition = session.scalar(select(Repetition).where(same))
     if repetition is None:
@@ -147,9 +159,26 @@ def save_generation(
             )
         )
     session.flush()
-    ids = _ids(session, repetition.id, {m.serial for m in population.members})
+    serials = {m.serial for m in population.members} | {m.serial for m, _ in rescores}
+    ids = _ids(session, repetition.id, serials)
     session.add_all(
-        PopulationMember(generation_id=generation.id, slot=slot, individual_id=ids[member.serial])
+        Rescore(
+            individual_id=ids[member.serial],
+            generation_id=generation.id,
+            number=member.scores,
+            fitness=result.fitness,
+            failure=result.failure,
+        )
+        for member, result in rescores
+    )
+    session.add_all(
+        PopulationMember(
+            generation_id=generation.id,
+            slot=slot,
+            individual_id=ids[member.serial],
+            fitness=member.fitness,
+            scores=member.scores,
+        )
         for slot, member in enumerate(population.members)
     )
     session.add(
@@ -157,7 +186,7 @@ def save_generation(
             generation_id=generation.id,
             committed_at=datetime.datetime.now(datetime.UTC),
             seconds=seconds,
-            evaluations=len(children),
+            evaluations=len(children) + len(rescores),
             workers=workers,
         )
     )

@@ -3,8 +3,10 @@
 The repetitions advance together: one batch holds the next generation of every unfinished repetition,
 so even the paper's 5 offspring per generation keep many workers busy. Generation g of repetition r
 draws from its own ``numpy.random.Generator`` (``SeedSequence(seed, spawn_key=(r, g))``), so results
-depend on neither the number of workers nor where a run was interrupted. Genomes travel as their
-``morphevo.genome.serialize`` dicts, the very form stored and read back on resume.
+depend on neither the number of workers nor where a run was interrupted. With ``fitness_evaluations``
+the survivors scored again run in the same batch as the children (docs/evolution.md, "Re-scoring
+survivors"). Genomes travel as their ``morphevo.genome.serialize`` dicts, the very form stored and
+read back on resume.
 """
 
 from __future__ import annotations
@@ -95,7 +97,8 @@ def run_experiment(
     ``seed`` None draws a fresh seed for a new experiment and takes the stored one on resume.
     Evaluations run on ``executor`` when given (e.g. Dask's), else on ``workers`` local processes (one
     per core by default); ``evaluate`` is what each runs (default: ``evaluate_genome`` with the settings'
-    fitness, ``EvolutionSettings.fitness_function``; a function given replaces that fitness). Returns
+    fitness, ``EvolutionSettings.fitness_function``; a function given replaces that fitness, and gets
+    ``rescore=n`` for the n-th re-score of a survivor under ``fitness_evaluations``). Returns
     the experiment id. Bad input (the store, a name already taken, resuming with other settings) raises
     ``MorphevoError`` before any evaluation, and so does another process writing the experiment
     (``store.lock``).
@@ -140,7 +143,8 @@ def run_experiment(
         store.close()
 
 
-Batch = list[tuple[int, int, np.random.Generator, list[Child[GenomeData]]]]
+#: (repetition, generation, its generator, children, indices of the members scored again).
+Batch = list[tuple[int, int, np.random.Generator, list[Child[GenomeData]], list[int]]]
 Populations = dict[int, Population[GenomeData]]
 #: The genomes that start each repetition (``morphevo.evolve.initial``), none for random ones.
 Initial = dict[int, list[GenomeData]]
@@ -167,19 +171,34 @@ def _evolve(
         disable=not progress,
         dynamic_ncols=True,
     )
+    rescored = 0
     with bar:
         while batch := _next_batch(algorithm, experiment.seed, settings, populations, initial):
+            genomes: list[GenomeData] = []
+            numbers: list[int] = []
+            for r, _, _, children, again in batch:
+                members = populations[r].members if again else ()
+                genomes += [child.genome for child in children] + [members[i].genome for i in again]
+                numbers += [0] * len(children) + [members[i].scores for i in again]
             started = time.perf_counter()
-            results = evaluator([child.genome for *_, children in batch for child in children])
+            results = evaluator(genomes, numbers)
             seconds = time.perf_counter() - started
-            for r, _, rng, children in batch:
+            for r, _, rng, children, again in batch:
                 own, results = results[: len(children)], results[len(children) :]
-                populations[r] = algorithm.tell(populations.get(r), children, [x.fitness for x in own], rng)
+                scored, results = results[: len(again)], results[len(again) :]
+                population = populations.get(r)
+                rescores = [(population.members[i], x) for i, x in zip(again, scored, strict=True)]
+                if again:
+                    population = algorithm.rescored(population, again, [x.fitness for x in scored])
+                populations[r] = algorithm.tell(population, children, [x.fitness for x in own], rng)
                 with store.transaction() as session:
                     how = evaluator.describe()
-                    save_generation(session, experiment.id, r, children, own, populations[r], seconds, how)
+                    save_generation(
+                        session, experiment.id, r, children, own, populations[r], seconds, how, rescores
+                    )
                 bar.update(len(children))
-            _show(bar, batch, populations, settings, getattr(evaluator, "reused", 0))
+                rescored += len(again)
+            _show(bar, batch, populations, settings, getattr(evaluator, "reused", 0), rescored)
 
 
 def _next_batch(
@@ -189,8 +208,9 @@ def _next_batch(
     populations: Populations,
     initial: Initial,
 ) -> Batch:
-    """(repetition, generation, its generator, children) of every unfinished repetition, in commit order;
-    a repetition's first children are its ``initial`` genomes when it has them, else random ones.
+    """(repetition, generation, its generator, children, members to score again) of every unfinished
+    repetition, in commit order; a repetition's first children are its ``initial`` genomes when it has
+    them, else random ones.
 
     Commits go by generation, then repetition, so every run writes its rows in one order.
     """
@@ -204,18 +224,19 @@ def _next_batch(
                 children = initial_children(initial[r], settings, rng)
             else:
                 children = algorithm.ask(population, rng)
-            batch.append((r, generation, rng, children))
+            batch.append((r, generation, rng, children, algorithm.to_rescore(population)))
     return sorted(batch, key=lambda entry: (entry[1], entry[0]))
 
 
 def _show(
-    bar: tqdm, batch: Batch, populations: Populations, settings: EvolutionSettings, reused: int
+    bar: tqdm, batch: Batch, populations: Populations, settings: EvolutionSettings, reused: int, rescored: int
 ) -> None:
-    """Generation, best and mean fitness of the current populations, and the evaluations the phenotype
-    cache gave without simulating, on the progress bar."""
+    """Generation, best and mean fitness of the current populations, the evaluations the phenotype
+    cache gave without simulating and the survivors scored again (this session), on the progress bar."""
     fitness = np.array([m.fitness for p in populations.values() for m in p.members])
-    generation = min(g for _, g, _, _ in batch)
+    generation = min(entry[1] for entry in batch)
+    again = f" rescored {rescored}" if settings.fitness_evaluations > 1 else ""
     bar.set_postfix_str(
         f"generation {generation}/{settings.generations} best {fitness.max():.3f} mean {fitness.mean():.3f}"
-        f" reused {reused}"
+        f" reused {reused}{again}"
     )

@@ -31,6 +31,7 @@ from morphevo.evolve.fitness import (
 )
 from morphevo.limits import (
     MAX_EVALUATIONS,
+    MAX_FITNESS_EVALUATIONS,
     MAX_GENERATIONS,
     MAX_LIVING_INDIVIDUALS,
     MAX_OFFSPRING_SIZE,
@@ -64,6 +65,7 @@ _MAXIMA = {
     "generations": MAX_GENERATIONS,
     "repetitions": MAX_REPETITIONS,
     "tournament_size": MAX_TOURNAMENT_SIZE,
+    "fitness_evaluations": MAX_FITNESS_EVALUATIONS,
 }
 
 
@@ -88,7 +90,9 @@ class EvolutionSettings:
     in deg/s; evaluations of at least 10 s) or ``targeted`` (``fitness_targets`` runs under feedback
     with left gain g toward targets ``fitness_distance`` m away; evaluations of at least 5 s); each
     individual is scored over ``fitness_replicates`` perturbed replicates, aggregated by
-    ``fitness_statistic`` ("mean" or a quantile in [0, 1]).
+    ``fitness_statistic`` ("mean" or a quantile in [0, 1]); with ``fitness_evaluations`` M > 1 a
+    survivor is scored again, on its next replicates, in each generation it survives until it has M
+    scores, and its fitness is their running mean (1: scored once at birth, the paper's).
     ``channel`` is where s enters the CPG, one of ``CHANNELS``: the paper's input hinge, or the
     channel the CPPN evolves (the genomes get the channel output); ``sensory_limit`` saturates s to
     S tanh(s / S) in every run (None: no saturation, the paper's Eq. 2); ``carrier`` is "imu" (Eq. 3),
@@ -117,6 +121,7 @@ class EvolutionSettings:
     fitness_input_hinge: int = 0
     fitness_replicates: int = 1
     fitness_statistic: str | float = "mean"
+    fitness_evaluations: int = 1
     fitness_threshold: float = 0.0
     fitness_targets: int = DEFAULT_TARGETS
     fitness_distance: float = DEFAULT_TARGET_DISTANCE
@@ -229,6 +234,15 @@ class EvolutionSettings:
     def evaluations_until(self, generation: int) -> int:
         """Individuals one repetition has evaluated once ``generation`` is committed (0: the first)."""
         return self.population_size + generation * self.offspring_size
+
+    def rescores_at_most(self, generation: int) -> int:
+        """The most re-scores (``fitness_evaluations``) one repetition has run once ``generation`` is
+        committed: each generation g >= 1 re-scores at most the ``population_size`` survivors of g - 1,
+        and each individual born before g at most M - 1 times."""
+        if generation < 1:
+            return 0
+        extra = self.fitness_evaluations - 1
+        return min(generation * self.population_size, self.evaluations_until(generation - 1) * extra)
 
     def to_dict(self) -> dict[str, Any]:
         """The settings as plain JSON-able data (what the store keeps)."""

@@ -239,15 +239,20 @@ def experiment_work(
     job: JobSettings, settings: EvolutionSettings, remaining: int, sizes: Sizes, reuse: Reuse = REUSE
 ) -> ExperimentWork:
     """The work left of one of ``job``'s experiments with ``remaining`` evaluations: the offspring of its
-    last generations (those of all its repetitions, taken as equally far) and what is left of its first
-    generation, the cache's share by ``reuse``, bodies of ``sizes``; its agents' steering and
-    calibration (``selection.n`` agents, every run)."""
+    last generations (those of all its repetitions, taken as equally far) with the most re-scores of
+    their survivors (``fitness_evaluations``), and what is left of its first generation, the cache's
+    share of the offspring by ``reuse``, bodies of ``sizes``; its agents' steering and calibration
+    (``selection.n`` agents, every run)."""
     per_generation = settings.offspring_size * settings.repetitions
     offspring = min(remaining, settings.generations * per_generation)
     first = remaining - offspring
     left = math.ceil(offspring / per_generation) if per_generation else 0
     generations = range(settings.generations - left + 1, settings.generations + 1)
     reused = cache_share(settings, generations, reuse) * offspring
+    rescores = settings.rescores_at_most(settings.generations) - settings.rescores_at_most(
+        settings.generations - left
+    )
+    offspring += settings.repetitions * rescores
     batches = left + (1 if first else 0)
     bodies = sizes.mixture(settings.generations)
     return ExperimentWork(

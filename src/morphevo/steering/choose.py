@@ -19,8 +19,8 @@ from sqlalchemy.orm import Session, selectinload
 from morphevo.body.measures import MEASURES, PAPER_MEASURES
 from morphevo.errors import MorphevoError
 from morphevo.steering.select import SCALINGS, Scaling, diversity, scale, select_diverse
-from morphevo.store.db import Store, final_individuals, find_experiment
-from morphevo.store.schema import ChosenAgent, Experiment, Individual, SteeringRun
+from morphevo.store.db import Store, final_members, find_experiment
+from morphevo.store.schema import ChosenAgent, Experiment, PopulationMember, SteeringRun
 
 
 @dataclass(frozen=True)
@@ -73,9 +73,11 @@ def _check_measures(measures: Sequence[str]) -> tuple[str, ...]:
 
 def _candidates(
     session: Session, experiment: Experiment, names: tuple[str, ...]
-) -> tuple[list[Individual], np.ndarray, list[int]]:
-    """The final individuals with stored measures, their vectors, and the ids of those without."""
-    final = final_individuals(session, experiment.id)
+) -> tuple[list[PopulationMember], np.ndarray, list[int]]:
+    """The final population's members whose individuals have stored measures, their vectors, and the
+    ids of the individuals without."""
+    members = final_members(session, experiment.id)
+    final = [member.individual for member in members]
     if not final:
         raise MorphevoError(
             f"experiment {experiment.name!r} (id {experiment.id}) has no committed generation: "
@@ -83,13 +85,14 @@ def _candidates(
         )
     with_measures = [i for i in final if i.measures is not None]
     without = [i.id for i in final if i.measures is None]
+    kept = [member for member in members if member.individual.measures is not None]
     if not with_measures:
         raise MorphevoError(f"no final individual of experiment {experiment.name!r} has stored measures")
     lacking = sorted({name for i in with_measures for name in names if name not in i.measures})
     if lacking:
         raise MorphevoError(f"the store lacks measure(s) {lacking} of experiment {experiment.name!r}")
     vectors = np.array([[i.measures[name] for name in names] for i in with_measures], dtype=float)
-    return with_measures, vectors, without
+    return kept, vectors, without
 
 
 def _record(session: Session, experiment: Experiment, choices: list[Choice], replace: bool) -> None:
@@ -142,19 +145,19 @@ def choose_agents(
         raise MorphevoError(f"scaling {scaling!r} is not one of {list(SCALINGS)}")
     with store.transaction() as session:
         found = find_experiment(session, experiment)
-        individuals, vectors, without = _candidates(session, found, names)
+        members, vectors, without = _candidates(session, found, names)
         rows = select_diverse(None, vectors, n=n, top=top, min_distance=min_distance, scaling=scaling)
         spread = diversity(scale(vectors, scaling))
         choices = [
             Choice(
                 rank=rank,
-                individual_id=individuals[row].id,
-                repetition=individuals[row].repetition.index,
-                fitness=individuals[row].fitness,
+                individual_id=members[row].individual.id,
+                repetition=members[row].individual.repetition.index,
+                fitness=members[row].fitness,
                 measures=dict(zip(names, vectors[row].tolist(), strict=True)),
                 diversity=float(spread[row]),
             )
             for rank, row in enumerate(rows)
         ]
         _record(session, found, choices, replace)
-        return Selection(found.id, found.name, choices, len(individuals), without)
+        return Selection(found.id, found.name, choices, len(members), without)

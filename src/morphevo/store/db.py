@@ -43,7 +43,7 @@ from sqlalchemy.exc import (
     ProgrammingError,
     SQLAlchemyError,
 )
-from sqlalchemy.orm import Session, sessionmaker
+from sqlalchemy.orm import Session, joinedload, sessionmaker
 
 from morphevo.errors import MorphevoError
 from morphevo.files import check_output, read_head
@@ -355,6 +355,12 @@ def last_generation(session: Session, repetition_id: int) -> Generation | None:
 
 def final_individuals(session: Session, experiment_id: int) -> list[Individual]:
     """The last generation's population of every repetition of an experiment, by repetition and slot."""
+    return [member.individual for member in final_members(session, experiment_id)]
+
+
+def final_members(session: Session, experiment_id: int) -> list[PopulationMember]:
+    """The members of the last generation's population of every repetition of an experiment (each
+    with the fitness selection gave it, and its individual), by repetition and slot."""
     last = (
         select(Generation.repetition_id, func.max(Generation.index).label("index"))
         .join(Repetition)
@@ -363,12 +369,12 @@ def final_individuals(session: Session, experiment_id: int) -> list[Individual]:
         .subquery()
     )
     query = (
-        select(Individual)
-        .join(PopulationMember, PopulationMember.individual_id == Individual.id)
+        select(PopulationMember)
         .join(Generation, Generation.id == PopulationMember.generation_id)
         .join(last, (last.c.repetition_id == Generation.repetition_id) & (last.c.index == Generation.index))
         .join(Repetition, Repetition.id == Generation.repetition_id)
         .order_by(Repetition.index, PopulationMember.slot)
+        .options(joinedload(PopulationMember.individual))
     )
     return list(session.scalars(query))
 
@@ -382,17 +388,17 @@ def individual_genome(session: Session, individual_id: int) -> dict[str, Any]:
 
 
 def population_fitness(session: Session, experiment_id: int) -> Sequence[tuple[int, int, float, float]]:
-    """(repetition index, generation index, max fitness, mean fitness) of every population, in order."""
+    """(repetition index, generation index, max fitness, mean fitness) of every population, in order:
+    the fitness its members were selected by (the mean of their scores)."""
     query = (
         select(
             Repetition.index,
             Generation.index,
-            func.max(Individual.fitness),
-            func.avg(Individual.fitness),
+            func.max(PopulationMember.fitness),
+            func.avg(PopulationMember.fitness),
         )
         .join(Generation, Generation.repetition_id == Repetition.id)
         .join(PopulationMember, PopulationMember.generation_id == Generation.id)
-        .join(Individual, Individual.id == PopulationMember.individual_id)
         .where(Repetition.experiment_id == experiment_id)
         .group_by(Repetition.index, Generation.index)
         .order_by(Repetition.index, Generation.index)

@@ -11,6 +11,10 @@ with new runs (``morphevo steer`` refuses to add runs under that label).
 The upgrade is one transaction that holds the database's write lock (SQLite ``BEGIN IMMEDIATE``, a
 PostgreSQL advisory lock), so it is all or nothing and two processes opening one old store migrate it
 once. A store at the current version is only read.
+
+Version 2 adds ``population_member.fitness`` (filled with the member's ``individual.fitness``) and
+``population_member.scores`` (1), and the table ``rescore``: every member of an older store was scored
+once.
 """
 
 from __future__ import annotations
@@ -22,7 +26,15 @@ from sqlalchemy import Connection, Engine, inspect, select, text, update
 from sqlalchemy.exc import IntegrityError
 
 from morphevo.errors import MorphevoError
-from morphevo.store.schema import SCHEMA_VERSION, Base, Experiment, SchemaVersion, SteeringRun
+from morphevo.store.schema import (
+    SCHEMA_VERSION,
+    Base,
+    Experiment,
+    Individual,
+    PopulationMember,
+    SchemaVersion,
+    SteeringRun,
+)
 
 #: The dynamics of the steering runs of a version-0 store: Eq. 2 in seconds with lambda = 0.1.
 LEGACY_DYNAMICS = "continuous-lambda0.1"
@@ -59,8 +71,24 @@ def _to_1(connection: Connection) -> None:
         ) from None
 
 
+def _to_2(connection: Connection) -> None:
+    """Give every population member the fitness of its individual, from one score."""
+    table, individuals = PopulationMember.__tablename__, Individual.__tablename__
+    columns = {c["name"] for c in inspect(connection).get_columns(table)}
+    if "fitness" not in columns:
+        connection.execute(text(f"ALTER TABLE {table} ADD COLUMN fitness DOUBLE PRECISION"))
+        connection.execute(
+            text(
+                f"UPDATE {table} SET fitness = (SELECT {individuals}.fitness FROM {individuals} "
+                f"WHERE {individuals}.id = {table}.individual_id)"
+            )
+        )
+    if "scores" not in columns:
+        connection.execute(text(f"ALTER TABLE {table} ADD COLUMN scores INTEGER NOT NULL DEFAULT 1"))
+
+
 #: Step k brings version k to k + 1.
-_STEPS: tuple[Callable[[Connection], None], ...] = (_to_1,)
+_STEPS: tuple[Callable[[Connection], None], ...] = (_to_1, _to_2)
 assert len(_STEPS) == SCHEMA_VERSION
 
 

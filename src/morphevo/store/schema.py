@@ -1,7 +1,7 @@
 """The database schema (SQLAlchemy 2 ORM): experiments, their evolution, and the steering study.
 
-Evolution fills ``experiment``, ``repetition``, ``generation``, ``individual`` and
-``population_member`` (the results, identical for a run and the same run interrupted and resumed) and
+Evolution fills ``experiment``, ``repetition``, ``generation``, ``individual``, ``population_member``
+and ``rescore`` (the results, identical for a run and the same run interrupted and resumed) and
 ``run_log`` (wall-clock timings, which differ from run to run and are left out of any comparison). The
 steering study fills ``chosen_agent``, ``steering_run`` and ``calibration``; the goto evaluation
 ``goto_evaluation``, ``goto_agent`` and ``goto_run``; ``schema_version`` holds the version of this schema
@@ -134,15 +134,36 @@ class Individual(Base):
 
 
 class PopulationMember(Base):
-    """Individual ``individual_id`` is in the population of generation ``generation_id`` at ``slot``."""
+    """Individual ``individual_id`` is in the population of generation ``generation_id`` at ``slot``,
+    with the ``fitness`` selection gave it there: the mean of its ``scores`` scores so far (its
+    ``individual.fitness`` and its ``rescore`` rows; one score, the individual's fitness, unless the
+    experiment sets ``fitness_evaluations``)."""
 
     __tablename__ = "population_member"
 
     generation_id: Mapped[int] = mapped_column(ForeignKey("generation.id"), primary_key=True)
     slot: Mapped[int] = mapped_column(Integer, primary_key=True)
     individual_id: Mapped[int] = mapped_column(ForeignKey("individual.id"), index=True)
+    fitness: Mapped[float] = mapped_column(Double)
+    scores: Mapped[int] = mapped_column(Integer)
 
     individual: Mapped[Individual] = relationship()
+
+
+class Rescore(Base):
+    """The n-th score again (``number`` n >= 1, ``Fitness.rescore``) of individual ``individual_id``,
+    run with the children of generation ``generation_id``: its fitness (0 when it failed, ``failure``
+    says why)."""
+
+    __tablename__ = "rescore"
+    __table_args__ = (UniqueConstraint("individual_id", "number"),)
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    individual_id: Mapped[int] = mapped_column(ForeignKey("individual.id"), index=True)
+    generation_id: Mapped[int] = mapped_column(ForeignKey("generation.id"), index=True)
+    number: Mapped[int] = mapped_column(Integer)
+    fitness: Mapped[float] = mapped_column(Double)
+    failure: Mapped[str | None] = mapped_column(Text)
 
 
 class RunLog(Base):
@@ -264,8 +285,8 @@ class SchemaVersion(Base):
 
 
 #: The version of the schema above: 1 added ``steering_run.replicate`` and ``.dynamics``, ``calibration``
-#: and ``schema_version``.
-SCHEMA_VERSION = 1
+#: and ``schema_version``; 2 ``population_member.fitness`` and ``.scores`` and ``rescore``.
+SCHEMA_VERSION = 2
 event.listen(
     SchemaVersion.__table__,
     "after_create",
