@@ -13,13 +13,15 @@ and per body size the design with the fewest runs that finds a steering hinge wi
    equal-variance pooled spread of each), and that of one zero-against-steered comparison,
    sqrt((zero^2 + steered^2) / 2): what ``steering.power.SIZED_SD`` records.
 3. Design. ``steering.power.sized_design`` per body size, at the effect ``--effect`` deg/s and the
-   scatter ``--sd`` (defaults ``SIZED_EFFECT``, ``SIZED_SD``), magnitudes ``--magnitudes``, each
+   scatter ``--sd`` (defaults ``SIZED_EFFECT``, ``SIZED_SD``), magnitudes ``--magnitudes``, among the
+   screens of ``steering.power.SCREENS`` (none, or S = 2..5 screen replicates keeping T = 1..4), each
    design's cost the runs per agent of the paper job's steering and calibration with it
    (``job.estimate.sized_study``: as many steering replicates as the design has); and the power of the
    paper preset's design per body size and effect, at that scatter and at the largest spread measured.
 
 Run: ``nice -n 15 python benchmarks/calibration_power.py [--replicates 8] [--physics default]
-[--effect 6] [--sd 3.8]``.
+[--effect 6] [--sd 3.8]``; ``--design-only`` skips step 1 (no simulation: steps 3 and 4 at ``--sd``,
+the largest spread taken as ``SIZED_SD`` x 1.4, the noisiest agent's of step 1).
 """
 
 from __future__ import annotations
@@ -40,11 +42,13 @@ from morphevo.sim.batch import run_batch
 from morphevo.sim.course import course_turning_rate
 from morphevo.sim.simulate import Simulator
 from morphevo.steering.calibrate import Design
-from morphevo.steering.power import SIZED_EFFECT, SIZED_SD, calibration_power, sized_design
+from morphevo.steering.power import SCREENS, SIZED_EFFECT, SIZED_SD, calibration_power, sized_design
 
 GAINS = (-0.05, 0.0, 0.05)
 BODY_SIZES = (1, 2, 4, 8, 12, 16, 20, 24, 28, 29)
 EFFECTS = (1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0)
+#: The noisiest agent's spread over the pooled one, as step 1 measured it (5.3 against 3.8 deg/s).
+NOISIEST = 1.4
 
 
 def rates(genome: dict, key: int, args: argparse.Namespace) -> tuple[int, dict[float, list[float]], int]:
@@ -67,17 +71,9 @@ def rates(genome: dict, key: int, args: argparse.Namespace) -> tuple[int, dict[f
     return len(body.hinges), found, failed
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--replicates", type=int, default=8)
-    parser.add_argument("--physics", default="default")
-    parser.add_argument("--duration", type=float, default=30.0)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--effect", type=float, default=SIZED_EFFECT, help="the effect to detect, deg/s")
-    parser.add_argument("--sd", type=float, default=SIZED_SD, help="the scatter to size at, deg/s")
-    parser.add_argument("--magnitudes", type=float, nargs="+", default=[0.05])
-    args = parser.parse_args()
-
+def scatter(args: argparse.Namespace) -> float:
+    """Step 1 and 2: the course turning rate's spread per agent and gain, printed with its summary;
+    returns the largest spread at gain 0 of a moving agent."""
     print(f"load average before: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
     print(
         f"course turning rate (deg/s) over {args.replicates} replicates, {args.duration:g} s, "
@@ -114,7 +110,23 @@ def main() -> None:
         f"({len(spreads[-0.05]) + len(spreads[0.05])} groups); one comparison: "
         f"{np.sqrt((zero**2 + steered**2) / 2):.2f}; steered runs failed: {failures} of {runs}"
     )
-    spread, widest = args.sd, max(spreads[0.0])
+    return max(spreads[0.0])
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--replicates", type=int, default=8)
+    parser.add_argument("--physics", default="default")
+    parser.add_argument("--duration", type=float, default=30.0)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--effect", type=float, default=SIZED_EFFECT, help="the effect to detect, deg/s")
+    parser.add_argument("--sd", type=float, default=SIZED_SD, help="the scatter to size at, deg/s")
+    parser.add_argument("--magnitudes", type=float, nargs="+", default=[0.05])
+    parser.add_argument("--design-only", action="store_true", help="size at --sd, simulating nothing")
+    args = parser.parse_args()
+
+    widest = NOISIEST * args.sd if args.design_only else scatter(args)
+    spread = args.sd
 
     job = job_preset("paper")
     magnitudes = tuple(args.magnitudes)
@@ -123,24 +135,29 @@ def main() -> None:
         f"alpha 0.05, magnitudes {magnitudes} (runs: per agent, the paper job's steering and calibration "
         "with the design)"
     )
-    print("| hinges | calibration replicates | held-out replicates | runs | power |")
-    print("|---|---|---|---|---|")
+    print(
+        "| hinges | screen replicates | kept | calibration replicates | held-out replicates | runs | power |"
+    )
+    print("|---|---|---|---|---|---|---|")
     for hinges in BODY_SIZES:
 
         def cost(design: Design, hinges: int = hinges) -> int:
             return agent_runs(sized_study(job, design), hinges)
 
-        design = sized_design(hinges, args.effect, spread, cost, magnitudes)
+        design = sized_design(hinges, args.effect, spread, cost, magnitudes, screens=SCREENS)
         if design is None:
-            print(f"| {hinges} | - | - | - | below 0.8 with up to 24 replicates per phase |")
+            print(f"| {hinges} | - | - | - | - | - | below 0.8 with up to 24 replicates per phase |")
             continue
         power = calibration_power(design, hinges, args.effect, spread)
-        print(f"| {hinges} | {design.calibration} | {design.held_out} | {cost(design)} | {power:.2f} |")
+        print(
+            f"| {hinges} | {design.screen or '-'} | {design.keep or '-'} | {design.calibration} | "
+            f"{design.held_out} | {cost(design)} | {power:.2f} |"
+        )
 
     preset = job.calibration.design
     print(
         f"power of the paper preset's design (magnitudes {preset.magnitudes}, {preset.calibration} + "
-        f"{preset.held_out} replicates), by effect (deg/s):"
+        f"{preset.held_out} replicates, screen {preset.screen} keeping {preset.keep}), by effect (deg/s):"
     )
     print("| body, scatter | " + " | ".join(f"{e:g}" for e in EFFECTS) + " |")
     print("|---|" + "---|" * len(EFFECTS))

@@ -19,8 +19,10 @@ from morphevo.cli import main
 from morphevo.errors import MorphevoError
 from morphevo.genome.genome import develop
 from morphevo.genome.serialize import genome_from_dict
-from morphevo.steering.calibrate import Candidate, Design, choose
-from morphevo.store.db import final_individuals, open_store
+from morphevo.report.calibration import calibration_sections
+from morphevo.steering.calibrate import Candidate, Design, choose, screen
+from morphevo.steering.choose import chosen_agents
+from morphevo.store.db import final_individuals, find_experiment, open_store
 from morphevo.store.schema import Calibration, ChosenAgent, SteeringRun
 from tests.conftest import EXPERIMENT, copy_store, digest, result_rows, tiny_store
 
@@ -36,6 +38,8 @@ ARGS = [
     "2",
     "--held-out-replicates",
     "2",
+    "--screen-replicates",
+    "0",
     "--threads",
     "2",
 ]
@@ -73,6 +77,10 @@ def test_the_choice_is_the_largest_significant_steering_that_keeps_half_the_walk
         (dict(calibration=1), "calibration replicates must be >= 2, not 1"),
         (dict(held_out=1), "held-out replicates must be >= 2, not 1"),
         (dict(calibration=600, held_out=600), "replicates in all 1,200 is above the limit of 1,000"),
+        (dict(calibration=3, screen=3, keep=1), "screen replicates 3 is above the limit of 2"),
+        (dict(calibration=3, screen=2, keep=0), "kept candidates must be >= 1, not 0"),
+        (dict(calibration=3, screen=1, keep=1), "screen replicates must be 0 .no screen. or >= 2, not 1"),
+        (dict(calibration=3, keep=2), r"kept candidates \(2\) need screen replicates"),
     ],
 )
 def test_bad_designs_are_refused(design, message):
@@ -82,6 +90,21 @@ def test_bad_designs_are_refused(design, message):
 
 def test_the_runs_per_agent_are_stated():
     assert Design((0.05, 0.2), 4, 4).runs_per_agent(8) == 4 * (1 + 2 * 8 * 2) + 5 * 4
+    # Screened: 12 zero-gain runs, 16 candidates x 2 signs x 3, the 2 kept x 2 signs x 9 more.
+    assert Design((0.05, 0.2), 12, 4, 3, 2).runs_per_agent(8) == 12 + 16 * 2 * 3 + 2 * 2 * 9 + 5 * 4
+    assert Design((0.05,), 12, 4, 3, 5).calibration_runs(1) == 12 + 2 * 3 + 2 * 9  # keeps what there is
+
+
+def test_the_screen_keeps_the_opposite_effects_that_rank_first():
+    found = [
+        _candidate(0, 3.0, -1.5),  # opposite, smaller |effect| 1.5
+        _candidate(1, 9.0, 8.0),  # same direction: never kept
+        _candidate(2, -4.0, 2.0, p=0.5),  # opposite, 2: no test in the screen
+        _candidate(3, 0.5, -1.5),  # opposite, 0.5
+    ]
+    assert screen(found, 2) == [found[2], found[0]]
+    assert screen(found, 10) == [found[2], found[0], found[3]]
+    assert screen(found[1:2], 1) == []
 
 
 @pytest.fixture(scope="module")
@@ -144,6 +167,57 @@ def test_calibrate_reports_every_agent_stores_its_choice_and_shares_zero_gain_ru
     again = json.loads(capsys.readouterr().out)
     assert again["runs_simulated"] == 0 and again["agents"] == report["agents"]
     assert digest(path) == before
+
+
+def test_a_screened_calibration_runs_every_candidate_on_the_screen_and_the_kept_on_all(
+    small, tmp_path, capsys
+):
+    path = copy_store(small, tmp_path)
+    screened = [*ARGS[: ARGS.index("--calibration-replicates")], "--calibration-replicates", "3"]
+    screened += ["--held-out-replicates", "2", "--screen-replicates", "2", "--kept-candidates", "1"]
+    screened += ["--threads", "2", "--format", "json"]
+    assert main(["calibrate", "--db", str(path), *screened]) == 0
+    report = json.loads(capsys.readouterr().out)
+    (agent,) = report["agents"]
+    store = open_store(path, create=False)
+    try:
+        with store.session() as session:
+            runs = session.scalars(select(SteeringRun)).all()
+            (choice,) = session.scalars(select(Calibration)).all()
+    finally:
+        store.close()
+    screen_rows = [c for c in choice.candidates if c.get("stage") == "screen"]
+    final = [c for c in choice.candidates if c.get("stage") is None]
+    assert len(screen_rows) == 2 and len(final) <= 1  # both hinges screened, at most one kept
+    steered = {(r.input_hinge, r.gain, r.replicate) for r in runs if r.gain != 0 and r.replicate < 3}
+    kept = {(c["input_hinge"], c["magnitude"]) for c in final}
+    expected = {(h, g, k) for h in (0, 1) for g in (0.05, -0.05) for k in (0, 1)}
+    expected |= {(h, g, 2) for h, m in kept for g in (m, -m)}
+    assert steered == expected
+    if kept:  # the kept candidate's effects are over all 3 replicates, the screen's over the first 2
+        (only,) = final
+        (first,) = [c for c in screen_rows if c["input_hinge"] == only["input_hinge"]]
+        assert (first["effect_plus"], first["effect_minus"]) != (only["effect_plus"], only["effect_minus"])
+    if choice.qualified:
+        assert (choice.input_hinge, abs(choice.gain)) in kept
+    assert report["runs_simulated"] == len(runs)
+    assert json.loads(choice.design) == {
+        "magnitudes": [0.05],
+        "calibration_replicates": 3,
+        "screen_replicates": 2,
+        "kept_candidates": 1,
+    }
+    assert agent["verdict"] in ("as intended", "swapped", "no effect", "failed")
+    # The report reads the screened design back from what is stored.
+    store = open_store(path, create=False)
+    try:
+        with store.session() as session:
+            experiment = find_experiment(session, EXPERIMENT)
+            sections, _ = calibration_sections(store, experiment, chosen_agents(session, experiment.id))
+    finally:
+        store.close()
+    text = " ".join(p for section in sections for p in section.paragraphs)
+    assert "calibration replicates 0-2 (every candidate on 0-1, the 1 best of them on all)" in text
 
 
 def test_a_killed_calibration_resumes_to_the_very_rows_of_an_uninterrupted_one(small, calibrated, tmp_path):

@@ -144,13 +144,19 @@ def test_the_recorded_cache_shares_are_shares():
 def test_the_estimate_counts_the_calibration_runs_the_steering_runs_do_not_store():
     paper = job_preset("paper")
     design = paper.calibration.design
-    kc, kh = design.calibration, design.held_out
-    m = len(design.magnitudes)
-    # The steering runs hold hinge 0 at 0 and +-0.05 on its 12 replicates: the calibration adds the other
-    # magnitudes at hinge 0 and every magnitude at the 7 other hinges on Kc calibration replicates, and
-    # the choice on Kh held-out ones.
-    assert calibration_runs(paper, 8) == 2 * kc * (m - 1) + 7 * 2 * m * kc + 2 * kh
-    # Steering runs of another duration share nothing: every run of Kc (1 + 2 n M) + 5 Kh is new.
+    kc, kh, s, t = design.calibration, design.held_out, design.screen, design.keep
+    assert s and t  # the paper job screens
+    # The steering runs hold hinge 0 at 0 and +-0.05 on every replicate: the screen adds the 7 other
+    # hinges on its S replicates, the T kept (taken as hinges other than 0) the rest of Kc, and the
+    # choice its Kh held-out runs.
+    assert calibration_runs(paper, 8) == 7 * 2 * s + t * 2 * (kc - s) + 2 * kh
+    # Steering runs of another duration share nothing: every run of the design is new.
     other = dataclasses.replace(paper, steering=dataclasses.replace(paper.steering, duration=20.0))
-    assert calibration_runs(other, 8) == design.runs_per_agent(8) == kc * (1 + 16 * m) + 5 * kh
+    assert calibration_runs(other, 8) == design.runs_per_agent(8) == kc + 16 * s + 2 * t * (kc - s) + 5 * kh
+    # Unscreened, with two magnitudes: every hinge but 0's paper gain on all Kc replicates.
+    plain = dataclasses.replace(
+        paper.calibration, magnitudes=(0.05, 0.2), screen_replicates=0, kept_candidates=0
+    )
+    unscreened = dataclasses.replace(paper, calibration=plain)
+    assert calibration_runs(unscreened, 8) == 2 * kc * (2 - 1) + 7 * 2 * 2 * kc + 2 * kh
     assert calibration_runs(dataclasses.replace(paper, calibration=None), 8) == 0

@@ -84,6 +84,7 @@ def _calibration_json(database: Path, name: str, tmp_path: Path) -> dict:
     argv += ["--magnitudes", *(f"{m:g}" for m in c.magnitudes), "--format", "json", "--quiet"]
     argv += ["--calibration-replicates", str(c.calibration_replicates)]
     argv += ["--held-out-replicates", str(c.held_out_replicates), "--physics", TINY.physics]
+    argv += ["--screen-replicates", str(c.screen_replicates), "--kept-candidates", str(c.kept_candidates)]
     done = subprocess.run([*command(tmp_path)[:1], *argv], capture_output=True, text=True, check=True)
     return json.loads(done.stdout)
 
@@ -342,8 +343,9 @@ def test_every_preset_loads_and_the_paper_preset_is_the_papers_study():
         c = job.calibration
         assert c is not None and job.steering.replicates == c.calibration_replicates + c.held_out_replicates
         assert c.duration == job.steering.duration
-    assert paper.steering.replicates == 25 and paper.calibration.magnitudes == (0.05,)
-    assert paper.calibration.held_out_replicates == 15 and paper.calibration.duration == 30.0
+    assert paper.steering.replicates == 26 and paper.calibration.magnitudes == (0.05,)
+    assert paper.calibration.held_out_replicates == 14 and paper.calibration.duration == 30.0
+    assert (paper.calibration.screen_replicates, paper.calibration.kept_candidates) == (3, 2)
     assert {e.settings.dynamics for e in (*paper.experiments, *job_preset("quick").experiments)} == {
         "paper-code"
     }
@@ -437,7 +439,7 @@ def test_bad_steering_settings_exit_2(tmp_path, capsys, steering, message):
         ("magnitudes = []", "calibration: no gains given"),
         ("calibration_replicates = 1", "calibration: calibration replicates must be >= 2, not 1"),
         ("held_out_replicates = 0", "calibration: held-out replicates must be >= 2, not 0"),
-        ("held_out_replicates = 999", "calibration: replicates in all 1,009 is above the limit of 1,000"),
+        ("held_out_replicates = 999", "calibration: replicates in all 1,011 is above the limit of 1,000"),
         ("duration = 10.0", "calibration: duration 10 s is too short to calibrate"),
         ("duration = 10.3", "calibration: duration 10.3 s is not a positive multiple of 0.2 s"),
         ("duration = 4000.0", "calibration: duration 4000 s is above the limit of 3600 s"),

@@ -12,11 +12,15 @@ from morphevo.job.estimate import agent_runs, sized_study
 from morphevo.job.settings import job_preset
 from morphevo.steering.calibrate import (
     DEFAULT_CALIBRATION_REPLICATES,
+    DEFAULT_DESIGN,
     DEFAULT_HELD_OUT_REPLICATES,
+    DEFAULT_KEPT_CANDIDATES,
     DEFAULT_MAGNITUDES,
+    DEFAULT_SCREEN_REPLICATES,
     Design,
 )
 from morphevo.steering.power import (
+    SCREENS,
     SIZED_EFFECT,
     SIZED_HINGES,
     SIZED_SD,
@@ -79,16 +83,51 @@ def test_the_sized_design_reaches_the_power_with_the_fewest_runs():
     assert sized_design(hinges, 0.5, 2.0) is None  # below the minimum effect: nothing detects it
 
 
+#: The screens nearest the sized one's in cost (``benchmarks/calibration_power.py`` searches all of
+#: ``SCREENS``): no screen, and S, T around it.
+NEAREST_SCREENS = ((0, 0), (2, 3), (2, 4), (3, 2), (3, 3))
+
+
 def test_the_paper_job_and_the_calibrate_defaults_are_the_design_sized_by_power():
     paper = job_preset("paper")
     sized = sized_design(
-        SIZED_HINGES, SIZED_EFFECT, SIZED_SD, lambda d: agent_runs(sized_study(paper, d), SIZED_HINGES)
+        SIZED_HINGES,
+        SIZED_EFFECT,
+        SIZED_SD,
+        lambda d: agent_runs(sized_study(paper, d), SIZED_HINGES),
+        screens=NEAREST_SCREENS,
     )
     assert (
         sized
         == paper.calibration.design
-        == Design(DEFAULT_MAGNITUDES, DEFAULT_CALIBRATION_REPLICATES, DEFAULT_HELD_OUT_REPLICATES)
+        == DEFAULT_DESIGN
+        == Design(
+            DEFAULT_MAGNITUDES,
+            DEFAULT_CALIBRATION_REPLICATES,
+            DEFAULT_HELD_OUT_REPLICATES,
+            DEFAULT_SCREEN_REPLICATES,
+            DEFAULT_KEPT_CANDIDATES,
+        )
     )
+    assert set(NEAREST_SCREENS) <= set(SCREENS)
     assert sized_study(paper, sized) == paper  # its steering replicates are the design's in all
-    for hinges in (8, 16, 29):  # and it holds for the evolved agents' sizes
+    for hinges in (1, 2, 8, 16, 28):  # and it holds for every smaller body
         assert calibration_power(sized, hinges, SIZED_EFFECT, SIZED_SD) >= 0.8
+    unscreened = Design(DEFAULT_MAGNITUDES, 10, 15)  # the design sized without a screen
+    assert calibration_power(unscreened, 28, SIZED_EFFECT, SIZED_SD) >= 0.8
+    assert agent_runs(sized_study(paper, sized), 28) < 0.5 * agent_runs(sized_study(paper, unscreened), 28)
+
+
+def test_a_screen_keeps_the_candidates_with_opposite_effects_the_calibration_would_rank_first():
+    # Without noise the steering candidate is always kept and chosen; with a screen keeping none of
+    # the candidates (all effects zero, so none opposite) nothing is chosen.
+    picked, steers = selection(28, 12, 20.0, 1e-6, screen=3, keep=1)
+    assert picked == steers == 1.0
+    assert selection(28, 12, 0.0, 1.0, screen=3, keep=28)[1] <= selection(28, 12, 0.0, 1.0)[1]
+    # A screen can only lose the steering candidate; keeping every candidate loses it only when its
+    # mean effects on the screen's replicates are not opposite.
+    full = selection(28, 12, 6.0, 3.8)[0]
+    assert (
+        selection(28, 12, 6.0, 3.8, screen=3, keep=2)[0] <= selection(28, 12, 6.0, 3.8, screen=3, keep=28)[0]
+    )
+    assert selection(28, 12, 6.0, 3.8, screen=3, keep=28)[0] <= full

@@ -13,7 +13,9 @@ from morphevo.steering.calibrate import (
     DEFAULT_CALIBRATION_REPLICATES,
     DEFAULT_DURATION,
     DEFAULT_HELD_OUT_REPLICATES,
+    DEFAULT_KEPT_CANDIDATES,
     DEFAULT_MAGNITUDES,
+    DEFAULT_SCREEN_REPLICATES,
     CalibrationResult,
     Design,
     run_calibration,
@@ -59,6 +61,21 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help=f"the next K replicates judge (default {DEFAULT_HELD_OUT_REPLICATES})",
     )
     parser.add_argument(
+        "--screen-replicates",
+        type=int,
+        default=DEFAULT_SCREEN_REPLICATES,
+        metavar="S",
+        help="every candidate first on replicates 0..S-1, then the --kept-candidates best on all K "
+        f"(default {DEFAULT_SCREEN_REPLICATES}; 0: every candidate on all K)",
+    )
+    parser.add_argument(
+        "--kept-candidates",
+        type=int,
+        default=None,
+        metavar="T",
+        help=f"candidates the screen keeps (default {DEFAULT_KEPT_CANDIDATES}, none without a screen)",
+    )
+    parser.add_argument(
         "--duration", type=float, default=DEFAULT_DURATION, help="simulated seconds per run (default 30)"
     )
     parser.add_argument("--dynamics", metavar="NAME", help="CPG dynamics (default: the experiment's)")
@@ -89,7 +106,16 @@ def _text(result: CalibrationResult) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    design = Design(tuple(args.magnitudes), args.calibration_replicates, args.held_out_replicates)
+    keep = args.kept_candidates
+    if keep is None:
+        keep = DEFAULT_KEPT_CANDIDATES if args.screen_replicates else 0
+    design = Design(
+        tuple(args.magnitudes),
+        args.calibration_replicates,
+        args.held_out_replicates,
+        args.screen_replicates,
+        keep,
+    )
     store = open_store(args.db, create=False)
     try:
         check_writable(store)  # the runs are stored: a read-only store is refused before any run

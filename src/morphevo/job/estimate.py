@@ -277,22 +277,22 @@ def experiment_work(
 def calibration_runs(job: JobSettings, hinges: int) -> int:
     """The most runs the calibration of one agent of ``hinges`` hinges adds to the job's steering runs
     (0 without a calibration): its runs (``steering.calibrate``: the zero-gain replicates under hinge 0,
-    every hinge with both signs of every magnitude on the calibration replicates, the paper's protocol on
-    the held-out ones) less those the steering stage stores with the same key (same duration), plus the
-    choice's 2 Kh held-out runs (none when the choice is the paper's protocol)."""
+    every hinge with both signs of every magnitude on the calibration replicates, or the screen's and
+    its kept candidates' when the design screens, the paper's protocol on the held-out ones) less those
+    the steering stage stores with the same key (same duration), plus the choice's 2 Kh held-out runs
+    (none when the choice is the paper's protocol)."""
     c = job.calibration
     if c is None:
         return 0
     design = c.design
     replicates = [*design.calibration_replicates, *design.held_out_replicates]
     runs = {(PAPER_HINGE, 0.0, r) for r in replicates}
-    runs |= {
-        (h, sign * m, r)
-        for h in range(hinges)
-        for m in design.magnitudes
-        for sign in (1, -1)
-        for r in design.calibration_replicates
-    }
+    inputs = [(h, m) for h in range(hinges) for m in design.magnitudes]
+    runs |= {(h, sign * m, r) for h, m in inputs for sign in (1, -1) for r in design.screen_replicates}
+    if design.screen:  # the kept candidates on the rest, taken as the last ones (none shared)
+        rest = range(design.screen, design.calibration)
+        kept = inputs[len(inputs) - min(design.keep, len(inputs)) :]
+        runs |= {(h, sign * m, r) for h, m in kept for sign in (1, -1) for r in rest}
     runs |= {(PAPER_HINGE, sign * PAPER_GAIN, r) for sign in (1, -1) for r in design.held_out_replicates}
     steering = job.steering
     if steering.duration == c.duration:
@@ -313,6 +313,8 @@ def sized_study(job: JobSettings, design: Design) -> JobSettings:
         magnitudes=design.magnitudes,
         calibration_replicates=design.calibration,
         held_out_replicates=design.held_out,
+        screen_replicates=design.screen,
+        kept_candidates=design.keep,
     )
     steering = dataclasses.replace(job.steering, replicates=design.calibration + design.held_out)
     return dataclasses.replace(job, steering=steering, calibration=calibration)

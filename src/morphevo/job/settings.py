@@ -29,6 +29,8 @@ A job file (presets in ``morphevo/job/presets/<name>.toml``)::
     calibration_replicates = 3      # replicates 0..Kc-1 choose
     held_out_replicates = 3         # replicates Kc..Kc+Kh-1 judge
     duration = 12.0
+    screen_replicates = 0           # S >= 1: every candidate on 0..S-1 first, the best on the rest
+    kept_candidates = 0             # T, the candidates the screen keeps (0 without a screen)
 
     [goto]                          # ``goto.evaluate.run_goto_eval`` (docs/goto.md); no table: none
     replicates = 2                  # K runs per target and controller
@@ -204,19 +206,29 @@ class GotoSettings:
 @dataclass(frozen=True)
 class CalibrationSettings:
     """The calibration stage (docs/steering-study.md, calibrate): per chosen agent every hinge as the
-    input and both signs of every gain of ``magnitudes`` on replicates 0..``calibration_replicates``-1,
-    the choice and the paper's protocol judged on the next ``held_out_replicates``; ``duration``
-    simulated seconds per run (in the job's physics, at least ``calibrate.MIN_DURATION``)."""
+    input and both signs of every gain of ``magnitudes`` on replicates 0..``calibration_replicates``-1
+    (screened, when ``screen_replicates`` is given: on the first ``screen_replicates``, then the
+    ``kept_candidates`` best on the rest; the paper job's design, ``calibrate.DEFAULT_DESIGN``), the
+    choice and the paper's protocol judged on the next ``held_out_replicates``; ``duration`` simulated
+    seconds per run (in the job's physics, at least ``calibrate.MIN_DURATION``)."""
 
     magnitudes: tuple[float, ...] = DEFAULT_MAGNITUDES
     calibration_replicates: int = DEFAULT_CALIBRATION_REPLICATES
     held_out_replicates: int = DEFAULT_HELD_OUT_REPLICATES
     duration: float = DEFAULT_DURATION
+    screen_replicates: int = 0
+    kept_candidates: int = 0
 
     def __post_init__(self) -> None:
         try:
             magnitudes = _numbers("magnitudes", self.magnitudes)
-            design = Design(magnitudes, self.calibration_replicates, self.held_out_replicates)
+            design = Design(
+                magnitudes,
+                self.calibration_replicates,
+                self.held_out_replicates,
+                self.screen_replicates,
+                self.kept_candidates,
+            )
             check_duration(self.duration)
             duration = SteeringSetup(0, "paper", self.duration).duration
             check_measurable(duration)
@@ -228,7 +240,13 @@ class CalibrationSettings:
     @property
     def design(self) -> Design:
         """What ``run_calibration`` tries and judges on."""
-        return Design(self.magnitudes, self.calibration_replicates, self.held_out_replicates)
+        return Design(
+            self.magnitudes,
+            self.calibration_replicates,
+            self.held_out_replicates,
+            self.screen_replicates,
+            self.kept_candidates,
+        )
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self) | {"magnitudes": list(self.magnitudes)}

@@ -110,24 +110,34 @@ def _design(
     store: Store, group: _Group, rows: Sequence[Calibration], job: Mapping[str, Any] | None
 ) -> Design | str:
     """The calibration's design, or why it cannot be judged."""
-    key = json.loads(group.key)
-    magnitudes, calibration = tuple(key["magnitudes"]), int(key["calibration_replicates"])
+    calibration = int(json.loads(group.key)["calibration_replicates"])
     settings = (job or {}).get("calibration")
     if (
         settings
         and (job or {}).get("physics") == group.physics
         and float(settings["duration"]) == group.duration
-        and tuple(settings["magnitudes"]) == magnitudes
-        and settings["calibration_replicates"] == calibration
+        and Design.from_key(group.key, 2).key() == _job_design(settings, 2).key()
     ):
-        return Design(magnitudes, calibration, settings["held_out_replicates"])
+        return _job_design(settings, settings["held_out_replicates"])
     held_out = _stored_held_out(store, group, rows, calibration)
     if held_out < 2:
         return (
             f"fewer than 2 held-out replicates (from replicate {calibration} on) are stored for every agent: "
             "run `morphevo calibrate` with these settings to judge the choices"
         )
-    return Design(magnitudes, calibration, held_out)
+    return Design.from_key(group.key, held_out)
+
+
+def _job_design(settings: Mapping[str, Any], held_out: int) -> Design:
+    """The design of a job record's ``calibration`` table with ``held_out`` replicates (a record of a
+    job before screens has none)."""
+    return Design(
+        tuple(settings["magnitudes"]),
+        settings["calibration_replicates"],
+        held_out,
+        settings.get("screen_replicates", 0),
+        settings.get("kept_candidates", 0),
+    )
 
 
 def _gain(gain: float) -> str:
@@ -140,9 +150,17 @@ def _candidate(agent: AgentCalibration) -> str:
     if not choice.qualified:
         return "-"
     for c in choice.candidates:
+        if c.get("stage") == "screen":
+            continue
         if c["input_hinge"] == choice.input_hinge and c["magnitude"] == abs(choice.gain):
             return f"{c['effect_plus']:+.2f} / {c['effect_minus']:+.2f} (kept {c['kept']:.2f})"
     return "-"
+
+
+def _tried(candidates: Sequence[Mapping[str, Any]]) -> int:
+    """How many candidates a calibration tried: those of its screen when it screened, else all."""
+    screened = [c for c in candidates if c.get("stage") == "screen"]
+    return len(screened or candidates)
 
 
 def _judgement_cells(judgement: Judgement) -> list[object]:
@@ -174,11 +192,16 @@ def _section(result: CalibrationResult, description: str, name: str) -> tuple[Se
     calibration, held = design.calibration_replicates, design.held_out_replicates
     magnitudes = ", ".join(f"{m:g}" for m in design.magnitudes)
     held_out = term("held-out", "held out")
+    screened = (
+        f" (every candidate on 0-{design.screen - 1}, the {design.keep} best of them on all)"
+        if design.screen
+        else ""
+    )
     section = Section(
         f"calibration, {description}",
         [
-            f"Gains ±{magnitudes} on calibration replicates {calibration.start}-{calibration.stop - 1}, "
-            f"{held_out}: {held.start}-{held.stop - 1}; {len(agents)} agents.",
+            f"Gains ±{magnitudes} on calibration replicates {calibration.start}-{calibration.stop - 1}"
+            f"{screened}, {held_out}: {held.start}-{held.stop - 1}; {len(agents)} agents.",
             f"Choices {term('qualified', 'qualified')}: {digest.qualified} of {len(agents)}.",
         ],
         notes=list(result.notes),
@@ -188,7 +211,7 @@ def _section(result: CalibrationResult, description: str, name: str) -> tuple[Se
         [
             a.robot,
             a.hinges,
-            len(a.choice.candidates),
+            _tried(a.choice.candidates),
             input_label(a.choice.input_hinge),
             _gain(a.choice.gain),
             "yes" if a.choice.qualified else "no (paper's protocol)",

@@ -11,6 +11,12 @@ For every chosen agent (docs/steering-study.md, "calibrate"):
    ``MIN_KEPT`` of the zero-gain displacement (mean fitness, paper Eq. 4). The chosen candidate has the
    largest smaller |effect| of its two signs; its gain is signed so that it turns the robot left. When
    none steers, the choice is the paper's protocol (hinge 0, +0.05), marked not qualified.
+   **Screened** (``Design.screen`` S >= 2): every candidate first runs on replicates 0..S-1 only,
+   against all Kc zero-gain replicates; the ``keep`` candidates whose two signs move the course in
+   opposite directions by the largest smaller |effect| (``screen``, no test) go on to replicates
+   S..Kc-1, and the choice is made among them as above on all Kc replicates. The held-out test is
+   untouched, so the verdict stays honest; what the screen costs in power is computed
+   (``steering.power``, docs/paper-job.md, "The calibration's size").
 2. **Held out**, replicates Kc..Kc+Kh-1 (other seeds: ``brain.perturb``): the zero-gain runs, the paper's
    protocol (hinge 0, gains -0.05 and +0.05) and the calibrated choice (its gain and the opposite).
    Each is judged by ``significance.judge``, Holm-corrected across the agents: "as intended" when the
@@ -19,8 +25,9 @@ For every chosen agent (docs/steering-study.md, "calibrate"):
 
 A zero-gain run does not depend on the input hinge (s enters as gain x IMU signal: 0 at gain 0, bit
 for bit the same run at any hinge), so it is simulated once, stored under input hinge 0, and shared by
-every hinge. Runs per agent with n hinges: Kc (1 + 2 n M) for calibration (M magnitudes) plus at most
-5 Kh held out (``runs_per_agent``); all of one agent's runs of a phase go through one ``iter_batch``.
+every hinge. Runs per agent with n hinges: Kc (1 + 2 n M) for calibration (M magnitudes; screened
+Kc + 2 n M S + 2 min(T, n M) (Kc - S)) plus at most 5 Kh held out (``runs_per_agent``); all of one
+agent's runs of a phase go through one ``iter_batch``.
 Runs live in ``steering_run`` (resumable like ``steer``: stored runs are skipped, runs are committed in
 a fixed order), each agent's choice in ``calibration``.
 """
@@ -65,12 +72,13 @@ from morphevo.store.db import Store, find_experiment
 from morphevo.store.schema import Calibration, SteeringRun
 
 #: The design sized by power (``steering.power.sized_design``; docs/paper-job.md, "The calibration's
-#: size"): the paper's gain at every hinge, with both signs; the replicates the choice is made on and
-#: those it is judged on (other seeds): the fewest runs that find a steering hinge of an evolved
-#: agent's size (8-29 hinges) moving the course by +-6 deg/s with 80 % power at the measured scatter.
+#: size"): the paper's gain at every hinge, with both signs, screened on the first 3 replicates, the 2
+#: best candidates on all 12 the choice is made on, judged on 14 more (other seeds): the fewest runs
+#: that find a steering hinge of the largest body (29 hinges) moving the course by +-6 deg/s with 80 %
+#: power at the measured scatter (and of any smaller body).
 DEFAULT_MAGNITUDES: tuple[float, ...] = (0.05,)
-DEFAULT_CALIBRATION_REPLICATES = 10
-DEFAULT_HELD_OUT_REPLICATES = 15
+DEFAULT_CALIBRATION_REPLICATES = 12
+DEFAULT_HELD_OUT_REPLICATES = 14
 #: Simulated seconds of every calibration run, as the paper's steering runs.
 DEFAULT_DURATION = 30.0
 #: Smallest share of the zero-gain displacement a steering gain must keep.
@@ -79,6 +87,12 @@ MIN_KEPT = 0.5
 PAPER_HINGE, PAPER_GAIN = 0, 0.05
 #: Most magnitudes of one calibration (each costs 2 n Kc runs per agent of n hinges).
 MAX_MAGNITUDES = 10
+#: The screen of the sized design: every candidate on replicates 0..S-1, the T best on all Kc (0, 0:
+#: every candidate on all Kc).
+DEFAULT_SCREEN_REPLICATES = 3
+DEFAULT_KEPT_CANDIDATES = 2
+#: Most candidates a screen keeps.
+MAX_KEPT_CANDIDATES = 1_000
 #: Shortest run the course turning rate measures: two windows and one 5-Hz sample more (s).
 MIN_DURATION = 2 * COURSE_WINDOW_S + 0.2
 
@@ -86,11 +100,15 @@ MIN_DURATION = 2 * COURSE_WINDOW_S + 0.2
 @dataclass(frozen=True)
 class Design:
     """What a calibration tries: gain ``magnitudes`` (each with both signs) at every hinge, on
-    ``calibration`` replicates 0..Kc-1, judged on ``held_out`` replicates Kc..Kc+Kh-1."""
+    ``calibration`` replicates 0..Kc-1, judged on ``held_out`` replicates Kc..Kc+Kh-1; with ``screen``
+    S >= 2 every candidate first on replicates 0..S-1 and the ``keep`` best of them on the rest (0, 0:
+    no screen; ``DEFAULT_DESIGN`` is the design sized by power, screened)."""
 
     magnitudes: tuple[float, ...] = DEFAULT_MAGNITUDES
     calibration: int = DEFAULT_CALIBRATION_REPLICATES
     held_out: int = DEFAULT_HELD_OUT_REPLICATES
+    screen: int = 0
+    keep: int = 0
 
     def __post_init__(self) -> None:
         magnitudes = check_gains(self.magnitudes)
@@ -103,6 +121,13 @@ class Design:
                 f"{name.replace('_', '-')} replicates", getattr(self, name), MAX_REPLICATES, minimum=2
             )
         check_count("replicates in all", self.calibration + self.held_out, MAX_REPLICATES)
+        check_count("screen replicates", self.screen, self.calibration - 1, minimum=0)
+        if self.screen == 1:  # the screen's effects come from Welch's test, like the calibration's
+            raise MorphevoError("screen replicates must be 0 (no screen) or >= 2, not 1")
+        if self.screen:
+            check_count("kept candidates", self.keep, MAX_KEPT_CANDIDATES)
+        elif self.keep != 0:
+            raise MorphevoError(f"kept candidates ({self.keep}) need screen replicates (>= 1)")
         object.__setattr__(self, "magnitudes", tuple(sorted(magnitudes)))
 
     @property
@@ -113,13 +138,52 @@ class Design:
     def held_out_replicates(self) -> range:
         return range(self.calibration, self.calibration + self.held_out)
 
+    @property
+    def screen_replicates(self) -> range:
+        """The replicates every candidate runs on: 0..S-1 when screened, else all Kc."""
+        return range(self.screen or self.calibration)
+
     def key(self) -> str:
         """What the choice depends on, as stored in ``calibration.design``."""
-        return json.dumps({"magnitudes": list(self.magnitudes), "calibration_replicates": self.calibration})
+        screened = {"screen_replicates": self.screen, "kept_candidates": self.keep} if self.screen else {}
+        return json.dumps(
+            {"magnitudes": list(self.magnitudes), "calibration_replicates": self.calibration} | screened
+        )
+
+    @classmethod
+    def from_key(cls, key: str, held_out: int) -> Design:
+        """The design stored as ``key`` (``Design.key``) with ``held_out`` held-out replicates."""
+        found = json.loads(key)
+        return cls(
+            tuple(found["magnitudes"]),
+            int(found["calibration_replicates"]),
+            held_out,
+            int(found.get("screen_replicates", 0)),
+            int(found.get("kept_candidates", 0)),
+        )
+
+    def calibration_runs(self, hinges: int) -> int:
+        """Calibration runs of one agent of ``hinges`` hinges: Kc zero-gain runs and 2 n M per replicate
+        of every candidate, or when screened 2 n M S and 2 min(T, n M) (Kc - S) for the kept ones."""
+        candidates = max(hinges, 1) * len(self.magnitudes)
+        if not self.screen:
+            return self.calibration * (1 + 2 * candidates)
+        rest = self.calibration - self.screen
+        return self.calibration + 2 * candidates * self.screen + 2 * min(self.keep, candidates) * rest
 
     def runs_per_agent(self, hinges: int) -> int:
-        """The most runs one agent of ``hinges`` hinges costs: Kc (1 + 2 n M) + 5 Kh."""
-        return self.calibration * (1 + 2 * hinges * len(self.magnitudes)) + 5 * self.held_out
+        """The most runs one agent of ``hinges`` hinges costs: ``calibration_runs`` + 5 Kh."""
+        return self.calibration_runs(hinges) + 5 * self.held_out
+
+
+#: The design sized by power (the defaults above): what ``morphevo calibrate`` and the paper job run.
+DEFAULT_DESIGN = Design(
+    DEFAULT_MAGNITUDES,
+    DEFAULT_CALIBRATION_REPLICATES,
+    DEFAULT_HELD_OUT_REPLICATES,
+    DEFAULT_SCREEN_REPLICATES,
+    DEFAULT_KEPT_CANDIDATES,
+)
 
 
 @dataclass(frozen=True)
@@ -326,25 +390,49 @@ def _effect(gain: float, steered: Sequence[SteeringRun], zero: Sequence[Steering
     return GainEffect(gain, effect, low, high, p, len(steered), len(zero))
 
 
-def candidates(runs: _Runs, hinges: Sequence[int], design: Design) -> tuple[list[Candidate], list[str]]:
-    """Every (input of ``hinges``, magnitude) with its calibration effects, and a note per candidate left
-    out because a run failed. ``MorphevoError`` when a zero-gain run failed (nothing to compare with)."""
-    replicates = design.calibration_replicates
-    zero = _group(runs, PAPER_HINGE, 0.0, replicates)
+#: A candidate before its effects: (input hinge, gain magnitude).
+Input = tuple[int, float]
+
+
+def candidates(
+    runs: _Runs, inputs: Sequence[Input], replicates: range, zero_replicates: range
+) -> tuple[list[Candidate], list[str]]:
+    """Every (input hinge, magnitude) of ``inputs`` with its effects on ``replicates`` against the
+    zero-gain runs of ``zero_replicates``, and a note per candidate left out because a run failed.
+    ``MorphevoError`` when a zero-gain run failed (nothing to compare with)."""
+    zero = _group(runs, PAPER_HINGE, 0.0, zero_replicates)
     if zero is None:
         raise MorphevoError("a zero-gain calibration run failed")
     walked = float(np.mean([run.fitness for run in zero]))
     found, notes = [], []
-    for hinge in hinges:
-        for m in design.magnitudes:
-            plus, minus = _group(runs, hinge, m, replicates), _group(runs, hinge, -m, replicates)
-            if plus is None or minus is None:
-                notes.append(f"hinge {hinge}, gain +-{m:g}: a run failed, not a candidate")
-                continue
-            kept = min(np.mean([r.fitness for r in group]) for group in (plus, minus))
-            share = float(kept / walked) if walked > 0 else 0.0
-            found.append(Candidate(hinge, m, _effect(m, plus, zero), _effect(-m, minus, zero), share))
+    for hinge, m in inputs:
+        plus, minus = _group(runs, hinge, m, replicates), _group(runs, hinge, -m, replicates)
+        if plus is None or minus is None:
+            notes.append(f"hinge {hinge}, gain +-{m:g}: a run failed, not a candidate")
+            continue
+        kept = min(np.mean([r.fitness for r in group]) for group in (plus, minus))
+        share = float(kept / walked) if walked > 0 else 0.0
+        found.append(Candidate(hinge, m, _effect(m, plus, zero), _effect(-m, minus, zero), share))
     return found, notes
+
+
+def screen(found: Sequence[Candidate], keep: int) -> list[Candidate]:
+    """The ``keep`` candidates whose two signs move the course in opposite directions by the largest
+    smaller |effect| (no test; the first on ties)."""
+    opposite = [c for c in found if c.plus.effect * c.minus.effect < 0]
+    return sorted(opposite, key=lambda c: -c.score)[:keep]
+
+
+def finalists(
+    runs: _Runs, inputs: Sequence[Input], design: Design
+) -> tuple[list[Input], list[Candidate], list[str]]:
+    """The inputs that run on all Kc calibration replicates (all of ``inputs`` unless ``design`` screens:
+    then the ``screen``'s), the candidates of the screen (none unscreened) and its notes.
+    ``MorphevoError`` as ``candidates``."""
+    if not design.screen:
+        return list(inputs), [], []
+    found, notes = candidates(runs, inputs, design.screen_replicates, design.calibration_replicates)
+    return [(c.input_hinge, c.magnitude) for c in screen(found, design.keep)], found, notes
 
 
 def choose(found: Sequence[Candidate]) -> Candidate | None:
@@ -375,9 +463,10 @@ def _choice(
     stored = _stored_choice(store, individual, setup, design)
     if stored is not None:
         return stored
-    assert agent.body is not None
-    found, left_out = candidates(runs, tried_inputs(agent), design)
-    notes += [f"individual {individual}, {note}" for note in left_out]
+    kept, screened, left_out = finalists(runs, candidate_inputs(agent, design), design)
+    replicates = design.calibration_replicates
+    found, failed = candidates(runs, kept, replicates, replicates)
+    notes += [f"individual {individual}, {note}" for note in left_out + failed]
     best = choose(found)
     choice = Calibration(
         individual_id=individual,
@@ -388,7 +477,7 @@ def _choice(
         input_hinge=PAPER_HINGE if best is None else best.input_hinge,
         gain=PAPER_GAIN if best is None else best.left_gain,
         qualified=best is not None,
-        candidates=[c.record() for c in found],
+        candidates=[c.record() for c in found] + [c.record() | {"stage": "screen"} for c in screened],
     )
     with store.transaction() as session:
         session.add(choice)
@@ -443,10 +532,11 @@ def run_calibration(
     threads: int | None = None,
     progress: Callable[[], None] = lambda: None,
 ) -> CalibrationResult:
-    """Calibrate every chosen agent of ``experiment`` and judge the choice and the paper's protocol on
-    held-out replicates (module docstring). ``dynamics`` and ``physics`` None take the experiment's.
-    All input is checked before the first run; ``progress`` is called after every run simulated."""
-    design = design or Design()
+    """Calibrate every chosen agent of ``experiment`` by ``design`` (default ``DEFAULT_DESIGN``) and judge
+    the choice and the paper's protocol on held-out replicates (module docstring). ``dynamics`` and
+    ``physics`` None take the experiment's. All input is checked before the first run; ``progress`` is
+    called after every run simulated."""
+    design = design or DEFAULT_DESIGN
     check_threads(threads)
     with store.session() as session:
         found = find_experiment(session, experiment)
@@ -461,15 +551,17 @@ def run_calibration(
             result.notes.append(f"individual {individual} left out: {agent.problem}")
             continue
         hinges = len(agent.body.hinges)
-        wanted = [(0, 0.0, r) for r in design.calibration_replicates] + [
-            (h, sign * m, r)
-            for h in tried_inputs(agent)
-            for m in design.magnitudes
-            for sign in (1, -1)
-            for r in design.calibration_replicates
-        ]
+        inputs = candidate_inputs(agent, design)
+        wanted = [(0, 0.0, r) for r in design.calibration_replicates] + _both_signs(
+            inputs, design.screen_replicates
+        )
         own = _simulate(store, agent, setup, wanted, found.seed, threads, result, progress)
         try:
+            if design.screen:
+                kept = _both_signs(
+                    finalists(own, inputs, design)[0], range(design.screen, design.calibration)
+                )
+                own = _simulate(store, agent, setup, kept, found.seed, threads, result, progress)
             choice = _choice(store, agent, setup, design, own, result.notes)
         except MorphevoError as exc:
             result.notes.append(f"individual {individual} left out: {exc}")
@@ -478,6 +570,16 @@ def run_calibration(
         runs[individual] = _simulate(store, agent, setup, held, found.seed, threads, result, progress)
         result.agents.append(AgentCalibration(individual, hinges, choice))
     return _judge_all(result, runs)
+
+
+def candidate_inputs(agent: Agent, design: Design) -> list[Input]:
+    """Every (input hinge, magnitude) a calibration of ``agent`` by ``design`` tries."""
+    return [(h, m) for h in tried_inputs(agent) for m in design.magnitudes]
+
+
+def _both_signs(inputs: Sequence[Input], replicates: range) -> list[tuple[int, float, int]]:
+    """(input hinge, gain, replicate) of both signs of every input over ``replicates``."""
+    return [(h, sign * m, r) for h, m in inputs for sign in (1, -1) for r in replicates]
 
 
 def held_out_keys(input_hinge: int, gain: float, replicates: range) -> list[tuple[int, float, int]]:
