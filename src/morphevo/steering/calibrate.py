@@ -127,7 +127,7 @@ class Design:
         if self.screen:
             check_count("kept candidates", self.keep, MAX_KEPT_CANDIDATES)
         elif self.keep != 0:
-            raise MorphevoError(f"kept candidates ({self.keep}) need screen replicates (>= 1)")
+            raise MorphevoError(f"kept candidates ({self.keep}) need screen replicates (>= 2)")
         object.__setattr__(self, "magnitudes", tuple(sorted(magnitudes)))
 
     @property
