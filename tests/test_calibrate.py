@@ -138,6 +138,18 @@ def calibrated(small, tmp_path_factory) -> tuple[Path, dict]:
 _CLI = "import sys; from morphevo.cli import main; sys.exit(main())"
 
 
+def _stored(path: Path) -> tuple[list[SteeringRun], Calibration]:
+    """Every steering run of the store and its one calibration."""
+    store = open_store(path, create=False)
+    try:
+        with store.session() as session:
+            runs = list(session.scalars(select(SteeringRun)))
+            (choice,) = session.scalars(select(Calibration)).all()
+    finally:
+        store.close()
+    return runs, choice
+
+
 def test_calibrate_reports_every_agent_stores_its_choice_and_shares_zero_gain_runs(calibrated, capsys):
     path, report = calibrated
     (agent,) = report["agents"]
@@ -150,13 +162,7 @@ def test_calibrate_reports_every_agent_stores_its_choice_and_shares_zero_gain_ru
     # 2 hinges x 2 signs x 2 replicates + 2 zero-gain, then zero and the paper's (and the choice) held out.
     same = (agent["input_hinge"], abs(agent["gain"])) == (0, 0.05)
     assert report["runs_simulated"] == 2 * (1 + 2 * 2) + 2 * (3 if same else 5)
-    store = open_store(path, create=False)
-    try:
-        with store.session() as session:
-            runs = session.scalars(select(SteeringRun)).all()
-            (choice,) = session.scalars(select(Calibration)).all()
-    finally:
-        store.close()
+    runs, choice = _stored(path)
     assert len(runs) == report["runs_simulated"] and not any(r.failure for r in runs)
     assert {r.input_hinge for r in runs if r.gain == 0} == {0}  # zero-gain runs are shared by every hinge
     assert {(choice.input_hinge, choice.gain)} == {(agent["input_hinge"], agent["gain"])}
@@ -179,13 +185,7 @@ def test_a_screened_calibration_runs_every_candidate_on_the_screen_and_the_kept_
     assert main(["calibrate", "--db", str(path), *screened]) == 0
     report = json.loads(capsys.readouterr().out)
     (agent,) = report["agents"]
-    store = open_store(path, create=False)
-    try:
-        with store.session() as session:
-            runs = session.scalars(select(SteeringRun)).all()
-            (choice,) = session.scalars(select(Calibration)).all()
-    finally:
-        store.close()
+    runs, choice = _stored(path)
     screen_rows = [c for c in choice.candidates if c.get("stage") == "screen"]
     final = [c for c in choice.candidates if c.get("stage") is None]
     assert len(screen_rows) == 2 and len(final) <= 1  # both hinges screened, at most one kept
