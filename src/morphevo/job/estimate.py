@@ -39,7 +39,7 @@ from morphevo.evolve.settings import EvolutionSettings
 from morphevo.genome.genome import develop, random_genome
 from morphevo.genome.serialize import genome_from_dict, genome_to_dict
 from morphevo.job.settings import JobSettings
-from morphevo.steering.calibrate import PAPER_GAIN, PAPER_HINGE, Design
+from morphevo.steering.calibrate import PAPER_GAIN, PAPER_HINGE, Design, both_signs
 
 #: The phenotype cache's share of each generation's offspring, per block of 10 generations (the last
 #: block holds on after), by population size, offspring and CPG dynamics: measured in 150-generation
@@ -288,11 +288,11 @@ def calibration_runs(job: JobSettings, hinges: int) -> int:
     replicates = [*design.calibration_replicates, *design.held_out_replicates]
     runs = {(PAPER_HINGE, 0.0, r) for r in replicates}
     inputs = [(h, m) for h in range(hinges) for m in design.magnitudes]
-    runs |= {(h, sign * m, r) for h, m in inputs for sign in (1, -1) for r in design.screen_replicates}
+    runs |= set(both_signs(inputs, design.screen_replicates))
     if design.screen:  # the kept candidates on the rest, taken as the last ones (none shared)
         rest = range(design.screen, design.calibration)
         kept = inputs[len(inputs) - min(design.keep, len(inputs)) :]
-        runs |= {(h, sign * m, r) for h, m in kept for sign in (1, -1) for r in rest}
+        runs |= set(both_signs(kept, rest))
     runs |= {(PAPER_HINGE, sign * PAPER_GAIN, r) for sign in (1, -1) for r in design.held_out_replicates}
     steering = job.steering
     if steering.duration == c.duration:

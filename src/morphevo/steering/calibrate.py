@@ -455,15 +455,21 @@ def _stored_choice(store: Store, individual: int, setup: SteeringSetup, design: 
 
 
 def _choice(
-    store: Store, agent: Agent, setup: SteeringSetup, design: Design, runs: _Runs, notes: list[str]
+    store: Store,
+    agent: Agent,
+    setup: SteeringSetup,
+    design: Design,
+    runs: _Runs,
+    notes: list[str],
+    screened: tuple[list[Input], list[Candidate], list[str]],
 ) -> Calibration:
-    """The agent's stored choice, or the one its calibration runs give (then stored; candidates left
-    out are noted in ``notes``)."""
+    """The agent's stored choice, or the one its calibration runs give among the ``screened`` inputs
+    (``finalists``; then stored; candidates left out are noted in ``notes``)."""
     individual = agent.chosen.individual_id
     stored = _stored_choice(store, individual, setup, design)
     if stored is not None:
         return stored
-    kept, screened, left_out = finalists(runs, candidate_inputs(agent, design), design)
+    kept, screened_out, left_out = screened
     replicates = design.calibration_replicates
     found, failed = candidates(runs, kept, replicates, replicates)
     notes += [f"individual {individual}, {note}" for note in left_out + failed]
@@ -477,7 +483,7 @@ def _choice(
         input_hinge=PAPER_HINGE if best is None else best.input_hinge,
         gain=PAPER_GAIN if best is None else best.left_gain,
         qualified=best is not None,
-        candidates=[c.record() for c in found] + [c.record() | {"stage": "screen"} for c in screened],
+        candidates=[c.record() for c in found] + [c.record() | {"stage": "screen"} for c in screened_out],
     )
     with store.transaction() as session:
         session.add(choice)
@@ -552,17 +558,16 @@ def run_calibration(
             continue
         hinges = len(agent.body.hinges)
         inputs = candidate_inputs(agent, design)
-        wanted = [(0, 0.0, r) for r in design.calibration_replicates] + _both_signs(
+        wanted = [(0, 0.0, r) for r in design.calibration_replicates] + both_signs(
             inputs, design.screen_replicates
         )
         own = _simulate(store, agent, setup, wanted, found.seed, threads, result, progress)
         try:
+            screened = finalists(own, inputs, design)
             if design.screen:
-                kept = _both_signs(
-                    finalists(own, inputs, design)[0], range(design.screen, design.calibration)
-                )
-                own = _simulate(store, agent, setup, kept, found.seed, threads, result, progress)
-            choice = _choice(store, agent, setup, design, own, result.notes)
+                rest = both_signs(screened[0], range(design.screen, design.calibration))
+                own = _simulate(store, agent, setup, rest, found.seed, threads, result, progress)
+            choice = _choice(store, agent, setup, design, own, result.notes, screened)
         except MorphevoError as exc:
             result.notes.append(f"individual {individual} left out: {exc}")
             continue
@@ -577,7 +582,7 @@ def candidate_inputs(agent: Agent, design: Design) -> list[Input]:
     return [(h, m) for h in tried_inputs(agent) for m in design.magnitudes]
 
 
-def _both_signs(inputs: Sequence[Input], replicates: range) -> list[tuple[int, float, int]]:
+def both_signs(inputs: Sequence[Input], replicates: range) -> list[tuple[int, float, int]]:
     """(input hinge, gain, replicate) of both signs of every input over ``replicates``."""
     return [(h, sign * m, r) for h, m in inputs for sign in (1, -1) for r in replicates]
 
