@@ -3,6 +3,7 @@ stored with the population, and the same rows whatever the workers or an interru
 
 import dataclasses
 import os
+import re
 import subprocess
 import sys
 import uuid
@@ -23,6 +24,9 @@ from morphevo.evolve.run import GENOME_OPERATORS, run_experiment
 from morphevo.evolve.settings import preset
 from morphevo.genome.genome import random_genome
 from morphevo.genome.serialize import genome_to_dict
+from morphevo.report.html import number
+from morphevo.report.page import write_report
+from morphevo.steering.choose import choose_agents, chosen_agents
 from morphevo.store.db import final_members, open_store, population_fitness
 from morphevo.store.schema import Generation, Individual, PopulationMember, Rescore, RunLog
 from tests.conftest import result_rows
@@ -171,3 +175,24 @@ def test_a_bad_number_of_scores_is_refused_and_nothing_is_stored(value, tmp_path
     assert done.returncode == 2 and "Traceback" not in done.stderr
     assert "fitness" in done.stderr and "evaluations" in done.stderr, done.stderr
     assert not db.exists()
+
+
+def test_the_report_shows_a_chosen_agents_fitness_as_selection_used_it(rescored, tmp_path):
+    path, _ = rescored
+    db = tmp_path / "copy.sqlite"
+    db.write_bytes(path.read_bytes())
+    store = open_store(db, create=False)
+    try:
+        choose_agents(store, RESCORED.name, n=6, top=6, min_distance=0.0)  # all six
+        with store.session() as session:
+            members = {m.individual_id: m for m in final_members(session, 1)}
+            chosen = [(c.rank, c.individual_id) for c in chosen_agents(session, 1)]
+        moved = [i for _, i in chosen if number(members[i].fitness) != number(members[i].individual.fitness)]
+        assert moved, "no chosen agent's mean differs from its birth fitness as the report rounds it"
+        page = write_report(store, tmp_path / "report").read_text(encoding="utf-8")
+    finally:
+        store.close()
+    table = page.split("<caption>The chosen agents of rescored")[1].split("</table>")[0]
+    rows = [re.findall(r"<td[^>]*>(.*?)</td>", row) for row in table.split("<tr>")[2:]]
+    assert [(int(cells[0]), int(cells[1])) for cells in rows] == chosen
+    assert [cells[3] for cells in rows] == [number(members[i].fitness) for _, i in chosen]

@@ -51,7 +51,7 @@ from morphevo.steering.steer import (
     export_runs,
     stored_runs,
 )
-from morphevo.store.db import Store, find_experiment, population_fitness
+from morphevo.store.db import Store, final_members, find_experiment, population_fitness
 from morphevo.store.db import experiments as all_experiments
 from morphevo.store.schema import ChosenAgent, Experiment, Generation, Repetition, RunLog, SteeringRun
 
@@ -145,7 +145,9 @@ def _draw_bodies(
     return path, hinges, notes
 
 
-def _chosen_section(experiment: Experiment, chosen: Sequence[ChosenAgent], folder: Path) -> Section:
+def _chosen_section(
+    session: Session, experiment: Experiment, chosen: Sequence[ChosenAgent], folder: Path
+) -> Section:
     section = Section("Figs. 8-9: chosen agents", level=3)
     if not chosen:
         section.paragraphs.append(
@@ -158,19 +160,23 @@ def _chosen_section(experiment: Experiment, chosen: Sequence[ChosenAgent], folde
         f"{len(chosen)} agent(s) chosen by their {term('diversity', 'diversity')}, most diverse first."
     )
     section.paragraphs += notes
+    selected = {m.individual_id: m.fitness for m in final_members(session, experiment.id)}
     rows = [
         [
             agent.rank,
             agent.individual_id,
             agent.individual.repetition.index,
-            agent.individual.fitness,
+            selected.get(agent.individual_id, agent.individual.fitness),
             hinges.get(agent.individual_id, "n/a"),
             "n/a" if agent.diversity is None else agent.diversity,
         ]
         for agent in chosen
     ]
     header = ["rank", "individual", "repetition", f"{term('fitness', 'fitness')} (m)", "hinges", "diversity"]
-    caption = f"The chosen agents of {experiment.name}, most diverse first; fitness as evolved."
+    caption = (
+        f"The chosen agents of {experiment.name}, most diverse first; fitness as selection used it in the "
+        "final population (with re-scored survivors, the mean of their scores; docs/evolution.md)."
+    )
     section.tables.append(Table(header, rows, caption))
     measures = [[name, *(agent.measures[name] for agent in chosen)] for name in names]
     header = ["measure", *(f"individual {agent.individual_id}" for agent in chosen)]
@@ -443,7 +449,7 @@ def _experiment_sections(
     sections = [
         _experiment_intro(experiment),
         _fitness_section(session, experiment, folder),
-        _chosen_section(experiment, chosen, folder),
+        _chosen_section(session, experiment, chosen, folder),
     ]
     if chosen:
         sections += _steering_sections(session, experiment, chosen, out, seed, digest, job)
