@@ -19,6 +19,9 @@ number of individuals evaluated; the simulated seconds differ and are reported):
 - ``rescored`` and ``staged-rescored``: the ``targeted`` and ``staged`` arms with every survivor scored
   again until it has ``RESCORES`` scores, its fitness their mean (``fitness_evaluations``,
   docs/evolution.md, "Re-scoring survivors"): the same individuals, more simulated seconds (reported).
+- ``arrival`` and ``staged-arrival``: the ``targeted`` and ``staged`` arms with the ``arrival`` fitness
+  (the ``arrival-quick`` preset's: targets at the agent's own zero-gain distance, scored by arriving,
+  40-s runs; docs/evolution.md, "Fitness"): the same individuals, more simulated seconds (reported).
 
 The study of an arm: ``choose_agents`` (diverse agents of the final populations), then the steering
 verdict on replicates the evolution never ran (the displacement arm: the calibration's held-out
@@ -104,13 +107,15 @@ GOTO_REPLICATES = 3
 #: How a displacement agent without a qualified calibration is sent: the paper's channel and gain (the
 #: feedback learns which way each sign turns it: docs/goto.md).
 PAPER = Choice(PAPER_HINGE, PAPER_GAIN, "paper protocol")
-ARMS = ("displacement", "targeted", "staged", "rescored", "staged-rescored")
+ARMS = ("displacement", "targeted", "staged", "rescored", "staged-rescored", "arrival", "staged-arrival")
 #: Scores per survivor in the re-scored arms.
 RESCORES = 3
 #: The fitness seeds a repetition's best is scored under again (``winners``): the experiment's is 18.
 WINNER_SEEDS = range(1000, 1006)
 #: The arms that take the evolved channel (studied without calibration).
-EVOLVED_ARMS = ("targeted", "staged", "rescored", "staged-rescored")
+EVOLVED_ARMS = ARMS[1:]
+#: What the arrival arms change of the targeted arms: the ``arrival-quick`` preset's fitness.
+ARRIVAL = {key: getattr(preset("arrival-quick"), key) for key in ("fitness", "duration")}
 
 
 def settings(arm: str) -> EvolutionSettings:
@@ -121,6 +126,10 @@ def settings(arm: str) -> EvolutionSettings:
         return base
     if arm == "rescored":
         return base.replace(fitness_evaluations=RESCORES)
+    if arm == "arrival":
+        return base.replace(**ARRIVAL)
+    if arm == "staged-arrival":
+        return settings("staged").replace(name=base.name, **ARRIVAL)
     if arm == "staged-rescored":
         return settings("staged").replace(name=base.name, fitness_evaluations=RESCORES)
     if arm == "staged":

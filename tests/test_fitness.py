@@ -238,7 +238,10 @@ def test_settings_stored_before_the_fitness_option_mean_displacement():
 @pytest.mark.parametrize(
     ("changes", "message"),
     [
-        ({"fitness": "speed"}, "unknown fitness 'speed' (fitness: displacement, steerable, targeted)"),
+        (
+            {"fitness": "speed"},
+            "unknown fitness 'speed' (fitness: displacement, steerable, targeted, arrival)",
+        ),
         ({"fitness": "steerable", "fitness_gain": 0}, "fitness_gain must be a finite number > 0, not 0"),
         ({"fitness": "steerable", "fitness_gain": -0.05}, "fitness_gain must be a finite number > 0"),
         ({"fitness": "steerable", "fitness_gain": math.inf}, "fitness_gain must be a finite number > 0"),

@@ -100,11 +100,13 @@ def evaluate_genome(
     (``morphevo.evolve.fitness``; by default one run with s = 0, Eq. 4), its ``rescore``-th re-score
     when that is >= 1 (``Fitness.rescore``).
 
-    The runs of one body go through ``sim.batch.run_batch`` (threads over one model). The behaviour
-    summary is that of the fitness's ``summary_run`` (replicate 0: unperturbed). A failing run gives
-    fitness 0 with the reason (the measures are kept).
+    The runs of one body go through ``sim.batch.run_batch`` (threads over one model); under ``arrival``
+    the zero-gain runs that measure the agent's own distance first, then the feedback runs toward targets
+    at it. The behaviour summary is that of the fitness's ``summary_run`` (replicate 0: unperturbed). A
+    failing run gives fitness 0 with the reason (the measures are kept).
     """
     from morphevo.body.measures import compute_measures
+    from morphevo.evolve.targeted import own_distance
     from morphevo.sim.batch import run_batch
     from morphevo.sim.simulate import Simulator
 
@@ -113,15 +115,26 @@ def evaluate_genome(
     body_, brain = develop_genome(genome, dynamics, body)
     measures = compute_measures(body_)
     try:
-        brains = fitness.brains(brain, genome)
-        runs = run_batch(Simulator(body_, physics=physics), brains, duration)
+        simulator = Simulator(body_, physics=physics)
+        distances, summary_runs = None, None
+        if fitness.kind == "arrival":
+            summary_runs = run_batch(
+                simulator, fitness.distance_brains(brain, genome), fitness.distance_duration(duration)
+            )
+            for r, run in zip(fitness.replicate_indices, summary_runs, strict=True):
+                if isinstance(run, Exception):
+                    return EvaluationResult.failed(
+                        f"zero-gain run, replicate {r}: {type(run).__name__}: {run}", measures
+                    )
+            distances = [own_distance(run) for run in summary_runs]
+        runs = run_batch(simulator, fitness.brains(brain, genome, distances), duration)
         for i, run in enumerate(runs):
             if isinstance(run, Exception):
-                where = "" if len(runs) == 1 else f"{fitness.describe_run(i)}: "
+                where = "" if len(runs) == 1 else f"{fitness.describe_run(i, distances)}: "
                 return EvaluationResult.failed(f"{where}{type(run).__name__}: {run}", measures)
-        summary = runs[fitness.summary_run].summary()
+        summary = (summary_runs or runs)[fitness.summary_run].summary()
         return EvaluationResult(
-            fitness=fitness.score(runs, genome),
+            fitness=fitness.score(runs, genome, distances),
             final_x=summary["final_x"],
             final_y=summary["final_y"],
             heading=summary["final_heading"],
@@ -142,7 +155,8 @@ def phenotype_key(
     rescore: int = 0,
 ) -> str | None:
     """A digest of all that ``evaluate_genome`` gives for ``genome`` (and ``rescore``) depends on: its
-    developed body, the brain of every run ``fitness`` makes, the physics, the duration and the fitness;
+    developed body, the brain of every run ``fitness`` makes, the physics, the duration and the fitness
+    (under ``arrival``: the zero-gain brains and the targets' bearings, which fix the feedback runs);
     None when the genome does not develop (its evaluation reports why)."""
     from morphevo.body.io import body_to_json
     from morphevo.physics import recorded_physics
@@ -151,9 +165,12 @@ def phenotype_key(
         fitness = dataclasses.replace(fitness, rescore=rescore)
     try:
         body_, brain = develop_genome(genome, dynamics, body)
-        brains = fitness.brains(brain, genome)
+        arrival = fitness.kind == "arrival"
+        brains = fitness.distance_brains(brain, genome) if arrival else fitness.brains(brain, genome)
         digest = hashlib.sha256(body_to_json(body_).encode())
         digest.update(repr((recorded_physics(physics), float(duration), fitness)).encode())
+        for r in fitness.replicate_indices if arrival else ():
+            digest.update(fitness.bearings(genome, r).tobytes())
     except Exception:  # a genome that does not develop is evaluated, and fails there
         return None
     for run in brains:

@@ -12,6 +12,10 @@ targeted locomotion, over one replicate or K perturbed ones.
   one of N targets at distance D and bearings 2 pi / N apart, seeded per genome and replicate; the
   mean final progress toward them, each at most D (``morphevo.evolve.targeted``): at most 0 for an
   agent that ignores where it is sent.
+- ``arrival``: the goto evaluation's geometry (docs/goto.md): per replicate a zero-gain run of the first
+  half of the duration measures the agent's own distance D, then N feedback runs toward targets at D,
+  scored by how much closer each comes to its own target than the runs sent elsewhere
+  (``morphevo.evolve.targeted.arrival_score``): 0 for an agent that ignores where it is sent.
 - **Replicates**: with K > 1 every replicate r >= 1 runs the brain started off its start state by the
   noise model of ``morphevo.brain.perturb`` (the same draw at every gain: a paired design), drawn from
   ``noise_rng(seed, genome, r)``; replicate 0 is the unperturbed run. The score is the mean of the
@@ -38,7 +42,14 @@ from morphevo.brain.cpg import CARRIERS, CpgBrain, check_sensory_limit
 from morphevo.brain.feedback import FeedbackBrain
 from morphevo.brain.perturb import perturbed
 from morphevo.errors import MorphevoError
-from morphevo.evolve.targeted import target_bearings, target_points, targeted_score
+from morphevo.evolve.targeted import (
+    DISTANCE_SHARE,
+    MIN_OWN_DISTANCE,
+    arrival_score,
+    target_bearings,
+    target_points,
+    targeted_score,
+)
 from morphevo.limits import (
     MAX_FITNESS_EVALUATIONS,
     MAX_GAIN,
@@ -49,10 +60,13 @@ from morphevo.limits import (
     check_count,
 )
 from morphevo.sim.course import COURSE_WINDOW_S, course_turning_rate
+from morphevo.sim.simulate import SAMPLE_RATE
 from morphevo.sim.trajectory import Trajectory
 
 #: The fitness functions an evolution can use.
-FITNESSES = ("displacement", "steerable", "targeted")
+FITNESSES = ("displacement", "steerable", "targeted", "arrival")
+#: The fitnesses whose runs are sent toward targets by feedback.
+SENT = ("targeted", "arrival")
 #: The paper's steering gain (its runs use -0.05, 0, +0.05): the default g of ``steerable``.
 DEFAULT_GAIN = 0.05
 #: Separation of the turning rates (deg/s) at which the steering factor is (1 + tanh 1) / 2 = 0.88.
@@ -89,9 +103,10 @@ def check_statistic(value: Any) -> str | float:
 @dataclass(frozen=True)
 class Fitness:
     """How one individual is scored: ``kind`` (one of ``FITNESSES``), the steering ``gain`` g > 0 (the
-    feedback's left gain under ``targeted``), ``input_hinge`` (where s enters a brain with the paper's
-    channel), ``threshold`` m0 >= 0 in deg/s (``steerable`` only), ``targets`` N >= 1 and their
-    ``distance`` D > 0 in m (``targeted`` only), ``replicates`` K >= 1 aggregated by ``statistic``
+    feedback's left gain under ``targeted`` and ``arrival``), ``input_hinge`` (where s enters a brain
+    with the paper's channel), ``threshold`` m0 >= 0 in deg/s (``steerable`` only), ``targets`` N >= 1
+    (``arrival``: N >= 2) and their ``distance`` D > 0 in m (``targeted`` only; under ``arrival`` D is
+    the agent's own), ``replicates`` K >= 1 aggregated by ``statistic``
     ("mean" or a quantile), ``seed`` the experiment's (it seeds the replicates' noise and the targets'
     bearings), ``sensory_limit`` the saturation S of s and ``carrier`` what carries the gain into s in
     every run (``CpgBrain``: None, no saturation; "imu", Eq. 3); ``rescore`` n which score of an
@@ -127,7 +142,7 @@ class Fitness:
         if isinstance(m0, bool) or not isinstance(m0, int | float) or not (math.isfinite(m0) and m0 >= 0):
             raise MorphevoError(f"fitness_threshold must be a finite number of deg/s >= 0, not {m0!r}")
         object.__setattr__(self, "threshold", float(m0))
-        check_count("fitness_targets", self.targets, MAX_TARGETS)
+        check_count("fitness_targets", self.targets, MAX_TARGETS, minimum=2 if self.kind == "arrival" else 1)
         d = self.distance
         if isinstance(d, bool) or not isinstance(d, int | float) or not 0 < d <= MAX_TARGET_DISTANCE:
             raise MorphevoError(
@@ -140,77 +155,133 @@ class Fitness:
     @property
     def gains(self) -> tuple[float, ...]:
         """The fixed gains of one replicate's runs, in run order: (-g, 0, +g) or (0,); none under
-        ``targeted``, whose runs choose their gains by feedback."""
-        if self.kind == "targeted":
+        ``targeted`` and ``arrival``, whose runs choose their gains by feedback."""
+        if self.kind in SENT:
             return ()
         return (-self.gain, 0.0, self.gain) if self.kind == "steerable" else (0.0,)
 
     @property
     def runs_per_replicate(self) -> int:
-        """Simulations per replicate: one per gain, or one per target."""
-        return self.targets if self.kind == "targeted" else len(self.gains)
+        """Simulations of the evaluation's duration per replicate: one per gain, or one per target
+        (``arrival``: beside its shorter zero-gain run, ``distance_duration``)."""
+        return self.targets if self.kind in SENT else len(self.gains)
 
     @property
     def runs(self) -> int:
-        """Simulations per evaluation: runs per replicate x replicates."""
+        """Simulations of the evaluation's duration per evaluation: runs per replicate x replicates (at
+        most, under ``arrival``: a replicate whose D is below ``MIN_OWN_DISTANCE`` runs no feedback)."""
         return self.runs_per_replicate * self.replicates
 
     @property
     def summary_run(self) -> int:
         """The run whose path the evaluation's behaviour summary describes: replicate 0's zero-gain run,
-        or under ``targeted`` its run toward the first target."""
-        return 0 if self.kind == "targeted" else self.gains.index(0.0)
+        or under ``targeted`` its run toward the first target (``arrival``: its zero-gain run, the first
+        of ``distance_brains``)."""
+        return 0 if self.kind in SENT else self.gains.index(0.0)
 
     @property
     def replicate_indices(self) -> range:
         """The replicates this score runs: 0..K-1 at birth, nK..nK + K - 1 for the n-th re-score."""
         return range(self.rescore * self.replicates, (self.rescore + 1) * self.replicates)
 
+    def distance_duration(self, duration: float) -> float:
+        """Under ``arrival``, the zero-gain run's duration (s): ``DISTANCE_SHARE`` of ``duration``, down
+        to a whole sample period."""
+        return math.floor(duration * DISTANCE_SHARE * SAMPLE_RATE + 1e-9) / SAMPLE_RATE
+
+    def simulated_seconds(self, duration: float) -> float:
+        """Simulated seconds of one evaluation of ``duration`` s per run (at most, under ``arrival``)."""
+        distance_runs = self.replicates * self.distance_duration(duration) if self.kind == "arrival" else 0.0
+        return duration * self.runs + distance_runs
+
     def bearings(self, genome: dict[str, Any], replicate: int) -> np.ndarray:
-        """The targets' bearings (rad) of one replicate of ``genome`` under ``targeted``
+        """The targets' bearings (rad) of one replicate of ``genome`` under ``targeted`` or ``arrival``
         (``morphevo.evolve.targeted.target_bearings``, drawn from ``genome_rng`` of ``TARGET_STREAM``)."""
         rng = genome_rng(self.seed, genome, TARGET_STREAM, replicate)
         return target_bearings(rng, self.targets)
 
-    def brains(self, brain: CpgBrain, genome: dict[str, Any]) -> list[CpgBrain | FeedbackBrain]:
-        """The brains of every run, replicate by replicate and, within one, gain by gain (``gains``) or
-        target by target."""
+    def distance_brains(self, brain: CpgBrain, genome: dict[str, Any]) -> list[CpgBrain]:
+        """Each replicate's CPG at gain 0, its start perturbed for r >= 1: under ``arrival`` the runs of
+        ``distance_duration`` that measure the agent's own distance D before its feedback runs."""
         steered = dataclasses.replace(brain, sensory_limit=self.sensory_limit, carrier=self.carrier)
         if self.kind != "displacement":
             steered = dataclasses.replace(steered, input_hinge=self.input_hinge)
+        return [
+            steered if r == 0 else perturbed(steered, noise_rng(self.seed, genome, r))
+            for r in self.replicate_indices
+        ]
+
+    def brains(
+        self, brain: CpgBrain, genome: dict[str, Any], distances: Sequence[float] | None = None
+    ) -> list[CpgBrain | FeedbackBrain]:
+        """The brains of every run, replicate by replicate and, within one, gain by gain (``gains``) or
+        target by target; under ``arrival`` toward targets at each replicate's own distance in
+        ``distances`` (from its zero-gain run), none for a replicate whose D is below
+        ``MIN_OWN_DISTANCE``."""
+        self._check_distances(distances)
         out: list[CpgBrain | FeedbackBrain] = []
-        for r in self.replicate_indices:
-            start = steered if r == 0 else perturbed(steered, noise_rng(self.seed, genome, r))
-            if self.kind == "targeted":
-                points = target_points(self.bearings(genome, r), self.distance)
+        for i, (r, start) in enumerate(
+            zip(self.replicate_indices, self.distance_brains(brain, genome), strict=True)
+        ):
+            if self.kind in SENT:
+                distance = self.distance if distances is None else distances[i]
+                if distance < MIN_OWN_DISTANCE and self.kind == "arrival":
+                    continue
+                points = target_points(self.bearings(genome, r), distance)
                 out += [FeedbackBrain(start, point, self.gain) for point in points]
             else:
                 out += [dataclasses.replace(start, sensory_gain=g) if g else start for g in self.gains]
         return out
 
-    def describe_run(self, index: int) -> str:
-        """Which run ``index`` of ``brains`` is, e.g. "gain +0.05, replicate 2" or "target 1, replicate 0"."""
+    def describe_run(self, index: int, distances: Sequence[float] | None = None) -> str:
+        """Which run ``index`` of ``brains`` (with the same ``distances``) is, e.g. "gain +0.05,
+        replicate 2" or "target 1, replicate 0"."""
         offset, run = divmod(index, self.runs_per_replicate)
-        replicate = self.replicate_indices[offset]
-        what = f"target {run}" if self.kind == "targeted" else f"gain {self.gains[run]:+g}"
+        replicates = list(self.replicate_indices)
+        if distances is not None:
+            replicates = [r for r, d in zip(replicates, distances, strict=True) if d >= MIN_OWN_DISTANCE]
+        replicate = replicates[offset]
+        what = f"target {run}" if self.kind in SENT else f"gain {self.gains[run]:+g}"
         return f"{what}, replicate {replicate}"
 
-    def score(self, runs: Sequence[Trajectory], genome: dict[str, Any]) -> float:
-        """The fitness of ``genome`` from its runs, in the order of ``brains``."""
-        if len(runs) != self.runs:
-            raise ValueError(f"{len(runs)} runs for a fitness of {self.runs}")
-        width = self.runs_per_replicate
-        per_replicate = [
-            self._replicate_score(runs[i * width : (i + 1) * width], genome, r)
-            for i, r in enumerate(self.replicate_indices)
-        ]
+    def score(
+        self, runs: Sequence[Trajectory], genome: dict[str, Any], distances: Sequence[float] | None = None
+    ) -> float:
+        """The fitness of ``genome`` from its runs, in the order of ``brains`` (with the same
+        ``distances`` under ``arrival``; a replicate below ``MIN_OWN_DISTANCE`` scores 0)."""
+        self._check_distances(distances)
+        walking = [d >= MIN_OWN_DISTANCE for d in distances] if distances is not None else None
+        expected = self.runs_per_replicate * (sum(walking) if walking is not None else self.replicates)
+        if len(runs) != expected:
+            raise ValueError(f"{len(runs)} runs for a fitness of {expected}")
+        width, offset, per_replicate = self.runs_per_replicate, 0, []
+        for i, r in enumerate(self.replicate_indices):
+            if walking is not None and not walking[i]:
+                per_replicate.append(0.0)
+                continue
+            block = runs[offset : offset + width]
+            offset += width
+            distance = self.distance if distances is None else distances[i]
+            per_replicate.append(self._replicate_score(block, genome, r, distance))
         return aggregate(per_replicate, self.statistic)
 
-    def _replicate_score(self, runs: Sequence[Trajectory], genome: dict[str, Any], replicate: int) -> float:
+    def _check_distances(self, distances: Sequence[float] | None) -> None:
+        """One own distance per replicate under ``arrival``, none under the other fitnesses."""
+        if (distances is not None) != (self.kind == "arrival") or (
+            distances is not None and len(distances) != self.replicates
+        ):
+            raise ValueError(f"{self.kind}: {self.replicates} own distances under arrival, else none")
+
+    def _replicate_score(
+        self, runs: Sequence[Trajectory], genome: dict[str, Any], replicate: int, distance: float
+    ) -> float:
         if self.kind == "displacement":
             return runs[0].fitness
-        if self.kind == "targeted":
-            return targeted_score(runs, list(self.bearings(genome, replicate)), self.distance)
+        if self.kind in SENT:
+            bearings = list(self.bearings(genome, replicate))
+            if self.kind == "arrival":
+                return arrival_score(runs, target_points(np.array(bearings), distance), distance)
+            return targeted_score(runs, bearings, distance)
         right, zero, left = runs
         rates = (course_turning_rate(left), course_turning_rate(zero), course_turning_rate(right))
         return steerable_score(zero.fitness, *rates, threshold=self.threshold)

@@ -88,7 +88,9 @@ class EvolutionSettings:
     ``displacement`` (paper Eq. 4), ``steerable`` (runs at gains -g, 0, +g, g = ``fitness_gain``, s
     into hinge ``fitness_input_hinge``, the separation at which its factor is 1/2 ``fitness_threshold``
     in deg/s; evaluations of at least 10 s) or ``targeted`` (``fitness_targets`` runs under feedback
-    with left gain g toward targets ``fitness_distance`` m away; evaluations of at least 5 s); each
+    with left gain g toward targets ``fitness_distance`` m away; evaluations of at least 5 s) or
+    ``arrival`` (the goto evaluation's geometry: ``fitness_targets`` >= 2 feedback runs toward targets at
+    the agent's own zero-gain distance, scored by arriving; evaluations of at least 10 s); each
     individual is scored over ``fitness_replicates`` perturbed replicates, aggregated by
     ``fitness_statistic`` ("mean" or a quantile in [0, 1]); with ``fitness_evaluations`` M > 1 a
     survivor is scored again, on its next replicates, in each generation it survives until it has M
@@ -190,6 +192,7 @@ class EvolutionSettings:
             "displacement": (*steering, ("fitness_threshold", 0), *_TARGETED),
             "steerable": _TARGETED,
             "targeted": (("fitness_threshold", 0),),
+            "arrival": (("fitness_threshold", 0), ("fitness_distance", DEFAULT_TARGET_DISTANCE)),
         }[fitness.kind]
         named = [
             f"{key} = {getattr(self, key)!r}" for key, default in unused if getattr(self, key) != default
@@ -228,8 +231,9 @@ class EvolutionSettings:
 
     @property
     def simulated_seconds_per_evaluation(self) -> float:
-        """Simulated seconds one individual costs: ``duration`` x the fitness's runs (gains x replicates)."""
-        return self.duration * self.fitness_function(seed=0).runs
+        """Simulated seconds one individual costs: ``duration`` x the fitness's runs (gains x replicates;
+        under ``arrival`` the zero-gain runs of half of it beside, ``Fitness.simulated_seconds``)."""
+        return self.fitness_function(seed=0).simulated_seconds(self.duration)
 
     def evaluations_until(self, generation: int) -> int:
         """Individuals one repetition has evaluated once ``generation`` is committed (0: the first)."""
@@ -276,6 +280,7 @@ _TARGETED = (("fitness_targets", DEFAULT_TARGETS), ("fitness_distance", DEFAULT_
 _SHORTEST = {
     "steerable": (MIN_STEERABLE_DURATION, "two windows of the course turning rate"),
     "targeted": (MIN_TARGETED_DURATION, "a course to steer by"),
+    "arrival": (2 * MIN_TARGETED_DURATION, "a zero-gain run of half of it, then a course to steer by"),
 }
 
 

@@ -1,4 +1,4 @@
-"""The targeted fitness's targets and score (docs/evolution.md, "Targeted locomotion").
+"""The targeted fitnesses' targets and scores (docs/evolution.md, "Targeted locomotion", "Arrival").
 
 One replicate of an evaluation sends the agent, under the feedback law of ``morphevo.brain.feedback``,
 toward N targets at distance D from the start, one run each, at the bearings
@@ -35,6 +35,41 @@ def target_bearings(rng: np.random.Generator, count: int) -> np.ndarray:
 def target_points(bearings: np.ndarray, distance: float) -> list[tuple[float, float]]:
     """The targets (x, y) in m at ``distance`` from the start (the origin) along each bearing."""
     return [(distance * math.cos(b), distance * math.sin(b)) for b in bearings]
+
+
+#: The goto evaluation's geometry (docs/goto.md), which ``arrival`` scores in: the share of a run's
+#: duration over which the zero-gain run measures D (30 of 60 s there), the arrival disc's radius as a
+#: share of D, and the bounds of D in m (below the least, the agent does not walk: score 0).
+DISTANCE_SHARE = 0.5
+ARRIVAL_RADIUS = 0.25
+MIN_OWN_DISTANCE = 0.05
+MAX_OWN_DISTANCE = 3.0
+
+
+def own_distance(zero_gain: Trajectory) -> float:
+    """The agent's own distance D, m: the displacement of its zero-gain run, at most
+    ``MAX_OWN_DISTANCE``."""
+    return min(zero_gain.fitness, MAX_OWN_DISTANCE)
+
+
+def closeness(run: Trajectory, target: tuple[float, float], distance: float) -> float:
+    """a = clip((D - c) / ((1 - rho) D), 0, 1) for the run's closest approach c to ``target`` (module
+    docstring): 1 within the arrival disc, 0 no nearer than the start."""
+    gaps = np.hypot(run.x - run.x[0] - target[0], run.y - run.y[0] - target[1])
+    return float(np.clip((distance - gaps.min()) / ((1 - ARRIVAL_RADIUS) * distance), 0.0, 1.0))
+
+
+def arrival_score(
+    runs: Sequence[Trajectory], targets: Sequence[tuple[float, float]], distance: float
+) -> float:
+    """F = mean over targets k of a_kk - mean_{j != k} a_jk (module docstring), run k sent to target k."""
+    count = len(targets)
+    if len(runs) != count or count < 2:
+        raise ValueError(f"{len(runs)} runs for {count} targets (at least 2)")
+    a = np.array([[closeness(run, target, distance) for target in targets] for run in runs])
+    own = np.diag(a)
+    others = (a.sum(axis=0) - own) / (count - 1)
+    return float(np.mean(own - others))
 
 
 def progress(run: Trajectory, bearing: float) -> float:
