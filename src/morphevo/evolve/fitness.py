@@ -218,15 +218,11 @@ class Fitness:
         target by target; under ``arrival`` toward targets at each replicate's own distance in
         ``distances`` (from its zero-gain run), none for a replicate whose D is below
         ``MIN_OWN_DISTANCE``."""
-        self._check_distances(distances)
+        starts = self.distance_brains(brain, genome)
         out: list[CpgBrain | FeedbackBrain] = []
-        for i, (r, start) in enumerate(
-            zip(self.replicate_indices, self.distance_brains(brain, genome), strict=True)
-        ):
+        for i, r, distance in self._running(distances):
+            start = starts[i]
             if self.kind in SENT:
-                distance = self.distance if distances is None else distances[i]
-                if distance < MIN_OWN_DISTANCE and self.kind == "arrival":
-                    continue
                 points = target_points(self.bearings(genome, r), distance)
                 out += [FeedbackBrain(start, point, self.gain) for point in points]
             else:
@@ -237,10 +233,7 @@ class Fitness:
         """Which run ``index`` of ``brains`` (with the same ``distances``) is, e.g. "gain +0.05,
         replicate 2" or "target 1, replicate 0"."""
         offset, run = divmod(index, self.runs_per_replicate)
-        replicates = list(self.replicate_indices)
-        if distances is not None:
-            replicates = [r for r, d in zip(replicates, distances, strict=True) if d >= MIN_OWN_DISTANCE]
-        replicate = replicates[offset]
+        replicate = self._running(distances)[offset][1]
         what = f"target {run}" if self.kind in SENT else f"gain {self.gains[run]:+g}"
         return f"{what}, replicate {replicate}"
 
@@ -249,28 +242,28 @@ class Fitness:
     ) -> float:
         """The fitness of ``genome`` from its runs, in the order of ``brains`` (with the same
         ``distances`` under ``arrival``; a replicate below ``MIN_OWN_DISTANCE`` scores 0)."""
-        self._check_distances(distances)
-        walking = [d >= MIN_OWN_DISTANCE for d in distances] if distances is not None else None
-        expected = self.runs_per_replicate * (sum(walking) if walking is not None else self.replicates)
-        if len(runs) != expected:
-            raise ValueError(f"{len(runs)} runs for a fitness of {expected}")
-        width, offset, per_replicate = self.runs_per_replicate, 0, []
-        for i, r in enumerate(self.replicate_indices):
-            if walking is not None and not walking[i]:
-                per_replicate.append(0.0)
-                continue
-            block = runs[offset : offset + width]
-            offset += width
-            distance = self.distance if distances is None else distances[i]
-            per_replicate.append(self._replicate_score(block, genome, r, distance))
+        running, width = self._running(distances), self.runs_per_replicate
+        if len(runs) != width * len(running):
+            raise ValueError(f"{len(runs)} runs for a fitness of {width * len(running)}")
+        per_replicate = [0.0] * self.replicates
+        for k, (i, r, distance) in enumerate(running):
+            per_replicate[i] = self._replicate_score(runs[k * width : (k + 1) * width], genome, r, distance)
         return aggregate(per_replicate, self.statistic)
 
-    def _check_distances(self, distances: Sequence[float] | None) -> None:
-        """One own distance per replicate under ``arrival``, none under the other fitnesses."""
+    def _running(self, distances: Sequence[float] | None) -> list[tuple[int, int, float]]:
+        """(position, replicate, its targets' distance) of every replicate ``brains`` runs: all of them,
+        but under ``arrival`` (one own distance per replicate in ``distances``, none under the other
+        fitnesses) those that walk less than ``MIN_OWN_DISTANCE``."""
         if (distances is not None) != (self.kind == "arrival") or (
             distances is not None and len(distances) != self.replicates
         ):
             raise ValueError(f"{self.kind}: {self.replicates} own distances under arrival, else none")
+        own = [self.distance] * self.replicates if distances is None else list(distances)
+        return [
+            (i, r, d)
+            for i, (r, d) in enumerate(zip(self.replicate_indices, own, strict=True))
+            if distances is None or d >= MIN_OWN_DISTANCE
+        ]
 
     def _replicate_score(
         self, runs: Sequence[Trajectory], genome: dict[str, Any], replicate: int, distance: float
