@@ -55,7 +55,7 @@ def own_distance(zero_gain: Trajectory) -> float:
 def closeness(run: Trajectory, target: tuple[float, float], distance: float) -> float:
     """a = clip((D - c) / ((1 - rho) D), 0, 1) for the run's closest approach c to ``target`` (module
     docstring): 1 within the arrival disc, 0 no nearer than the start."""
-    gaps = np.hypot(run.x - run.x[0] - target[0], run.y - run.y[0] - target[1])
+    gaps = np.hypot(run.x - target[0], run.y - target[1])  # the start is the origin, as goto's
     return float(np.clip((distance - gaps.min()) / ((1 - ARRIVAL_RADIUS) * distance), 0.0, 1.0))
 
 
