@@ -45,8 +45,8 @@ def test_presets_lists_every_preset(capsys):
     [
         (
             ["--preset", "paper"],
-            "unknown preset 'paper' (presets: paper-pop10, paper-pop50, quick, steerable-pop10, "
-            "steerable-quick, targeted-pop10, targeted-quick, tiny)",
+            "unknown preset 'paper' (presets: arrival-quick, paper-pop10, paper-pop50, quick, "
+            "steerable-pop10, steerable-quick, targeted-pop10, targeted-quick, tiny)",
         ),
         (["--config", "missing.toml"], "missing.toml: cannot read settings file"),
         (["--preset", "tiny", "--name", "no spaces"], "name 'no spaces' must be"),

@@ -141,7 +141,10 @@ def test_presets_list_the_steerable_ones(capsys):
 @pytest.mark.parametrize(
     ("lines", "message"),
     [
-        ('fitness = "fastest"', "unknown fitness 'fastest' (fitness: displacement, steerable, targeted, arrival)"),
+        (
+            'fitness = "fastest"',
+            "unknown fitness 'fastest' (fitness: displacement, steerable, targeted, arrival)",
+        ),
         ('fitness = "steerable"\nfitness_gain = 0', "fitness_gain must be a finite number > 0, not 0"),
         (
             'fitness = "steerable"\nfitness_gain = -0.05',
