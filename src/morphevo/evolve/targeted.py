@@ -1,4 +1,4 @@
-"""The targeted fitnesses' targets and scores (docs/evolution.md, "Targeted locomotion", "Arrival").
+"""The targeted and arrival fitnesses' targets and scores (docs/evolution.md, "Fitness").
 
 One replicate of an evaluation sends the agent, under the feedback law of ``morphevo.brain.feedback``,
 toward N targets at distance D from the start, one run each, at the bearings
@@ -13,6 +13,20 @@ path does not depend on where it is sent scores at most 0: exactly 0 when it end
 (circling, or walking straight less than D), below 0 when it walks straight further (the cap takes
 from the target it walks toward, not from those it walks away from). Only an agent steered toward its
 targets scores above 0, and a lucky path of an agent that is not gains at most D.
+
+The ``arrival`` fitness asks what the goto evaluation asks (docs/goto.md), in its geometry: the targets
+lie at the agent's own distance D, its displacement over the first ``DISTANCE_SHARE`` of the run at
+gain 0 (at most ``MAX_OWN_DISTANCE``), and a run arrives when it comes within ``ARRIVAL_RADIUS`` x D of
+its target. With c_jk the closest approach (5 Hz samples) of run j, sent to target j, to target k, its
+closeness a_jk = clip((D - c_jk) / ((1 - rho) D), 0, 1) is 1 within the arrival disc of radius rho D and
+0 when the path comes no nearer than its start (every path starts at the origin, D from the target)::
+
+    F = (1/N) sum_k (a_kk - (1/(N - 1)) sum_{j != k} a_jk)
+
+how much closer each run came to its own target than the runs sent elsewhere came to it, in [-1, 1]:
+1 when every run arrives and no run sent elsewhere passes near it. An agent whose path does not depend
+on where it is sent scores 0 (to rounding: every row of a is the same), a circler passing near every
+target as well, and a chaotic one 0 in expectation (its runs are exchangeable).
 """
 
 from __future__ import annotations
