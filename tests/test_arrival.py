@@ -153,8 +153,8 @@ def test_an_arrival_evaluation_is_deterministic_and_its_summary_is_the_zero_gain
     assert first.displacement == zero.fitness  # the behaviour summary: the 5-s zero-gain run
     key = phenotype_key(genome, "RK4@5ms", 10.0, "continuous", fitness, body="spider")
     assert key is not None and key != phenotype_key(genome, "RK4@5ms", 10.0, "continuous", fitness, "gecko")
-    other = phenotype_key(genome, "RK4@5ms", 10.0, "continuous", Fitness("arrival", seed=4), body="spider")
-    assert other != key  # other bearings (another seed), other runs
+    reseeded = dataclasses.replace(fitness, seed=4)  # the same brains at gain 0, other bearings
+    assert phenotype_key(genome, "RK4@5ms", 10.0, "continuous", reseeded, body="spider") != key
 
 
 def test_an_arrival_evolution_stores_its_individuals_and_goto_eval_runs_on_them(tmp_path, capsys):
