@@ -153,8 +153,16 @@ def test_an_arrival_evaluation_is_deterministic_and_its_summary_is_the_zero_gain
     assert first.displacement == zero.fitness  # the behaviour summary: the 5-s zero-gain run
     key = phenotype_key(genome, "RK4@5ms", 10.0, "continuous", fitness, body="spider")
     assert key is not None and key != phenotype_key(genome, "RK4@5ms", 10.0, "continuous", fitness, "gecko")
-    reseeded = dataclasses.replace(fitness, seed=4)  # the same brains at gain 0, other bearings
-    assert phenotype_key(genome, "RK4@5ms", 10.0, "continuous", reseeded, body="spider") != key
+    # another GRN on the fixed body: the same brains at gain 0, but other bearings, so other runs
+    regrown = genome | {"body": genome_to_dict(random_genome(np.random.default_rng(12)))["body"]}
+    _, same = develop_genome(regrown, "continuous", "spider")
+    assert all(
+        np.array_equal(a.weights, b.weights)
+        for a, b in zip(
+            fitness.distance_brains(same, regrown), fitness.distance_brains(brain, genome), strict=True
+        )
+    )
+    assert phenotype_key(regrown, "RK4@5ms", 10.0, "continuous", fitness, body="spider") != key
 
 
 def test_an_arrival_evolution_stores_its_individuals_and_goto_eval_runs_on_them(tmp_path, capsys):
