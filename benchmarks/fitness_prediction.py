@@ -1,10 +1,10 @@
 """Which fitness predicts the goto evaluation? (docs/evolution.md, "The arrival fitness").
 
 Every agent of the named experiments (``STORE:EXPERIMENT``) with a stored ``goto-eval`` (the default
-design, K replicates) is scored under ``SEEDS`` fitness seeds (other bearings and replicates than its
-evolution's) by the ``targeted`` fitness of its experiment and by the ``arrival`` fitness (the
-``arrival-quick`` preset's duration, the experiment's other settings); the mean of each against the
-directions it reached, by Spearman's rank correlation::
+design, K replicates) is scored under the fitness seeds ``WINNER_SEEDS`` of ``targeted_comparison``
+(other bearings and replicates than its evolution's) by the ``targeted`` fitness of its experiment and
+by the ``arrival`` fitness (the ``arrival-quick`` preset's duration, the experiment's other settings);
+the mean of each against the directions it reached, by Spearman's rank correlation::
 
     python benchmarks/fitness_prediction.py runs/g.sqlite:tq-gecko runs/s.sqlite:tq-spider --replicates 3
 """
@@ -21,21 +21,12 @@ from scipy import stats
 from sqlalchemy import select
 
 from morphevo.errors import MorphevoError
-from morphevo.evolve.evaluation import default_workers, evaluate_genome
+from morphevo.evolve.evaluation import default_workers
 from morphevo.evolve.settings import EvolutionSettings, preset
 from morphevo.goto.evaluate import GotoDesign, goto_results
 from morphevo.store.db import find_experiment, individual_genome, open_store
 from morphevo.store.schema import GotoEvaluation
-
-#: The fitness seeds each agent is scored under.
-SEEDS = range(1000, 1006)
-
-
-def _score(settings: EvolutionSettings, genome: dict, seed: int) -> float:
-    fitness = settings.fitness_function(seed)
-    return evaluate_genome(
-        genome, settings.physics, settings.duration, settings.dynamics, fitness, settings.body
-    ).fitness
+from targeted_comparison import WINNER_SEEDS, fresh_score
 
 
 def agents(db: str, name: str, replicates: int) -> list[tuple[str, int, int, dict, EvolutionSettings]]:
@@ -85,7 +76,8 @@ def main(argv: list[str]) -> int:
         for name, robot, reached, genome, targeted in found:
             arrival = targeted.replace(fitness="arrival", duration=arrival_duration, fitness_distance=1.0)
             means = [
-                float(np.mean(list(pool.map(partial(_score, s, genome), SEEDS)))) for s in (arrival, targeted)
+                float(np.mean(list(pool.map(partial(fresh_score, s, genome), WINNER_SEEDS))))
+                for s in (arrival, targeted)
             ]
             rows.append((reached, *means))
             print(f"{name} {robot}: goto {reached} of 8, arrival F {means[0]:.3f}, targeted F {means[1]:.3f}")

@@ -347,7 +347,8 @@ def analyse(db: str, as_json: bool) -> None:
         say(f"  {name:24s} median {yes:.3f} vs {no:.3f}  p {p:.3f}  Holm p {q:.3f}")
 
 
-def _fresh_score(s: EvolutionSettings, genome: dict, seed: int) -> float:
+def fresh_score(s: EvolutionSettings, genome: dict, seed: int) -> float:
+    """The fitness of ``genome`` under ``s`` in an experiment of ``seed`` (simulated, not stored)."""
     fitness = s.fitness_function(seed)
     return evaluate_genome(genome, s.physics, s.duration, s.dynamics, fitness, s.body).fitness
 
@@ -368,7 +369,7 @@ def winners(db: str, workers: int) -> None:
                         (m for m in finals if m.individual.repetition.index == r), key=lambda m: m.fitness
                     )
                     best = member.individual
-                    fresh = list(pool.map(partial(_fresh_score, s, best.genome), WINNER_SEEDS))
+                    fresh = list(pool.map(partial(fresh_score, s, best.genome), WINNER_SEEDS))
                     say(
                         f"{arm} repetition {r}: best {best.id} (born generation {best.generation.index}) "
                         f"F {member.fitness:.3f} (mean of {member.scores} score(s)), under {len(fresh)} "

@@ -271,10 +271,10 @@ class Fitness:
         if self.kind == "displacement":
             return runs[0].fitness
         if self.kind in SENT:
-            bearings = list(self.bearings(genome, replicate))
+            bearings = self.bearings(genome, replicate)
             if self.kind == "arrival":
-                return arrival_score(runs, target_points(np.array(bearings), distance), distance)
-            return targeted_score(runs, bearings, distance)
+                return arrival_score(runs, target_points(bearings, distance), distance)
+            return targeted_score(runs, list(bearings), distance)
         right, zero, left = runs
         rates = (course_turning_rate(left), course_turning_rate(zero), course_turning_rate(right))
         return steerable_score(zero.fitness, *rates, threshold=self.threshold)

@@ -51,9 +51,10 @@ def target_points(bearings: np.ndarray, distance: float) -> list[tuple[float, fl
     return [(distance * math.cos(b), distance * math.sin(b)) for b in bearings]
 
 
-#: The goto evaluation's geometry (docs/goto.md), which ``arrival`` scores in: the share of a run's
-#: duration over which the zero-gain run measures D (30 of 60 s there), the arrival disc's radius as a
-#: share of D, and the bounds of D in m (below the least, the agent does not walk: score 0).
+#: The goto evaluation's geometry (docs/goto.md; ``GotoDesign`` takes its defaults from here), which
+#: ``arrival`` scores in: the share of a run's duration over which the zero-gain run measures D (30 of
+#: 60 s there), the arrival disc's radius as a share of D, and the bounds of D in m (below the least,
+#: the agent does not walk: score 0).
 DISTANCE_SHARE = 0.5
 ARRIVAL_RADIUS = 0.25
 MIN_OWN_DISTANCE = 0.05

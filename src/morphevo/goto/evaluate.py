@@ -29,6 +29,7 @@ from tqdm import tqdm
 
 from morphevo.brain.feedback import DEFAULT_LAW, FeedbackLaw
 from morphevo.errors import EvaluationError, MorphevoError
+from morphevo.evolve.targeted import ARRIVAL_RADIUS, MAX_OWN_DISTANCE, MIN_OWN_DISTANCE
 from morphevo.goto.agent import (
     Choice,
     NoHinge,
@@ -71,12 +72,12 @@ class GotoDesign:
     """What an evaluation's runs depend on besides the agent, its choice and the replicate index."""
 
     duration: float = 60.0
-    radius: float = 0.25
-    max_distance: float = 3.0
+    radius: float = ARRIVAL_RADIUS
+    max_distance: float = MAX_OWN_DISTANCE
     distance_duration: float = 30.0
     fixed: tuple[float, ...] = (-1.0, 1.0)
     law: FeedbackLaw = DEFAULT_LAW
-    min_distance: float = 0.05
+    min_distance: float = MIN_OWN_DISTANCE
 
     def __post_init__(self) -> None:
         for name in ("duration", "distance_duration"):
