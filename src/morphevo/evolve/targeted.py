@@ -67,10 +67,15 @@ def own_distance(zero_gain: Trajectory) -> float:
     return min(zero_gain.fitness, MAX_OWN_DISTANCE)
 
 
+def distances(x: np.ndarray, y: np.ndarray, target: Sequence[float]) -> np.ndarray:
+    """Distance in the plane of each point of the path ``x``, ``y`` (m) from ``target``, m."""
+    return np.hypot(np.asarray(x) - target[0], np.asarray(y) - target[1])
+
+
 def closeness(run: Trajectory, target: tuple[float, float], distance: float) -> float:
     """a = clip((D - c) / ((1 - rho) D), 0, 1) for the run's closest approach c to ``target`` (module
     docstring): 1 within the arrival disc, 0 no nearer than the start."""
-    gaps = np.hypot(run.x - target[0], run.y - target[1])  # the start is the origin, as goto's
+    gaps = distances(run.x, run.y, target)  # the start is the origin, as goto's
     return float(np.clip((distance - gaps.min()) / ((1 - ARRIVAL_RADIUS) * distance), 0.0, 1.0))
 
 

@@ -21,6 +21,7 @@ from matplotlib.patches import Circle
 
 from morphevo.brain.feedback import DEFAULT_LAW, FeedbackBrain, FeedbackLaw
 from morphevo.errors import MorphevoError
+from morphevo.evolve.targeted import distances
 from morphevo.goto.agent import SteeredAgent
 from morphevo.sim.batch import Outcome, iter_batch
 from morphevo.sim.controller import Brain
@@ -58,11 +59,6 @@ def iter_agent(
     simulator = simulator or Simulator(agent.body, agent.physics)
     brains = [run_brain(agent, spec, law) for spec in specs]
     return iter_batch(simulator, brains, duration, threads)
-
-
-def distances(x: np.ndarray, y: np.ndarray, target: Sequence[float]) -> np.ndarray:
-    """Distance in the plane of each point of the path ``x``, ``y`` (m) from ``target``, m."""
-    return np.hypot(np.asarray(x) - target[0], np.asarray(y) - target[1])
 
 
 def reaches(x: np.ndarray, y: np.ndarray, target: Sequence[float], radius: float) -> bool:
