@@ -22,6 +22,9 @@ number of individuals evaluated; the simulated seconds differ and are reported):
 - ``arrival`` and ``staged-arrival``: the ``targeted`` and ``staged`` arms with the ``arrival`` fitness
   (the ``arrival-quick`` preset's: targets at the agent's own zero-gain distance, scored by arriving,
   40-s runs; docs/evolution.md, "Fitness"): the same individuals, more simulated seconds (reported).
+- ``amplitude``: the ``targeted`` arm with s entering the hinges' amplitude instead of the oscillators'
+  state (the ``targeted-amplitude-quick`` preset's entry and gain; docs/cpg.md, "Sensory channel"):
+  a command damps one side of the channel and never adds to the CPG's state.
 
 The study of an arm: ``choose_agents`` (diverse agents of the final populations), then the steering
 verdict on replicates the evolution never ran (the displacement arm: the calibration's held-out
@@ -107,7 +110,16 @@ GOTO_REPLICATES = 3
 #: How a displacement agent without a qualified calibration is sent: the paper's channel and gain (the
 #: feedback learns which way each sign turns it: docs/goto.md).
 PAPER = Choice(PAPER_HINGE, PAPER_GAIN, "paper protocol")
-ARMS = ("displacement", "targeted", "staged", "rescored", "staged-rescored", "arrival", "staged-arrival")
+ARMS = (
+    "displacement",
+    "targeted",
+    "staged",
+    "rescored",
+    "staged-rescored",
+    "arrival",
+    "staged-arrival",
+    "amplitude",
+)
 #: Scores per survivor in the re-scored arms.
 RESCORES = 3
 #: The fitness seeds a repetition's best is scored under again (``winners``): the experiment's is 18.
@@ -116,6 +128,10 @@ WINNER_SEEDS = range(1000, 1006)
 EVOLVED_ARMS = ARMS[1:]
 #: What the arrival arms change of the targeted arms: the ``arrival-quick`` preset's fitness.
 ARRIVAL = {key: getattr(preset("arrival-quick"), key) for key in ("fitness", "duration")}
+#: What the amplitude arm changes of the targeted arm: the ``targeted-amplitude-quick`` preset's entry.
+AMPLITUDE = {
+    key: getattr(preset("targeted-amplitude-quick"), key) for key in ("sensory_entry", "fitness_gain")
+}
 
 
 def settings(arm: str) -> EvolutionSettings:
@@ -128,6 +144,8 @@ def settings(arm: str) -> EvolutionSettings:
         return base.replace(fitness_evaluations=RESCORES)
     if arm == "arrival":
         return base.replace(**ARRIVAL)
+    if arm == "amplitude":
+        return base.replace(**AMPLITUDE)
     if arm == "staged-arrival":
         return settings("staged").replace(name=base.name, **ARRIVAL)
     if arm == "staged-rescored":
@@ -138,7 +156,8 @@ def settings(arm: str) -> EvolutionSettings:
         {
             k: v
             for k, v in base.to_dict().items()
-            if not k.startswith("fitness") and k not in ("channel", "sensory_limit", "carrier")
+            if not k.startswith("fitness")
+            and k not in ("channel", "sensory_limit", "carrier", "sensory_entry")
         }
         | {"fitness": "displacement"}
     )

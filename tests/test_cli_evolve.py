@@ -12,7 +12,7 @@ import pytest
 
 from morphevo.cli import main
 from morphevo.evolve.run import run_experiment
-from morphevo.evolve.settings import preset
+from morphevo.evolve.settings import PRESET_NAMES, preset
 from tests.conftest import committed_generations, result_rows
 
 TINY = ["--preset", "tiny", "--quiet"]
@@ -29,13 +29,14 @@ def finished(tmp_path_factory):
 def test_presets_lists_every_preset(capsys):
     assert main(["presets"]) == 0
     out = capsys.readouterr().out
-    for line in (
-        "paper-pop10       10      5   150    10    7600     30 off",
-        "paper-pop50       50     25   150    10   38000",
-    ):
-        assert line in out
-    assert "quick" in out and "tiny" in out
     table = out.split("\n\n")[0].splitlines()[1:]
+    rows = {row.split()[0]: row.split() for row in table[1:]}
+    assert set(rows) == set(PRESET_NAMES)
+    assert rows["paper-pop10"][1:8] == ["10", "5", "150", "10", "7600", "30", "off"]
+    assert rows["paper-pop50"][1:6] == ["50", "25", "150", "10", "38000"]
+    assert " ".join(rows["targeted-amplitude-quick"]).endswith(
+        "targeted, evolved channel, s into the amplitude"
+    )
     column = table[0].index("dynamics")  # every row's dynamics under its header, whatever the physics
     assert all(row[column:].split()[0] in ("continuous", "paper-code") for row in table[1:])
 
@@ -46,7 +47,8 @@ def test_presets_lists_every_preset(capsys):
         (
             ["--preset", "paper"],
             "unknown preset 'paper' (presets: arrival-quick, paper-pop10, paper-pop50, quick, "
-            "steerable-pop10, steerable-quick, targeted-pop10, targeted-quick, tiny)",
+            "steerable-pop10, steerable-quick, targeted-amplitude-quick, targeted-pop10, targeted-quick, "
+            "tiny)",
         ),
         (["--config", "missing.toml"], "missing.toml: cannot read settings file"),
         (["--preset", "tiny", "--name", "no spaces"], "name 'no spaces' must be"),

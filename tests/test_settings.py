@@ -25,6 +25,7 @@ def test_the_paper_presets_hold_the_paper_settings():
         "quick",
         "steerable-pop10",
         "steerable-quick",
+        "targeted-amplitude-quick",
         "targeted-pop10",
         "targeted-quick",
         "tiny",
@@ -140,7 +141,7 @@ def test_an_unknown_preset_names_the_presets():
     with pytest.raises(
         MorphevoError,
         match=r"unknown preset 'paper'.*paper-pop10, paper-pop50, quick, steerable-pop10, steerable-quick, "
-        r"targeted-pop10, targeted-quick, tiny",
+        r"targeted-amplitude-quick, targeted-pop10, targeted-quick, tiny",
     ):
         preset("paper")
 

@@ -19,7 +19,9 @@ channel") is the paper's, v = e_input (s into the input hinge only), or any (n,)
 those the CPPN evolves (``input_weights``). An optional saturation s <- S tanh(s / S)
 (``sensory_limit`` S) bounds what enters. The ``carrier`` of s is the IMU (Eq. 3, the paper's), the size
 of Eq. 3's IMU term signed by the gain, or, as a baseline that takes the IMU out, the gain alone (s = g:
-docs/cpg.md, "Sensory channel").
+docs/cpg.md, "Sensory channel"). Where s enters (``sensory_entry``): the oscillators' state (Eq. 2, the
+paper's), or the amplitude of the hinge targets, each scaled by 1 - clip(v_i s, 0, 1) (one side of the
+channel damped per sign of s: the one-sided output scaling of the Revolve2 lineage's targeted locomotion).
 """
 
 from __future__ import annotations
@@ -51,6 +53,9 @@ DYNAMICS = ("continuous", "paper-code")
 #: What carries the gain into s: the IMU (Eq. 3, s = atan2(Fy, Fx) (Fx + Fy) g), the size of Eq. 3's
 #: IMU term with the gain's sign (s = |atan2(Fy, Fx) (Fx + Fy)| g), or nothing (s = g).
 CARRIERS = ("imu", "imu-magnitude", "command")
+#: Where s enters: the oscillators' state (Eq. 2: +-v_i s lambda_i on dx_i, dy_i) or the targets'
+#: amplitude (target_i scaled by 1 - clip(v_i s, 0, 1); the oscillators get no input).
+ENTRIES = ("state", "amplitude")
 #: Intrinsic frequency of every oscillator under ``continuous``, rad/s: a 1 Hz joint oscillation.
 DEFAULT_OMEGA = 2 * math.pi
 #: Amplitude of every oscillator under ``continuous`` (the radius of its limit cycle, in state units).
@@ -78,6 +83,13 @@ def check_dynamics(name: object) -> str:
     """``name`` when it is one of ``DYNAMICS``, else a MorphevoError listing them."""
     if not isinstance(name, str) or name not in DYNAMICS:
         raise MorphevoError(f"unknown dynamics {name!r} (dynamics: {', '.join(DYNAMICS)})")
+    return name
+
+
+def check_entry(name: object) -> str:
+    """``name`` when it is one of ``ENTRIES``, else a MorphevoError listing them."""
+    if not isinstance(name, str) or name not in ENTRIES:
+        raise MorphevoError(f"unknown sensory_entry {name!r} (sensory_entry: {', '.join(ENTRIES)})")
     return name
 
 
@@ -144,7 +156,10 @@ class CpgBrain:
     the paper's channel: v = 1 at ``input_hinge``, 0 elsewhere (``channel`` gives the v used).
     ``sensory_limit`` S > 0 saturates s to S tanh(s / S) before it enters (``None``: no saturation, the
     paper's Eq. 2). ``carrier`` is one of ``CARRIERS``: "imu" (Eq. 3), "imu-magnitude" (the size of Eq.
-    3's IMU term, signed by the gain) or "command" (s = the gain, the IMU left out). ``initial_state``:
+    3's IMU term, signed by the gain) or "command" (s = the gain, the IMU left out). ``sensory_entry``,
+    one of ``ENTRIES``: "state" (the above, Eq. 2) or "amplitude" (no input to the oscillators; hinge i's
+    target scaled by 1 - clip(v_i s, 0, 1), so s > 0 damps the hinges with v_i > 0 and s < 0 those with
+    v_i < 0, down to a standstill at |v_i s| >= 1). ``initial_state``:
     (2, n), rows x and y; ``None`` for the dynamics' start (``start_state``). ``max_step``: longest RK4
     substep under ``continuous``, s. ``dynamics``: one of ``DYNAMICS``. Unset fields stay unset, so
     ``dataclasses.replace(brain, dynamics=...)`` gives the other dynamics with its own defaults.
@@ -162,6 +177,7 @@ class CpgBrain:
     input_weights: np.ndarray | None = None
     sensory_limit: float | None = None
     carrier: str = "imu"
+    sensory_entry: str = "state"
 
     def __post_init__(self) -> None:
         weights = np.asarray(self.weights, dtype=float)
@@ -207,6 +223,7 @@ class CpgBrain:
             fields["input_weights"] = _read_only(v)
         if self.carrier not in CARRIERS:
             raise MorphevoError(f"unknown carrier {self.carrier!r} (carriers: {', '.join(CARRIERS)})")
+        check_entry(self.sensory_entry)
         if self.sensory_limit is not None:
             fields["sensory_limit"] = check_sensory_limit(self.sensory_limit)
         if self.initial_state is not None:
@@ -299,7 +316,10 @@ class CpgController:
         self._z, self._inputs = self._network.state, self._network.inputs
         self._x, self._abs = self._z[0], np.zeros((2, n))
         self._amplitude = brain.oscillator_amplitude
-        self._input_scale = brain.channel * brain.oscillator_lambda  # v_i lambda_i
+        self._scaled = brain.sensory_entry == "amplitude"
+        # v_i lambda_i into the state, or (amplitude entry) nothing: v scales the targets instead.
+        self._input_scale = brain.channel * (0.0 if self._scaled else brain.oscillator_lambda)
+        self._channel = brain.channel
         self._limit = brain.sensory_limit
         self._carrier = brain.carrier
         self._inputs_for: float | None = None  # the s the inputs were made for
@@ -376,7 +396,10 @@ class CpgController:
         peak = np.abs(self._z, out=self._abs).max(initial=0.0)
         if not peak <= BLOW_UP:
             raise _blew_up(t, peak)
-        return self._targets(self._x)
+        targets = self._targets(self._x)
+        if self._scaled and s != 0:
+            targets *= 1.0 - np.clip(self._channel * s, 0.0, 1.0)
+        return targets
 
     def _step(self, dt: float) -> None:
         """The oscillators' update over one tick of ``dt`` s, the inputs held (``DYNAMICS``)."""

@@ -39,6 +39,7 @@ def run(args: argparse.Namespace) -> int:
             f"{s.repetitions:5d} {_evaluations(s):7d} {s.duration:6g} {'on' if s.elitism else 'off':7s} "
             f"{s.physics:{physics}s} {s.dynamics:11s} {s.fitness}"
             + (", evolved channel" if s.channel == "evolved" else "")
+            + (f", s into the {s.sensory_entry}" if s.sensory_entry != "state" else "")
             + (f", {s.fitness_evaluations} scores per survivor" if s.fitness_evaluations > 1 else "")
         )
     print(

@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from morphevo.body.body import MAX_MODULES
-from morphevo.brain.cpg import CARRIERS, CpgBrain, check_sensory_limit
+from morphevo.brain.cpg import CARRIERS, CpgBrain, check_entry, check_sensory_limit
 from morphevo.brain.feedback import FeedbackBrain
 from morphevo.brain.perturb import perturbed
 from morphevo.errors import MorphevoError
@@ -108,8 +108,9 @@ class Fitness:
     (``arrival``: N >= 2) and their ``distance`` D > 0 in m (``targeted`` only; under ``arrival`` D is
     the agent's own), ``replicates`` K >= 1 aggregated by ``statistic``
     ("mean" or a quantile), ``seed`` the experiment's (it seeds the replicates' noise and the targets'
-    bearings), ``sensory_limit`` the saturation S of s and ``carrier`` what carries the gain into s in
-    every run (``CpgBrain``: None, no saturation; "imu", Eq. 3); ``rescore`` n which score of an
+    bearings), ``sensory_limit`` the saturation S of s, ``carrier`` what carries the gain into s and
+    ``sensory_entry`` where s enters in every run (``CpgBrain``: None, no saturation; "imu", Eq. 3;
+    "state", Eq. 2); ``rescore`` n which score of an
     individual this is (0 at birth; n >= 1 runs replicates nK..nK + K - 1, module docstring)."""
 
     kind: str = "displacement"
@@ -124,11 +125,13 @@ class Fitness:
     sensory_limit: float | None = None
     carrier: str = "imu"
     rescore: int = 0
+    sensory_entry: str = "state"
 
     def __post_init__(self) -> None:
         check_fitness_name(self.kind)
         if self.carrier not in CARRIERS:
             raise MorphevoError(f"unknown carrier {self.carrier!r} (carrier: {', '.join(CARRIERS)})")
+        check_entry(self.sensory_entry)
         gain = self.gain
         number = isinstance(gain, int | float) and not isinstance(gain, bool)
         if not (number and math.isfinite(gain) and gain > 0):
@@ -203,7 +206,9 @@ class Fitness:
     def distance_brains(self, brain: CpgBrain, genome: dict[str, Any]) -> list[CpgBrain]:
         """Each replicate's CPG at gain 0, its start perturbed for r >= 1: under ``arrival`` the runs of
         ``distance_duration`` that measure the agent's own distance D before its feedback runs."""
-        steered = dataclasses.replace(brain, sensory_limit=self.sensory_limit, carrier=self.carrier)
+        steered = dataclasses.replace(
+            brain, sensory_limit=self.sensory_limit, carrier=self.carrier, sensory_entry=self.sensory_entry
+        )
         if self.kind != "displacement":
             steered = dataclasses.replace(steered, input_hinge=self.input_hinge)
         return [

@@ -18,7 +18,7 @@ from typing import Any
 
 from morphevo.body.body import Body
 from morphevo.body.io import standard_body_names
-from morphevo.brain.cpg import CpgBrain, check_dynamics
+from morphevo.brain.cpg import CpgBrain, check_dynamics, check_entry
 from morphevo.errors import MorphevoError
 from morphevo.evolve.evaluation import develop_genome
 from morphevo.evolve.fitness import (
@@ -99,9 +99,11 @@ class EvolutionSettings:
     channel the CPPN evolves (the genomes get the channel output); ``sensory_limit`` saturates s to
     S tanh(s / S) in every run (None: no saturation, the paper's Eq. 2); ``carrier`` is "imu" (Eq. 3),
     "imu-magnitude" (its IMU term's size, signed by the gain) or "command" (s = the gain, a baseline
-    without the IMU; docs/cpg.md). ``body`` names a standard body
-    (``morphevo bodies``) that every individual has instead of the one its GRN grows (brains evolved on
-    a fixed body), None for bodies and brains evolved together. ``initial_population`` names an
+    without the IMU; docs/cpg.md); ``sensory_entry`` is where s enters, "state" (Eq. 2, the paper's) or
+    "amplitude" (it scales the hinges' targets, one side of the channel per sign: docs/cpg.md).
+    ``body`` names a standard body (``morphevo bodies``) that every individual has instead of the one
+    its GRN grows (brains evolved on a fixed body), None for bodies and brains evolved together.
+    ``initial_population`` names an
     experiment in the same store whose final populations start this one's repetitions instead of random
     genomes (``morphevo.evolve.initial``; None: random genomes, the paper's).
     """
@@ -130,6 +132,7 @@ class EvolutionSettings:
     channel: str = "paper"
     sensory_limit: float | None = None
     carrier: str = "imu"
+    sensory_entry: str = "state"
     body: str | None = None
     initial_population: str | None = None
 
@@ -163,6 +166,7 @@ class EvolutionSettings:
         check_dynamics(self.dynamics)
         if not isinstance(self.channel, str) or self.channel not in CHANNELS:
             raise MorphevoError(f"unknown channel {self.channel!r} (channel: {', '.join(CHANNELS)})")
+        check_entry(self.sensory_entry)
         if self.body is not None and (
             not isinstance(self.body, str) or self.body not in standard_body_names()
         ):
@@ -220,14 +224,18 @@ class EvolutionSettings:
             self.fitness_distance,
             self.sensory_limit,
             self.carrier,
+            sensory_entry=self.sensory_entry,
         )
 
     def develop(self, genome: dict[str, Any], dynamics: str | None = None) -> tuple[Body, CpgBrain]:
         """An individual's phenotype in this experiment: its genome (``morphevo.genome.serialize`` form)
         developed on the experiment's body (the fixed ``body``, or the one its GRN grows), its CPG in
-        ``dynamics`` (None: the experiment's) with the experiment's ``sensory_limit`` and ``carrier``."""
+        ``dynamics`` (None: the experiment's) with the experiment's ``sensory_limit``, ``carrier`` and
+        ``sensory_entry``."""
         body, brain = develop_genome(genome, dynamics or self.dynamics, self.body)
-        return body, dataclasses.replace(brain, sensory_limit=self.sensory_limit, carrier=self.carrier)
+        return body, dataclasses.replace(
+            brain, sensory_limit=self.sensory_limit, carrier=self.carrier, sensory_entry=self.sensory_entry
+        )
 
     @property
     def simulated_seconds_per_evaluation(self) -> float:

@@ -7,14 +7,16 @@ Version 1::
      "brain": {"weights": [[0.3, -0.1], [0.2, 0.0]],       # every field of CpgBrain: arrays as lists
                "omega": null, "amplitude": null, "input_hinge": 0, "sensory_gain": 0.0,
                "steering_strength": 0.4, "initial_state": null, "max_step": 0.025,
-               "dynamics": "continuous", "input_weights": null, "sensory_limit": null}}
+               "dynamics": "continuous", "input_weights": null, "sensory_limit": null,
+               "carrier": "imu", "sensory_entry": "state"}}
 
 Floats keep Python's shortest round-trip repr, so ``phenotype_from_dict(phenotype_to_dict(b, c))``
 gives the same body and brain, and a simulation of either is identical. The brain takes every field of
 ``CpgBrain``; a file may leave out any but ``weights`` (a reader of a later version, whose brain has
 more fields, reads it with their defaults: a file written before the sensory channel,
 ``input_weights``, and its saturation, ``sensory_limit``, existed reads as the paper's channel without
-saturation). ``null`` is an unset field (the dynamics' default).
+saturation, one without ``sensory_entry`` as s entering the oscillators' state, Eq. 2). ``null`` is an
+unset field (the dynamics' default).
 """
 
 from __future__ import annotations
