@@ -203,12 +203,16 @@ class Fitness:
         rng = genome_rng(self.seed, genome, TARGET_STREAM, replicate)
         return target_bearings(rng, self.targets)
 
+    def sensing(self, brain: CpgBrain) -> CpgBrain:
+        """``brain`` with this fitness's saturation, carrier and entry of s (the experiment's)."""
+        return dataclasses.replace(
+            brain, sensory_limit=self.sensory_limit, carrier=self.carrier, sensory_entry=self.sensory_entry
+        )
+
     def distance_brains(self, brain: CpgBrain, genome: dict[str, Any]) -> list[CpgBrain]:
         """Each replicate's CPG at gain 0, its start perturbed for r >= 1: under ``arrival`` the runs of
         ``distance_duration`` that measure the agent's own distance D before its feedback runs."""
-        steered = dataclasses.replace(
-            brain, sensory_limit=self.sensory_limit, carrier=self.carrier, sensory_entry=self.sensory_entry
-        )
+        steered = self.sensing(brain)
         if self.kind != "displacement":
             steered = dataclasses.replace(steered, input_hinge=self.input_hinge)
         return [

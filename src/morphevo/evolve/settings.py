@@ -233,9 +233,7 @@ class EvolutionSettings:
         ``dynamics`` (None: the experiment's) with the experiment's ``sensory_limit``, ``carrier`` and
         ``sensory_entry``."""
         body, brain = develop_genome(genome, dynamics or self.dynamics, self.body)
-        return body, dataclasses.replace(
-            brain, sensory_limit=self.sensory_limit, carrier=self.carrier, sensory_entry=self.sensory_entry
-        )
+        return body, self.fitness_function(seed=0).sensing(brain)
 
     @property
     def simulated_seconds_per_evaluation(self) -> float:
