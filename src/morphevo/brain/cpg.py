@@ -317,9 +317,9 @@ class CpgController:
         self._x, self._abs = self._z[0], np.zeros((2, n))
         self._amplitude = brain.oscillator_amplitude
         self._scaled = brain.sensory_entry == "amplitude"
-        # v_i lambda_i into the state, or (amplitude entry) nothing: v scales the targets instead.
-        self._input_scale = brain.channel * (0.0 if self._scaled else brain.oscillator_lambda)
         self._channel = brain.channel
+        # v_i lambda_i into the state, or (amplitude entry) nothing: v scales the targets instead.
+        self._input_scale = self._channel * (0.0 if self._scaled else brain.oscillator_lambda)
         self._limit = brain.sensory_limit
         self._carrier = brain.carrier
         self._inputs_for: float | None = None  # the s the inputs were made for
