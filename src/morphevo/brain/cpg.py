@@ -86,6 +86,13 @@ def check_dynamics(name: object) -> str:
     return name
 
 
+def check_carrier(name: object) -> str:
+    """``name`` when it is one of ``CARRIERS``, else a MorphevoError listing them."""
+    if not isinstance(name, str) or name not in CARRIERS:
+        raise MorphevoError(f"unknown carrier {name!r} (carriers: {', '.join(CARRIERS)})")
+    return name
+
+
 def check_entry(name: object) -> str:
     """``name`` when it is one of ``ENTRIES``, else a MorphevoError listing them."""
     if not isinstance(name, str) or name not in ENTRIES:
@@ -221,8 +228,7 @@ class CpgBrain:
                     f"hinge), not shape {v.shape} with largest |v| {np.abs(v).max(initial=0)}"
                 )
             fields["input_weights"] = _read_only(v)
-        if self.carrier not in CARRIERS:
-            raise MorphevoError(f"unknown carrier {self.carrier!r} (carriers: {', '.join(CARRIERS)})")
+        check_carrier(self.carrier)
         check_entry(self.sensory_entry)
         if self.sensory_limit is not None:
             fields["sensory_limit"] = check_sensory_limit(self.sensory_limit)

@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from morphevo.body.body import MAX_MODULES
-from morphevo.brain.cpg import CARRIERS, CpgBrain, check_entry, check_sensory_limit
+from morphevo.brain.cpg import CpgBrain, check_carrier, check_entry, check_sensory_limit
 from morphevo.brain.feedback import FeedbackBrain
 from morphevo.brain.perturb import perturbed
 from morphevo.errors import MorphevoError
@@ -129,8 +129,7 @@ class Fitness:
 
     def __post_init__(self) -> None:
         check_fitness_name(self.kind)
-        if self.carrier not in CARRIERS:
-            raise MorphevoError(f"unknown carrier {self.carrier!r} (carrier: {', '.join(CARRIERS)})")
+        check_carrier(self.carrier)
         check_entry(self.sensory_entry)
         gain = self.gain
         number = isinstance(gain, int | float) and not isinstance(gain, bool)
