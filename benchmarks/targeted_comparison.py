@@ -25,6 +25,7 @@ number of individuals evaluated; the simulated seconds differ and are reported):
 - ``amplitude``: the ``targeted`` arm with s entering the hinges' amplitude instead of the oscillators'
   state (the ``targeted-amplitude-quick`` preset's entry and gain; docs/cpg.md, "Sensory channel"):
   a command damps one side of the channel and never adds to the CPG's state.
+- ``amplitude-arrival``: the ``amplitude`` arm with the ``arrival`` fitness (both changes at once).
 
 The study of an arm: ``choose_agents`` (diverse agents of the final populations), then the steering
 verdict on replicates the evolution never ran (the displacement arm: the calibration's held-out
@@ -119,6 +120,7 @@ ARMS = (
     "arrival",
     "staged-arrival",
     "amplitude",
+    "amplitude-arrival",
 )
 #: Scores per survivor in the re-scored arms.
 RESCORES = 3
@@ -146,6 +148,8 @@ def settings(arm: str) -> EvolutionSettings:
         return base.replace(**ARRIVAL)
     if arm == "amplitude":
         return base.replace(**AMPLITUDE)
+    if arm == "amplitude-arrival":
+        return base.replace(**AMPLITUDE, **ARRIVAL)
     if arm == "staged-arrival":
         return settings("staged").replace(name=base.name, **ARRIVAL)
     if arm == "staged-rescored":
