@@ -34,9 +34,10 @@ def test_presets_lists_every_preset(capsys):
     assert set(rows) == set(PRESET_NAMES)
     assert rows["paper-pop10"][1:8] == ["10", "5", "150", "10", "7600", "30", "off"]
     assert rows["paper-pop50"][1:6] == ["50", "25", "150", "10", "38000"]
-    assert " ".join(rows["targeted-amplitude-quick"]).endswith(
-        "targeted, evolved channel, s into the amplitude"
-    )
+    for name in ("targeted", "arrival"):
+        assert " ".join(rows[f"{name}-amplitude-quick"]).endswith(
+            f"{name}, evolved channel, s into the amplitude"
+        )
     column = table[0].index("dynamics")  # every row's dynamics under its header, whatever the physics
     assert all(row[column:].split()[0] in ("continuous", "paper-code") for row in table[1:])
 
@@ -46,9 +47,9 @@ def test_presets_lists_every_preset(capsys):
     [
         (
             ["--preset", "paper"],
-            "unknown preset 'paper' (presets: arrival-quick, paper-pop10, paper-pop50, quick, "
-            "steerable-pop10, steerable-quick, targeted-amplitude-quick, targeted-pop10, targeted-quick, "
-            "tiny)",
+            "unknown preset 'paper' (presets: arrival-amplitude-quick, arrival-quick, paper-pop10, "
+            "paper-pop50, quick, steerable-pop10, steerable-quick, targeted-amplitude-quick, targeted-pop10, "
+            "targeted-quick, tiny)",
         ),
         (["--config", "missing.toml"], "missing.toml: cannot read settings file"),
         (["--preset", "tiny", "--name", "no spaces"], "name 'no spaces' must be"),

@@ -90,6 +90,18 @@ def test_a_command_that_damps_every_hinge_holds_the_body_and_the_other_sign_walk
     np.testing.assert_array_equal(other.x, walk.x)
 
 
+@pytest.mark.parametrize("twin", ["targeted-quick", "arrival-quick"])
+def test_an_amplitude_preset_is_its_twin_with_the_amplitude_entry_at_left_gain_1(twin):
+    amplitude, state = preset(twin.replace("-", "-amplitude-", 1)).to_dict(), preset(twin).to_dict()
+    changed = {key for key in amplitude if amplitude[key] != state[key]}
+    assert changed == {"name", "sensory_entry", "fitness_gain"}
+    assert (amplitude["sensory_entry"], amplitude["fitness_gain"], state["sensory_entry"]) == (
+        "amplitude",
+        1.0,
+        "state",
+    )
+
+
 def test_the_entry_travels_with_the_settings_into_every_run_and_the_agents():
     settings_ = preset("targeted-amplitude-quick").replace(body="gecko")
     genome = genome_to_dict(random_genome(np.random.default_rng(4), with_channel=True))
