@@ -23,6 +23,7 @@ import numpy as np
 from scipy.stats import wilcoxon
 
 from morphevo.brain.feedback import DEFAULT_LAW, LAW_UNITS
+from morphevo.errors import MorphevoError
 from morphevo.goto.evaluate import GotoDesign, run_goto_eval
 from morphevo.store.db import open_store
 
@@ -36,8 +37,13 @@ def parse_law(text: str) -> tuple[str, dict[str, float]]:
     for part in text.split(","):
         name, _, value = part.partition("=")
         if name not in LAW_UNITS:
-            raise SystemExit(f"error: unknown law constant {name!r} (constants: {', '.join(LAW_UNITS)})")
-        changes[name] = float(value)
+            raise argparse.ArgumentTypeError(
+                f"unknown law constant {name!r} (constants: {', '.join(LAW_UNITS)})"
+            )
+        try:
+            changes[name] = float(value)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a number, not {value!r}") from None
     return text, changes
 
 
@@ -46,8 +52,10 @@ def read_agents(path: Path) -> list[tuple[str, str, int]]:
     agents = []
     for line in path.read_text().splitlines():
         if line.strip() and not line.lstrip().startswith("#"):
-            store, experiment, robot = line.split()
-            agents.append((store, experiment, int(robot)))
+            fields = line.split()
+            if len(fields) != 3 or not fields[2].isdigit():
+                raise ValueError(f"{path}: a line must be STORE EXPERIMENT ROBOT, not {line!r}")
+            agents.append((fields[0], fields[1], int(fields[2])))
     return agents
 
 
@@ -70,12 +78,18 @@ def main() -> None:
     parser.add_argument("--replicates", type=int, default=3)
     parser.add_argument("--fixed", type=float, nargs="+", default=[1.0], help="fixed-gain baselines")
     args = parser.parse_args()
-    agents = read_agents(args.agents)
     laws = [(DEFAULT, {}), *args.law]
     results = {}
-    for label, changes in laws:
-        design = GotoDesign(fixed=tuple(args.fixed), law=dataclasses.replace(DEFAULT_LAW, **changes))
-        results[label] = [evaluate(agent, design, args.replicates) for agent in agents]
+    try:
+        agents = read_agents(args.agents)
+        designs = {
+            label: GotoDesign(fixed=tuple(args.fixed), law=dataclasses.replace(DEFAULT_LAW, **changes))
+            for label, changes in laws
+        }
+        for label, design in designs.items():
+            results[label] = [evaluate(agent, design, args.replicates) for agent in agents]
+    except (MorphevoError, OSError, ValueError) as exc:
+        parser.exit(2, f"error: {exc}\n")
     print("agent", *(label for label, _ in laws))
     for i, (_, experiment, robot) in enumerate(agents):
         print(f"{experiment}:{robot}", *(results[label][i][0] for label, _ in laws))
