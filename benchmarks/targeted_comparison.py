@@ -26,6 +26,9 @@ number of individuals evaluated; the simulated seconds differ and are reported):
   state (the ``targeted-amplitude-quick`` preset's entry and gain; docs/cpg.md, "Sensory channel"):
   a command damps one side of the channel and never adds to the CPG's state.
 - ``amplitude-arrival``: the ``amplitude`` arm with the ``arrival`` fitness (both changes at once).
+- ``walk-arrival``: the ``amplitude-arrival`` arm with a walk W = ``WALK`` m (``fitness_walk``): a
+  replicate that walks less than W at gain 0 is not sent and scores D / W - 1, so a random body that
+  barely moves is ranked by how far it walks until it walks W, then by arriving.
 
 The study of an arm: ``choose_agents`` (diverse agents of the final populations), then the steering
 verdict on replicates the evolution never ran (the displacement arm: the calibration's held-out
@@ -121,6 +124,7 @@ ARMS = (
     "staged-arrival",
     "amplitude",
     "amplitude-arrival",
+    "walk-arrival",
 )
 #: Scores per survivor in the re-scored arms.
 RESCORES = 3
@@ -134,6 +138,9 @@ ARRIVAL = {key: getattr(preset("arrival-quick"), key) for key in ("fitness", "du
 AMPLITUDE = {
     key: getattr(preset("targeted-amplitude-quick"), key) for key in ("sensory_entry", "fitness_gain")
 }
+#: The walk of the ``walk-arrival`` arm, m in the arrival fitness's 20-s zero-gain run: above the 0.25-0.46
+#: m the best random bodies of the displacement arm walk in 20 s.
+WALK = 0.5
 
 
 def settings(arm: str) -> EvolutionSettings:
@@ -150,6 +157,8 @@ def settings(arm: str) -> EvolutionSettings:
         return base.replace(**AMPLITUDE)
     if arm == "amplitude-arrival":
         return base.replace(**AMPLITUDE, **ARRIVAL)
+    if arm == "walk-arrival":
+        return base.replace(**AMPLITUDE, **ARRIVAL, fitness_walk=WALK)
     if arm == "staged-arrival":
         return settings("staged").replace(name=base.name, **ARRIVAL)
     if arm == "staged-rescored":

@@ -1,7 +1,7 @@
 """The arrival fitness (docs/evolution.md, "Arrival"): its closeness and score on synthetic paths, the
 runs of an evaluation (a zero-gain run measures the agent's own distance, then feedback toward targets
-at it), real MuJoCo runs of agents that ignore where they are sent, an evolution and its goto evaluation,
-and the refused settings."""
+at it), the walk that replicates must walk to be sent, real MuJoCo runs of agents that ignore where they
+are sent, an evolution and its goto evaluation, and the refused settings."""
 
 import dataclasses
 import json
@@ -116,6 +116,46 @@ def test_an_evaluation_measures_the_own_distance_at_gain_zero_then_sends_the_fee
     assert ARRIVAL.simulated_seconds(40.0) == 6 * 40.0 + 2 * 20.0
 
 
+WALK = dataclasses.replace(ARRIVAL, walk=0.5)
+#: A genome (its bearings) and a gecko CPG for the runs of a fitness on synthetic paths.
+GENOME = genome_to_dict(random_genome(np.random.default_rng(2), with_channel=True))
+GECKO_CPG = random_cpg_brain(standard_body("gecko"), np.random.default_rng(2))
+
+
+@given(st.floats(0.0, 3.0), st.floats(0.0, 3.0))
+def test_with_a_walk_a_replicate_short_of_it_is_not_sent_and_scores_its_share_of_it_less_one(d0, d1):
+    genome, cpg = GENOME, GECKO_CPG
+    mean = dataclasses.replace(WALK, statistic="mean")
+    sent = [d for d in (d0, d1) if d >= 0.5]
+    brains = mean.brains(cpg, genome, [d0, d1])
+    assert len(brains) == 3 * len(sent)
+    # the paths do not depend on where the agent is sent: a sent replicate scores 0
+    runs = [_straight((0.3, -0.2))] * len(brains)
+    expected = [0.0 if d >= 0.5 else d / 0.5 - 1 for d in (d0, d1)]
+    assert mean.score(runs, genome, [d0, d1]) == pytest.approx(np.mean(expected), abs=1e-12)
+    assert WALK.score(runs, genome, [d0, d1]) == pytest.approx(min(expected), abs=1e-12)
+    # so whoever walks W and ignores where it is sent beats every body that walks less, by how far
+    assert all(-1 <= e < 0 for e, d in zip(expected, (d0, d1), strict=True) if d < 0.5)
+    assert (d0 < d1 < 0.5) <= (expected[0] < expected[1])
+
+
+def test_without_a_walk_the_arrival_fitness_is_unchanged():
+    assert Fitness("arrival").walk == 0 and ARRIVAL.least_distance == 0.05 and WALK.least_distance == 0.5
+    assert ARRIVAL.unsent_score(0.01) == 0.0 and WALK.unsent_score(0.1) == pytest.approx(-0.8)
+
+
+def test_a_body_that_walks_less_than_the_walk_scores_its_share_of_it_in_real_mujoco():
+    genome = genome_to_dict(random_genome(np.random.default_rng(11), with_channel=True))
+    fitness = Fitness("arrival", gain=1.5, targets=2, seed=3, carrier="command", walk=3.0)
+    result = evaluate_genome(genome, "RK4@5ms", 10.0, "continuous", fitness, body="spider")
+    assert result.failure is None and result.displacement < 3.0  # 5 s: no spider walks 3 m
+    assert result.fitness == pytest.approx(result.displacement / 3.0 - 1.0)
+    # the walk is part of the phenotype key: the same genome under another walk is another result
+    key = phenotype_key(genome, "RK4@5ms", 10.0, "continuous", fitness, body="spider")
+    other = dataclasses.replace(fitness, walk=2.0)
+    assert key != phenotype_key(genome, "RK4@5ms", 10.0, "continuous", other, body="spider")
+
+
 @pytest.fixture(scope="module")
 def deaf_gecko():
     """A gecko CPG whose channel listens nowhere (v = 0) that walks, and a genome to draw bearings from."""
@@ -191,11 +231,24 @@ def test_an_arrival_evolution_stores_its_individuals_and_goto_eval_runs_on_them(
         ({"fitness_targets": 1}, "fitness_targets must be"),
         ({"duration": 8.0}, 'fitness "arrival" needs a duration of at least 10 s'),
         ({"fitness_threshold": 1.0}, "not a setting of fitness"),
+        ({"fitness_walk": 0.01}, r"fitness_walk must be 0 or a number of m in \[0.05, 3\], not 0.01"),
+        ({"fitness_walk": 3.5}, "fitness_walk must be 0 or"),
+        ({"fitness_walk": -1.0}, "fitness_walk must be 0 or"),
+        ({"fitness_walk": True}, "fitness_walk must be 0 or"),
+        ({"fitness_walk": "far"}, "fitness_walk must be 0 or"),
+        ({"fitness_walk": math.nan}, "fitness_walk must be 0 or"),
     ],
 )
 def test_settings_an_arrival_fitness_cannot_use_are_refused(change, message):
     with pytest.raises(MorphevoError, match=message):
         preset("arrival-quick").replace(**change)
+
+
+@pytest.mark.parametrize("name", ["targeted-quick", "quick", "steerable-quick"])
+def test_only_the_arrival_fitness_has_a_walk(name):
+    with pytest.raises(MorphevoError, match=r"fitness_walk = 0\.5: not a setting of fitness"):
+        preset(name).replace(fitness_walk=0.5)
+    assert preset("arrival-quick").replace(fitness_walk=0.5).fitness_function(1).walk == 0.5
 
 
 def test_evolve_refuses_a_bad_arrival_config_and_stores_nothing(tmp_path, capsys):
@@ -205,6 +258,10 @@ def test_evolve_refuses_a_bad_arrival_config_and_stores_nothing(tmp_path, capsys
     db = tmp_path / "bad.sqlite"
     assert main(["evolve", "--config", str(config), "--db", str(db), "--quiet"]) == 2
     assert "fitness_targets" in capsys.readouterr().err and not db.exists()
+    config.write_text("\n".join([*base, "fitness_walk = 9"]) + "\n")
+    assert main(["evolve", "--config", str(config), "--db", str(db), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and "fitness_walk" in err and "Traceback" not in err and not db.exists()
 
 
 def _preset_text() -> str:

@@ -41,6 +41,7 @@ def run(args: argparse.Namespace) -> int:
             + (", evolved channel" if s.channel == "evolved" else "")
             + (f", s into the {s.sensory_entry}" if s.sensory_entry != "state" else "")
             + (f", {s.fitness_evaluations} scores per survivor" if s.fitness_evaluations > 1 else "")
+            + (f", walk {s.fitness_walk:g} m" if s.fitness_walk else "")
         )
     print(
         "\njob presets (morphevo paper --preset NAME), every evolution and steering run in the job's physics:"

@@ -15,7 +15,9 @@ targeted locomotion, over one replicate or K perturbed ones.
 - ``arrival``: the goto evaluation's geometry (docs/goto.md): per replicate a zero-gain run of the first
   half of the duration measures the agent's own distance D, then N feedback runs toward targets at D,
   scored by how much closer each comes to its own target than the runs sent elsewhere
-  (``morphevo.evolve.targeted.arrival_score``): 0 for an agent that ignores where it is sent.
+  (``morphevo.evolve.targeted.arrival_score``): 0 for an agent that ignores where it is sent. With a
+  walk W > 0 a replicate whose D is below W is not sent and scores D / W - 1 in [-1, 0): walking pays
+  until the body walks W, then only arriving does (``unsent_score``).
 - **Replicates**: with K > 1 every replicate r >= 1 runs the brain started off its start state by the
   noise model of ``morphevo.brain.perturb`` (the same draw at every gain: a paired design), drawn from
   ``noise_rng(seed, genome, r)``; replicate 0 is the unperturbed run. The score is the mean of the
@@ -44,6 +46,7 @@ from morphevo.brain.perturb import perturbed
 from morphevo.errors import MorphevoError
 from morphevo.evolve.targeted import (
     DISTANCE_SHARE,
+    MAX_OWN_DISTANCE,
     MIN_OWN_DISTANCE,
     arrival_score,
     target_bearings,
@@ -106,7 +109,9 @@ class Fitness:
     feedback's left gain under ``targeted`` and ``arrival``), ``input_hinge`` (where s enters a brain
     with the paper's channel), ``threshold`` m0 >= 0 in deg/s (``steerable`` only), ``targets`` N >= 1
     (``arrival``: N >= 2) and their ``distance`` D > 0 in m (``targeted`` only; under ``arrival`` D is
-    the agent's own), ``replicates`` K >= 1 aggregated by ``statistic``
+    the agent's own; ``walk`` W, 0 or a distance in [``MIN_OWN_DISTANCE``, ``MAX_OWN_DISTANCE``] m, the
+    own distance below which an ``arrival`` replicate is not sent, ``unsent_score``), ``replicates`` K >=
+    1 aggregated by ``statistic``
     ("mean" or a quantile), ``seed`` the experiment's (it seeds the replicates' noise and the targets'
     bearings), ``sensory_limit`` the saturation S of s, ``carrier`` what carries the gain into s and
     ``sensory_entry`` where s enters in every run (``CpgBrain``: None, no saturation; "imu", Eq. 3;
@@ -126,6 +131,7 @@ class Fitness:
     carrier: str = "imu"
     rescore: int = 0
     sensory_entry: str = "state"
+    walk: float = 0.0
 
     def __post_init__(self) -> None:
         check_fitness_name(self.kind)
@@ -151,6 +157,14 @@ class Fitness:
                 f"fitness_distance must be a number of m in (0, {MAX_TARGET_DISTANCE:g}], not {d!r}"
             )
         object.__setattr__(self, "distance", float(d))
+        w = self.walk
+        number = isinstance(w, int | float) and not isinstance(w, bool)
+        if not (number and (w == 0 or MIN_OWN_DISTANCE <= w <= MAX_OWN_DISTANCE)):
+            raise MorphevoError(
+                f"fitness_walk must be 0 or a number of m in [{MIN_OWN_DISTANCE:g}, {MAX_OWN_DISTANCE:g}], "
+                f"not {w!r}"
+            )
+        object.__setattr__(self, "walk", float(w))
         if self.sensory_limit is not None:
             object.__setattr__(self, "sensory_limit", check_sensory_limit(self.sensory_limit))
 
@@ -171,7 +185,7 @@ class Fitness:
     @property
     def runs(self) -> int:
         """Simulations of the evaluation's duration per evaluation: runs per replicate x replicates (at
-        most, under ``arrival``: a replicate whose D is below ``MIN_OWN_DISTANCE`` runs no feedback)."""
+        most, under ``arrival``: a replicate whose D is below ``least_distance`` runs no feedback)."""
         return self.runs_per_replicate * self.replicates
 
     @property
@@ -225,7 +239,7 @@ class Fitness:
         """The brains of every run, replicate by replicate and, within one, gain by gain (``gains``) or
         target by target; under ``arrival`` toward targets at each replicate's own distance in
         ``distances`` (from its zero-gain run), none for a replicate whose D is below
-        ``MIN_OWN_DISTANCE``."""
+        ``least_distance``."""
         starts = self.distance_brains(brain, genome)
         out: list[CpgBrain | FeedbackBrain] = []
         for i, r, distance in self._running(distances):
@@ -249,19 +263,33 @@ class Fitness:
         self, runs: Sequence[Trajectory], genome: dict[str, Any], distances: Sequence[float] | None = None
     ) -> float:
         """The fitness of ``genome`` from its runs, in the order of ``brains`` (with the same
-        ``distances`` under ``arrival``; a replicate below ``MIN_OWN_DISTANCE`` scores 0)."""
+        ``distances`` under ``arrival``; a replicate below ``least_distance`` scores ``unsent_score``)."""
         running, width = self._running(distances), self.runs_per_replicate
         if len(runs) != width * len(running):
             raise ValueError(f"{len(runs)} runs for a fitness of {width * len(running)}")
-        per_replicate = [0.0] * self.replicates
+        per_replicate = (
+            [0.0] * self.replicates if distances is None else list(map(self.unsent_score, distances))
+        )
         for k, (i, r, distance) in enumerate(running):
             per_replicate[i] = self._replicate_score(runs[k * width : (k + 1) * width], genome, r, distance)
         return aggregate(per_replicate, self.statistic)
 
+    @property
+    def least_distance(self) -> float:
+        """The least own distance D (m) at which an ``arrival`` replicate is sent to its targets: the walk
+        W, or without one ``MIN_OWN_DISTANCE`` (below it the agent does not walk)."""
+        return max(self.walk, MIN_OWN_DISTANCE)
+
+    def unsent_score(self, distance: float) -> float:
+        """The score of an ``arrival`` replicate that walks less than ``least_distance``: 0, or with a
+        walk W, D / W - 1 in [-1, 0) (D = ``distance``, m): below every agent that walks W and ignores
+        where it is sent (0), and higher the further it walks."""
+        return distance / self.walk - 1.0 if self.walk else 0.0
+
     def _running(self, distances: Sequence[float] | None) -> list[tuple[int, int, float]]:
         """(position, replicate, its targets' distance) of every replicate ``brains`` runs: all of them,
         but under ``arrival`` (one own distance per replicate in ``distances``, none under the other
-        fitnesses) those that walk less than ``MIN_OWN_DISTANCE``."""
+        fitnesses) those that walk less than ``least_distance``."""
         if (distances is not None) != (self.kind == "arrival") or (
             distances is not None and len(distances) != self.replicates
         ):
@@ -270,7 +298,7 @@ class Fitness:
         return [
             (i, r, d)
             for i, (r, d) in enumerate(zip(self.replicate_indices, own, strict=True))
-            if distances is None or d >= MIN_OWN_DISTANCE
+            if distances is None or d >= self.least_distance
         ]
 
     def _replicate_score(

@@ -90,7 +90,8 @@ class EvolutionSettings:
     in deg/s; evaluations of at least 10 s) or ``targeted`` (``fitness_targets`` runs under feedback
     with left gain g toward targets ``fitness_distance`` m away; evaluations of at least 5 s) or
     ``arrival`` (the goto evaluation's geometry: ``fitness_targets`` >= 2 feedback runs toward targets at
-    the agent's own zero-gain distance, scored by arriving; evaluations of at least 10 s); each
+    the agent's own zero-gain distance, scored by arriving; evaluations of at least 10 s; with
+    ``fitness_walk`` W > 0 m a replicate that walks less than W is not sent and scores D / W - 1); each
     individual is scored over ``fitness_replicates`` perturbed replicates, aggregated by
     ``fitness_statistic`` ("mean" or a quantile in [0, 1]); with ``fitness_evaluations`` M > 1 a
     survivor is scored again, on its next replicates, in each generation it survives until it has M
@@ -129,6 +130,7 @@ class EvolutionSettings:
     fitness_threshold: float = 0.0
     fitness_targets: int = DEFAULT_TARGETS
     fitness_distance: float = DEFAULT_TARGET_DISTANCE
+    fitness_walk: float = 0.0
     channel: str = "paper"
     sensory_limit: float | None = None
     carrier: str = "imu"
@@ -188,14 +190,16 @@ class EvolutionSettings:
             ("fitness_statistic", fitness.statistic),
             ("fitness_threshold", fitness.threshold),
             ("fitness_distance", fitness.distance),
+            ("fitness_walk", fitness.walk),
             ("sensory_limit", fitness.sensory_limit),
         ):
             object.__setattr__(self, key, value)
         steering = (("fitness_gain", DEFAULT_GAIN), ("fitness_input_hinge", 0))
+        walk = ("fitness_walk", 0)
         unused = {
-            "displacement": (*steering, ("fitness_threshold", 0), *_TARGETED),
-            "steerable": _TARGETED,
-            "targeted": (("fitness_threshold", 0),),
+            "displacement": (*steering, ("fitness_threshold", 0), *_TARGETED, walk),
+            "steerable": (*_TARGETED, walk),
+            "targeted": (("fitness_threshold", 0), walk),
             "arrival": (("fitness_threshold", 0), ("fitness_distance", DEFAULT_TARGET_DISTANCE)),
         }[fitness.kind]
         named = [
@@ -225,6 +229,7 @@ class EvolutionSettings:
             self.sensory_limit,
             self.carrier,
             sensory_entry=self.sensory_entry,
+            walk=self.fitness_walk,
         )
 
     def develop(self, genome: dict[str, Any], dynamics: str | None = None) -> tuple[Body, CpgBrain]:
