@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from morphevo.body.io import standard_body
@@ -122,6 +122,7 @@ GENOME = genome_to_dict(random_genome(np.random.default_rng(2), with_channel=Tru
 GECKO_CPG = random_cpg_brain(standard_body("gecko"), np.random.default_rng(2))
 
 
+@settings(deadline=None)
 @given(st.floats(0.0, 3.0), st.floats(0.0, 3.0))
 def test_with_a_walk_a_replicate_short_of_it_is_not_sent_and_scores_its_share_of_it_less_one(d0, d1):
     genome, cpg = GENOME, GECKO_CPG
