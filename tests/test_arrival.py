@@ -136,8 +136,8 @@ def test_with_a_walk_a_replicate_short_of_it_is_not_sent_and_scores_its_share_of
     assert mean.score(runs, genome, [d0, d1]) == pytest.approx(np.mean(expected), abs=1e-12)
     assert WALK.score(runs, genome, [d0, d1]) == pytest.approx(min(expected), abs=1e-12)
     # so whoever walks W and ignores where it is sent beats every body that walks less, by how far
-    assert all(-1 <= e < 0 for e, d in zip(expected, (d0, d1), strict=True) if d < 0.5)
-    assert (d0 <= d1 < 0.5) <= (expected[0] <= expected[1])
+    assert all(-1 <= WALK.unsent_score(d) < 0 for d in (d0, d1) if d < 0.5)
+    assert (d0 <= d1 < 0.5) <= (WALK.unsent_score(d0) <= WALK.unsent_score(d1))
 
 
 def test_without_a_walk_the_arrival_fitness_is_unchanged():
