@@ -10,7 +10,7 @@ import pytest
 from morphevo.body.io import load_body
 from morphevo.brain.cpg import CpgBrain
 from morphevo.cli import main
-from morphevo.cli._phenotype import load_phenotype
+from morphevo.genome.files import load_phenotype
 from morphevo.genome.genome import develop
 from morphevo.genome.serialize import load_genome
 

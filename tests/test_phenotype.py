@@ -12,8 +12,8 @@ from morphevo.body.io import standard_body
 from morphevo.body.modules import Core
 from morphevo.brain.cpg import CpgBrain, random_cpg_brain
 from morphevo.cli import main
-from morphevo.cli._phenotype import load_phenotype
 from morphevo.errors import MorphevoError
+from morphevo.genome.files import load_phenotype
 from morphevo.genome.genome import develop, random_genome
 from morphevo.genome.phenotype import phenotype_from_dict, phenotype_to_dict
 from morphevo.genome.serialize import save_genome

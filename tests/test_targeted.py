@@ -161,7 +161,9 @@ def test_an_evolution_on_a_fixed_body_keeps_the_body_and_evolves_the_channel(tmp
     assert all(i.failure is None for i in individuals)
 
 
-def test_evolve_takes_a_standard_body_and_refuses_another(tmp_path, capsys):
+def test_evolve_refuses_a_body_that_is_neither_standard_nor_a_file(tmp_path, capsys):
     db = tmp_path / "b.sqlite"
     assert main(["evolve", "--preset", "targeted-quick", "--body", "horse", "--db", str(db)]) == 2
-    assert "invalid choice: 'horse'" in capsys.readouterr().err and not db.exists()
+    err = capsys.readouterr().err
+    assert "--body: horse: cannot read body" in err and "standard bodies: gecko, snake, spider" in err
+    assert not db.exists()

@@ -8,10 +8,10 @@ from __future__ import annotations
 import argparse
 
 from morphevo.cli._common import PICTURES, at_most
-from morphevo.cli._phenotype import load_phenotype
 from morphevo.cli.develop import describe_channel
 from morphevo.cli.simulate import add_body_argument
 from morphevo.files import check_output
+from morphevo.genome.files import load_phenotype
 from morphevo.limits import MAX_PICTURE_SIZE
 
 GROUP = "bodies and brains"

@@ -16,7 +16,7 @@ from morphevo.cli._common import (
     seed,
 )
 from morphevo.evolve.run import run_experiment
-from morphevo.evolve.settings import PRESET_NAMES, EvolutionSettings, load_settings, preset
+from morphevo.evolve.settings import PRESET_NAMES, EvolutionSettings, load_settings, preset, read_body
 
 GROUP = "evolution"
 
@@ -37,8 +37,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--generations", type=positive_int, metavar="N", help="override the generations")
     parser.add_argument(
         "--body",
-        choices=standard_body_names(),
-        help="evolve brains (and channels) on this standard body instead of evolving bodies too",
+        metavar="NAME|FILE",
+        help="evolve brains (and channels) on this fixed body instead of evolving bodies too: a standard "
+        f"body ({', '.join(standard_body_names())}) or a body, genome or phenotype file (its body is "
+        "stored with the settings; `morphevo develop --db DB --robot ID --out-body F` writes a stored "
+        "individual's)",
     )
     parser.add_argument(
         "--initial-population",
@@ -72,8 +75,10 @@ def settings_from_args(args: argparse.Namespace) -> EvolutionSettings:
     settings = preset(args.preset) if args.preset is not None else load_settings(args.config)
     overrides = {
         key: getattr(args, key)
-        for key in ("name", "repetitions", "generations", "body", "initial_population", "fitness_evaluations")
+        for key in ("name", "repetitions", "generations", "initial_population", "fitness_evaluations")
     }
+    if args.body is not None:
+        overrides["body"] = read_body(args.body, source="--body")
     return settings.replace(**{key: value for key, value in overrides.items() if value is not None})
 
 

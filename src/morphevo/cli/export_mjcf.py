@@ -7,9 +7,9 @@ from pathlib import Path
 
 from morphevo.body.mjcf import build_mjcf
 from morphevo.cli._common import output_file
-from morphevo.cli._phenotype import load_phenotype
 from morphevo.cli.simulate import add_body_argument, add_physics_argument
 from morphevo.errors import MorphevoError
+from morphevo.genome.files import load_phenotype
 
 GROUP = "bodies and brains"
 

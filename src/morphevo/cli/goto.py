@@ -20,9 +20,9 @@ from morphevo.cli._common import (
     seconds,
     seed,
 )
-from morphevo.cli._phenotype import load_phenotype
 from morphevo.errors import EvaluationError, MorphevoError
 from morphevo.files import check_output
+from morphevo.genome.files import load_phenotype
 from morphevo.goto.agent import (
     Choice,
     SteeredAgent,

@@ -6,7 +6,7 @@ import argparse
 import json
 
 from morphevo.body.measures import PAPER_MEASURES, compute_measures
-from morphevo.cli._phenotype import load_phenotype
+from morphevo.genome.files import load_phenotype
 
 GROUP = "bodies and brains"
 

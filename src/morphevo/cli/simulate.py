@@ -11,8 +11,8 @@ import numpy as np
 from morphevo.body.body import Body
 from morphevo.brain.cpg import DYNAMICS, random_cpg_brain
 from morphevo.cli._common import index, magnitude, output_file, seconds, seed
-from morphevo.cli._phenotype import load_phenotype
 from morphevo.errors import EvaluationError
+from morphevo.genome.files import load_phenotype
 from morphevo.limits import MAX_DURATION, MAX_GAIN, MAX_SEED
 from morphevo.physics import PHYSICS_PRESETS
 from morphevo.sim.controller import Brain

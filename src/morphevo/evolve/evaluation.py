@@ -76,14 +76,20 @@ class EvaluationResult:
 EvaluateFunction = Callable[..., EvaluationResult]
 
 
-def develop_genome(genome: GenomeData, dynamics: str, body: str | None = None) -> tuple[Any, Any]:
-    """The body and CPG of ``genome`` (``morphevo.genome.serialize`` form) in ``dynamics``; on the
-    standard body named ``body`` when one is given."""
-    from morphevo.body.io import standard_body
+#: A fixed body: a standard body's name or a body's JSON form (``EvolutionSettings.body``).
+FixedBody = str | dict[str, Any] | None
+
+
+def develop_genome(genome: GenomeData, dynamics: str, body: FixedBody = None) -> tuple[Any, Any]:
+    """The body and CPG of ``genome`` (``morphevo.genome.serialize`` form) in ``dynamics``; on the fixed
+    ``body`` (a standard body's name or a body's JSON form) when one is given."""
+    from morphevo.body.io import body_from_dict, standard_body
     from morphevo.genome.genome import develop
     from morphevo.genome.serialize import genome_from_dict
 
-    return develop(genome_from_dict(genome), dynamics, None if body is None else standard_body(body))
+    if isinstance(body, str):
+        return develop(genome_from_dict(genome), dynamics, standard_body(body))
+    return develop(genome_from_dict(genome), dynamics, None if body is None else body_from_dict(body))
 
 
 def evaluate_genome(
@@ -92,11 +98,11 @@ def evaluate_genome(
     duration: float,
     dynamics: str = "continuous",
     fitness: Fitness = DISPLACEMENT,
-    body: str | None = None,
+    body: FixedBody = None,
     rescore: int = 0,
 ) -> EvaluationResult:
     """Develop a genome (``morphevo.genome.serialize`` form) with a CPG of ``dynamics`` (on the fixed
-    standard body ``body`` when given), measure its body and score it by ``fitness``
+    body ``body`` when given), measure its body and score it by ``fitness``
     (``morphevo.evolve.fitness``; by default one run with s = 0, Eq. 4), its ``rescore``-th re-score
     when that is >= 1 (``Fitness.rescore``).
 
@@ -151,7 +157,7 @@ def phenotype_key(
     duration: float,
     dynamics: str,
     fitness: Fitness = DISPLACEMENT,
-    body: str | None = None,
+    body: FixedBody = None,
     rescore: int = 0,
 ) -> str | None:
     """A digest of all that ``evaluate_genome`` gives for ``genome`` (and ``rescore``) depends on: its

@@ -22,7 +22,7 @@ from morphevo import __version__
 from morphevo.errors import MorphevoError
 from morphevo.evolve.algorithm import Child, Member, Population
 from morphevo.evolve.evaluation import EvaluationResult, GenomeData
-from morphevo.evolve.settings import EvolutionSettings
+from morphevo.evolve.settings import EvolutionSettings, describe_body
 from morphevo.limits import MAX_SEED
 from morphevo.store.db import last_generation
 from morphevo.store.schema import (
@@ -77,7 +77,10 @@ def stored_experiment(
     stored = EvolutionSettings.from_dict(experiment.settings, f"experiment {settings.name!r}")
     if stored != settings:
         old, new = stored.to_dict(), settings.to_dict()
-        differences = ", ".join(f"{k} {old[k]!r} -> {new[k]!r}" for k in new if old[k] != new[k])
+        show = {"body": describe_body}
+        differences = ", ".join(
+            f"{k} {show.get(k, repr)(old[k])} -> {show.get(k, repr)(new[k])}" for k in new if old[k] != new[k]
+        )
         raise MorphevoError(f"cannot resume {settings.name!r} with other settings ({differences})")
     if seed is not None and seed != experiment.seed:
         raise MorphevoError(f"cannot resume {settings.name!r} with seed {seed}: it has {experiment.seed}")

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from morphevo.body.body import Body
-from morphevo.body.io import standard_body_names
+from morphevo.body.io import body_from_dict, body_to_dict, standard_body_names
 from morphevo.brain.cpg import CpgBrain, check_dynamics, check_entry
 from morphevo.errors import MorphevoError
 from morphevo.evolve.evaluation import develop_genome
@@ -29,6 +29,7 @@ from morphevo.evolve.fitness import (
     MIN_TARGETED_DURATION,
     Fitness,
 )
+from morphevo.genome.files import load_phenotype
 from morphevo.limits import (
     MAX_EVALUATIONS,
     MAX_FITNESS_EVALUATIONS,
@@ -102,8 +103,10 @@ class EvolutionSettings:
     "imu-magnitude" (its IMU term's size, signed by the gain) or "command" (s = the gain, a baseline
     without the IMU; docs/cpg.md); ``sensory_entry`` is where s enters, "state" (Eq. 2, the paper's) or
     "amplitude" (it scales the hinges' targets, one side of the channel per sign: docs/cpg.md).
-    ``body`` names a standard body (``morphevo bodies``) that every individual has instead of the one
-    its GRN grows (brains evolved on a fixed body), None for bodies and brains evolved together.
+    ``body`` is the fixed body every individual has instead of the one its GRN grows (brains evolved on
+    a fixed body): a standard body's name (``morphevo bodies``) or a body's JSON form
+    (``morphevo.body.io``, kept canonical; ``load_settings`` reads a body file named in the TOML), None
+    for bodies and brains evolved together.
     ``initial_population`` names an
     experiment in the same store whose final populations start this one's repetitions instead of random
     genomes (``morphevo.evolve.initial``; None: random genomes, the paper's).
@@ -135,7 +138,7 @@ class EvolutionSettings:
     sensory_limit: float | None = None
     carrier: str = "imu"
     sensory_entry: str = "state"
-    body: str | None = None
+    body: str | dict[str, Any] | None = None
     initial_population: str | None = None
 
     def __post_init__(self) -> None:
@@ -169,12 +172,8 @@ class EvolutionSettings:
         if not isinstance(self.channel, str) or self.channel not in CHANNELS:
             raise MorphevoError(f"unknown channel {self.channel!r} (channel: {', '.join(CHANNELS)})")
         check_entry(self.sensory_entry)
-        if self.body is not None and (
-            not isinstance(self.body, str) or self.body not in standard_body_names()
-        ):
-            raise MorphevoError(
-                f"body {self.body!r} is not a standard body ({', '.join(standard_body_names())})"
-            )
+        if self.body is not None:
+            object.__setattr__(self, "body", fixed_body(self.body))
         if self.initial_population is not None and (
             not isinstance(self.initial_population, str) or not _NAME.match(self.initial_population)
         ):
@@ -295,6 +294,34 @@ _SHORTEST = {
 }
 
 
+def fixed_body(body: Any) -> str | dict[str, Any]:
+    """A fixed body setting checked: a standard body's name, or a body's JSON form (canonical, with at
+    least one hinge: a body without one gives a brain nothing to move)."""
+    if isinstance(body, str):
+        if body not in standard_body_names():
+            raise MorphevoError(
+                f"body {body!r} is not a standard body ({', '.join(standard_body_names())}) nor a body file"
+            )
+        return body
+    if not isinstance(body, dict):
+        raise MorphevoError(f"body must be a standard body's name or a body, not {type(body).__name__}")
+    try:
+        checked = body_from_dict(body)
+    except MorphevoError as exc:
+        raise MorphevoError(f"body: {exc}") from None
+    if not checked.hinges:
+        raise MorphevoError("body: it has no active hinge, so a brain has nothing to move")
+    return body_to_dict(checked)
+
+
+def describe_body(body: str | dict[str, Any] | None) -> str:
+    """The fixed body in a few words: its name (quoted), or the size of a body given whole."""
+    if body is None or isinstance(body, str):
+        return repr(body)
+    developed = body_from_dict(body)
+    return f"a body of {developed.num_modules} modules, {len(developed.hinges)} hinges"
+
+
 def _number(key: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
         raise MorphevoError(f"{key} must be a finite number, not {value!r}")
@@ -302,9 +329,26 @@ def _number(key: str, value: Any) -> float:
 
 
 def load_settings(path: str | Path) -> EvolutionSettings:
-    """Settings from a TOML file; an unreadable, malformed or invalid file raises ``MorphevoError``."""
+    """Settings from a TOML file; an unreadable, malformed or invalid file raises ``MorphevoError``. A
+    ``body`` that is not a standard body's name is a file (body, genome or phenotype; relative to the
+    settings file's folder) whose body is kept whole."""
     data = read_toml(path, "settings")
+    if isinstance(data.get("body"), str):
+        data["body"] = read_body(data["body"], Path(path).parent, f"{path}: body")
     return EvolutionSettings.from_dict(data, source=str(path))
+
+
+def read_body(spec: str, folder: str | Path = ".", source: str = "body") -> str | dict[str, Any]:
+    """A fixed body setting from ``spec``: a standard body's name as it is, else the body of the body,
+    genome or phenotype file at ``spec`` (relative to ``folder``) in its JSON form."""
+    path = Path(folder) / spec
+    if spec in standard_body_names() and not path.exists():
+        return spec
+    try:
+        body, _ = load_phenotype(str(path))
+    except MorphevoError as exc:
+        raise MorphevoError(f"{source}: {exc}") from None
+    return body_to_dict(body)
 
 
 def preset(name: str) -> EvolutionSettings:

@@ -1,4 +1,5 @@
-"""Read a body from the command line: a body file, a standard body's name, a genome or a phenotype file.
+"""Read a body, and a brain where there is one, from a body file, a standard body's name, a genome or a
+phenotype file (the command line's agents and bodies, a settings file's fixed ``body``).
 
 The file is read once; its top-level ``format`` says what it is (a body file has none).
 """
