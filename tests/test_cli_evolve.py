@@ -94,8 +94,10 @@ def test_bad_databases_exit_2_and_leave_the_file_untouched(tmp_path, capsys, fin
         assert message in capsys.readouterr().err
         assert path.read_bytes() == before
     before = finished.read_bytes()
-    assert main(["evolve", *TINY, "--db", str(finished), "--resume", "--generations", "5"]) == 2
-    assert "cannot resume 'tiny' with other settings (generations 2 -> 5)" in capsys.readouterr().err
+    assert main(["evolve", *TINY, "--db", str(finished), "--resume", "--generations", "1"]) == 2
+    assert "cannot resume 'tiny' with fewer generations (2 -> 1)" in capsys.readouterr().err
+    assert main(["evolve", *TINY, "--db", str(finished), "--resume", "--repetitions", "3"]) == 2
+    assert "cannot resume 'tiny' with other settings (repetitions 2 -> 3)" in capsys.readouterr().err
     assert finished.read_bytes() == before
     assert main(["evolve", *TINY, "--db", "postgresql+psycopg://u:pw@127.0.0.1:1/none"]) == 2
     assert "cannot open database postgresql+psycopg://u:***@127.0.0.1:1/none" in capsys.readouterr().err

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from sqlalchemy import func, select
 
+from morphevo.cli import main
 from morphevo.errors import MorphevoError
 from morphevo.evolve.evaluation import EvaluationResult, evaluate_genome
 from morphevo.evolve.run import run_experiment
@@ -172,12 +173,43 @@ def test_an_existing_experiment_is_never_overwritten_and_resumes_only_as_it_was(
     before = path.read_bytes()
     with pytest.raises(MorphevoError, match=r"experiment 'tiny' \(id 1\) already exists in /.*--resume"):
         run_experiment(TINY, str(path), seed=SEED, progress=False)
-    with pytest.raises(MorphevoError, match=r"cannot resume 'tiny' with other settings .*generations 2 -> 3"):
-        run_experiment(TINY.replace(generations=3), str(path), seed=SEED, resume=True, progress=False)
+    with pytest.raises(
+        MorphevoError, match=r"cannot resume 'tiny' with other settings \(population_size 3 -> 4\)"
+    ):
+        run_experiment(TINY.replace(population_size=4), str(path), seed=SEED, resume=True, progress=False)
+    with pytest.raises(MorphevoError, match=r"cannot resume 'tiny' with fewer generations \(2 -> 1\)"):
+        run_experiment(TINY.replace(generations=1), str(path), seed=SEED, resume=True, progress=False)
     with pytest.raises(MorphevoError, match="cannot resume 'tiny' with seed 6: it has 5"):
         run_experiment(TINY, str(path), seed=6, resume=True, progress=False)
     assert path.read_bytes() == before
     assert run_experiment(TINY, str(path), seed=None, workers=1, resume=True, progress=False) == experiment_id
+    assert result_rows(path) == rows
+
+
+def test_a_run_extended_by_more_generations_ends_as_the_longer_run(baseline, tmp_path):
+    """Generation g's draws do not depend on how many follow it: one generation, then --resume with two,
+    gives every row of the two-generation run, the stored settings too."""
+    path = tmp_path / "extended.sqlite"
+    run_experiment(TINY.replace(generations=1), str(path), seed=SEED, workers=2, progress=False)
+    assert main(["evolve", "--preset", "tiny", "--db", str(path), "--resume", "--quiet"]) == 0
+    assert result_rows(path) == baseline[2]
+
+
+def test_a_run_is_not_extended_under_what_is_built_on_its_final_generation(baseline, tmp_path, capsys):
+    path = tmp_path / "built-on.sqlite"
+    path.write_bytes(baseline[0].read_bytes())
+    longer = ["evolve", "--preset", "tiny", "--generations", "3", "--db", str(path), "--resume", "--quiet"]
+    start = ["--initial-population", "tiny", "--name", "next", "--generations", "1"]
+    assert main(["evolve", "--preset", "tiny", *start, "--db", str(path), "--seed", "1", "--quiet"]) == 0
+    rows = result_rows(path)
+    assert main(longer) == 2
+    assert "experiment 'next' starts from its final generation (2)" in capsys.readouterr().err
+    assert result_rows(path) == rows
+    path.write_bytes(baseline[0].read_bytes())
+    assert main(["select", "--db", str(path), "--experiment", "tiny", "--n", "2", "--min-distance", "0"]) == 0
+    rows = result_rows(path)
+    assert main(longer) == 2
+    assert "agents are chosen from its final generation (2)" in capsys.readouterr().err
     assert result_rows(path) == rows
 
 

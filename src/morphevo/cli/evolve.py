@@ -26,7 +26,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "evolve",
         help="evolve bodies and brains (steady-state (mu + lambda), paper section G) into a database",
         description="Run every repetition of an experiment, one committed generation at a time. "
-        "Interrupted runs continue with --resume and end exactly as an uninterrupted run.",
+        "Interrupted runs continue with --resume and end exactly as an uninterrupted run; --resume with "
+        "more --generations extends a run (unless agents are chosen from its final generation or another "
+        "experiment starts from it), ending as a run that had them from the start.",
     )
     source = parser.add_mutually_exclusive_group(required=True)
     source.add_argument("--preset", metavar="NAME", help=f"a preset: {', '.join(PRESET_NAMES)}")
@@ -34,7 +36,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     add_db_argument(parser)
     parser.add_argument("--name", help="the experiment's name (default: the settings' name)")
     parser.add_argument("--repetitions", type=positive_int, metavar="N", help="override the repetitions")
-    parser.add_argument("--generations", type=positive_int, metavar="N", help="override the generations")
+    parser.add_argument(
+        "--generations",
+        type=positive_int,
+        metavar="N",
+        help="override the generations (with --resume: extend the stored run to N)",
+    )
     parser.add_argument(
         "--body",
         metavar="NAME|FILE",

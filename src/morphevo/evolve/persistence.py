@@ -26,6 +26,7 @@ from morphevo.evolve.settings import EvolutionSettings, describe_body
 from morphevo.limits import MAX_SEED
 from morphevo.store.db import last_generation
 from morphevo.store.schema import (
+    ChosenAgent,
     Experiment,
     Generation,
     Individual,
@@ -64,7 +65,8 @@ def stored_experiment(
 ) -> Experiment | None:
     """The stored experiment named ``settings.name`` that a run may continue, None when there is none;
     reads only. Without ``resume`` an existing experiment of that name is refused; with it, its
-    settings and seed must be the stored ones (``seed`` None takes the stored seed)."""
+    settings and seed must be the stored ones (``seed`` None takes the stored seed), except for more
+    ``generations`` (``check_extension``)."""
     check_seed(seed)
     experiment = session.scalar(select(Experiment).where(Experiment.name == settings.name))
     if experiment is None:
@@ -75,7 +77,12 @@ def stored_experiment(
             "add --resume to continue it, or choose another name (--name)"
         )
     stored = EvolutionSettings.from_dict(experiment.settings, f"experiment {settings.name!r}")
-    if stored != settings:
+    if (
+        stored.generations != settings.generations
+        and stored.replace(generations=settings.generations) == settings
+    ):
+        check_extension(session, experiment, stored.generations, settings.generations)
+    elif stored != settings:
         old, new = stored.to_dict(), settings.to_dict()
         show = {"body": describe_body}
         differences = ", ".join(
@@ -87,6 +94,30 @@ def stored_experiment(
     return experiment
 
 
+def check_extension(session: Session, experiment: Experiment, generations: int, more: int) -> None:
+    """Refuse to extend ``experiment`` from ``generations`` to ``more`` when that would change what is
+    built on its final generation: fewer generations, agents chosen from it, or another experiment that
+    starts from it (``initial_population``). Generation g's draws do not depend on how many follow, so an
+    extended run ends as one run with ``more`` from the start (tests/test_evolve_run.py)."""
+    name = experiment.name
+    if more < generations:
+        raise MorphevoError(
+            f"cannot resume {name!r} with fewer generations ({generations} -> {more}): an experiment is "
+            "extended, never cut"
+        )
+    if session.scalar(select(func.count()).where(ChosenAgent.experiment_id == experiment.id)):
+        raise MorphevoError(
+            f"cannot extend {name!r} to {more} generations: agents are chosen from its final generation "
+            f"({generations}); evolve the longer run under another name"
+        )
+    for other in session.scalars(select(Experiment).where(Experiment.id != experiment.id)):
+        if other.settings.get("initial_population") == name:
+            raise MorphevoError(
+                f"cannot extend {name!r} to {more} generations: experiment {other.name!r} starts from its "
+                f"final generation ({generations}); evolve the longer run under another name"
+            )
+
+
 def open_experiment(
     session: Session, settings: EvolutionSettings, seed: int | None, resume: bool, store_url: str
 ) -> Experiment:
@@ -95,6 +126,8 @@ def open_experiment(
     """
     experiment = stored_experiment(session, settings, seed, resume, store_url)
     if experiment is not None:
+        if experiment.settings["generations"] != settings.generations:  # extended (``check_extension``)
+            experiment.settings = {**experiment.settings, "generations": settings.generations}
         return experiment
     seed = secrets.randbelow(MAX_SEED + 1) if seed is None else seed
     experiment = Experiment(
