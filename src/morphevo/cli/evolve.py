@@ -47,8 +47,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="NAME|FILE",
         help="evolve brains (and channels) on this fixed body instead of evolving bodies too: a standard "
         f"body ({', '.join(standard_body_names())}) or a body, genome or phenotype file (its body is "
-        "stored with the settings; `morphevo develop --db DB --robot ID --out-body F` writes a stored "
-        "individual's)",
+        "stored with the settings; `morphevo develop --db DB --experiment E --robot ID --out-body F` "
+        "writes a stored individual's)",
     )
     parser.add_argument(
         "--initial-population",
