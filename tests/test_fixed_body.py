@@ -13,8 +13,9 @@ from morphevo.body.io import body_from_dict, body_to_dict, save_body, standard_b
 from morphevo.cli import main
 from morphevo.errors import MorphevoError
 from morphevo.evolve.run import run_experiment
-from morphevo.evolve.settings import EvolutionSettings, load_settings, preset
+from morphevo.evolve.settings import EvolutionSettings, load_settings, preset, read_body
 from morphevo.genome.genome import develop, random_genome
+from morphevo.genome.phenotype import phenotype_to_dict
 from morphevo.genome.serialize import genome_from_dict, genome_to_dict, load_genome, save_genome
 from morphevo.store.db import open_store
 from morphevo.store.schema import Experiment, Individual
@@ -42,6 +43,20 @@ def test_any_grown_body_with_a_hinge_is_a_fixed_body_kept_whole(body_seed, genom
     other = genome_to_dict(random_genome(np.random.default_rng(genome_seed)))
     developed, brain = fixed.develop(other)
     assert developed == body and brain.weights.shape == (len(body.hinges), len(body.hinges))
+
+
+@settings(deadline=None, max_examples=20)
+@given(st.integers(0, 2**32 - 1))
+def test_a_body_genome_or_phenotype_file_fixes_the_same_body(tmp_path_factory, seed):
+    folder = tmp_path_factory.mktemp("files")
+    genome = random_genome(np.random.default_rng(seed))
+    body, brain = develop(genome)
+    save_genome(genome, folder / "g.json")
+    save_body(body, folder / "b.json")
+    (folder / "p.json").write_text(json.dumps(phenotype_to_dict(body, brain)))
+    read = [read_body(name, folder) for name in ("g.json", "b.json", "p.json")]
+    assert read == [body_to_dict(body)] * 3
+    assert read_body("gecko", folder) == "gecko"
 
 
 def test_a_standard_body_given_whole_evolves_exactly_as_by_name(tmp_path):
