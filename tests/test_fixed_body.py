@@ -88,6 +88,14 @@ def test_a_settings_file_names_a_body_file_beside_it(tmp_path, monkeypatch):
         load_settings(folder / "fixed.toml")
 
 
+@pytest.fixture(scope="module")
+def stored_tiny(tmp_path_factory):
+    """A store holding one ``tiny`` run of one repetition (seed 2), to copy."""
+    path = tmp_path_factory.mktemp("tiny") / "tiny.sqlite"
+    run_experiment(TINY, f"sqlite:///{path}", seed=2, workers=1, progress=False)
+    return path
+
+
 @pytest.fixture
 def evolved_on_a_grown_body(tmp_path):
     """A tiny run (seed 3) on the body of a random genome, through ``develop`` and ``evolve --body FILE``."""
@@ -151,9 +159,9 @@ def test_resume_takes_the_same_body_and_refuses_another(evolved_on_a_grown_body,
         ("horse", "horse: cannot read body, genome or phenotype file"),
     ],
 )
-def test_evolve_refuses_a_body_it_cannot_fix_and_stores_nothing(tmp_path, capsys, body, message):
+def test_evolve_refuses_a_body_it_cannot_fix_and_stores_nothing(stored_tiny, tmp_path, capsys, body, message):
     db = tmp_path / "b.sqlite"
-    assert main(["evolve", "--preset", "tiny", "--db", str(db), "--seed", "1", "--quiet"]) == 0
+    db.write_bytes(stored_tiny.read_bytes())
     before = result_rows(f"sqlite:///{db}")
     spec = tmp_path / "nothing.json" if body is None else "horse" if body == "horse" else tmp_path / "b.json"
     if isinstance(body, dict):
@@ -178,10 +186,12 @@ def test_evolve_refuses_a_body_it_cannot_fix_and_stores_nothing(tmp_path, capsys
         ),
     ],
 )
-def test_develop_refuses_what_it_cannot_do_and_writes_nothing(tmp_path, monkeypatch, capsys, argv, message):
+def test_develop_refuses_what_it_cannot_do_and_writes_nothing(
+    stored_tiny, tmp_path, monkeypatch, capsys, argv, message
+):
     monkeypatch.chdir(tmp_path)
     save_genome(random_genome(np.random.default_rng(1)), "g0.json")
-    run_experiment(TINY, "sqlite:///db.sqlite", seed=2, workers=1, progress=False)
+    (tmp_path / "db.sqlite").write_bytes(stored_tiny.read_bytes())
     argv = [{"GENOME": "g0.json", "DB": "db.sqlite"}.get(a, a) for a in argv]
     assert main(["develop", *argv]) == 2
     assert message in capsys.readouterr().err
