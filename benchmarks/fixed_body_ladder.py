@@ -1,0 +1,155 @@
+"""Rung (a) of targeted locomotion on any fixed bodies (docs/evolution.md, "Targeted locomotion"): brains
+and sensory channels evolved on each body, each repetition's best sent to targets in 8 directions.
+
+For every body (a standard body's name, or a body, genome or phenotype file: ``morphevo develop --db DB
+--experiment NAME --robot ID --out-body b.json`` writes an evolved agent's) and seed: ``morphevo evolve
+--preset PRESET --body BODY --seed S --repetitions R`` into ``DIR/<body>-s<S>.sqlite`` (the experiment
+named after the preset; a seed gives every body the same initial genomes), then ``goto-eval`` of the
+best member of each repetition's final population (by the fitness selection used; its stored F) with K
+replicates (docs/goto.md: targets at the agent's own 30-s zero-gain distance D, bearings no evolution
+used). Printed: per repetition F, directions reached by feedback and by the open loop, D; then the share
+of bests reaching >= 7 and >= 6 of 8 (Clopper-Pearson), Spearman's rho of F against the directions, and
+the share when each body and seed keeps only its repetition of highest F.
+
+Resumable (the same command continues; goto-eval skips stored runs)::
+
+    nice -n 5 python benchmarks/fixed_body_ladder.py --bodies gecko spider runs/b5820.json --seeds 1 2 \\
+        --dir runs/ladder
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+from scipy.stats import spearmanr
+
+from morphevo.analysis.groups import clopper_pearson
+from morphevo.errors import MorphevoError
+from morphevo.evolve.run import run_experiment
+from morphevo.evolve.settings import PRESET_NAMES, preset, read_body
+from morphevo.goto.evaluate import run_goto_eval
+from morphevo.store.db import final_members, find_experiment, open_store
+
+#: Directions of 8 that rung (a) asks for.
+GOAL = 7
+
+
+@dataclass(frozen=True)
+class Best:
+    """One repetition's best and what goto-eval found for it."""
+
+    body: str
+    seed: int
+    repetition: int
+    robot: int
+    fitness: float
+    successes: int
+    open_loop: int
+    distance: float | None
+
+
+def bests(url: str, experiment: str) -> list[tuple[int, int, float]]:
+    """(repetition, robot, F) of the best final member of each repetition."""
+    store = open_store(url, create=False)
+    try:
+        with store.session() as session:
+            found = find_experiment(session, experiment)
+            best: dict[int, tuple[int, float]] = {}
+            for member in final_members(session, found.id):
+                r = member.individual.repetition.index
+                if r not in best or member.fitness > best[r][1]:
+                    best[r] = (member.individual.id, member.fitness)
+    finally:
+        store.close()
+    return [(r, robot, fitness) for r, (robot, fitness) in sorted(best.items())]
+
+
+def ladder(args: argparse.Namespace) -> list[Best]:
+    """Evolve and evaluate every body and seed (what is stored is continued, not redone)."""
+    out: list[Best] = []
+    args.dir.mkdir(parents=True, exist_ok=True)
+    for spec in args.bodies:
+        label = Path(spec).stem
+        settings = preset(args.preset).replace(body=read_body(spec), repetitions=args.repetitions)
+        for seed in args.seeds:
+            url = str(args.dir / f"{label}-s{seed}.sqlite")
+            run_experiment(settings, url, seed=seed, workers=args.workers, resume=True, progress=False)
+            found = bests(url, settings.name)
+            store = open_store(url, create=False)
+            try:
+                summary = run_goto_eval(
+                    store, settings.name, replicates=args.replicates, robots=[robot for _, robot, _ in found]
+                )
+            finally:
+                store.close()
+            results = {result.robot: result for result in summary.results}
+            for r, robot, fitness in found:
+                result = results[robot]
+                best = Best(
+                    label,
+                    seed,
+                    r,
+                    robot,
+                    fitness,
+                    result.successes(result.feedback),
+                    result.successes(result.open_loop),
+                    result.distance,
+                )
+                print(
+                    f"{label} seed {seed} repetition {r}: robot {robot}, F {fitness:.2f}, "
+                    f"{best.successes} of 8 (open loop {best.open_loop}), D "
+                    + ("-" if best.distance is None else f"{best.distance:.2f} m"),
+                    flush=True,
+                )
+                out.append(best)
+    return out
+
+
+def share(count: int, n: int) -> str:
+    low, high = clopper_pearson(count, n)
+    return f"{count} of {n} ({100 * count / n:.0f} % [{100 * low:.0f}, {100 * high:.0f}])"
+
+
+def summarise(found: list[Best]) -> None:
+    """The shares at 7 and 6 of 8, F against the directions, the best-F repetition of each body and seed."""
+    n = len(found)
+    print(f"bests at >= {GOAL} of 8: {share(sum(b.successes >= GOAL for b in found), n)}")
+    print(f"bests at >= 6 of 8: {share(sum(b.successes >= 6 for b in found), n)}")
+    print(
+        f"mean directions: feedback {sum(b.successes for b in found) / n:.2f}, open loop "
+        f"{sum(b.open_loop for b in found) / n:.2f}"
+    )
+    if n >= 3 and len({b.fitness for b in found}) > 1:
+        rho, p = spearmanr([b.fitness for b in found], [b.successes for b in found])
+        print(f"F against directions: Spearman rho {rho:.2f} (p = {p:.2g})")
+    kept: dict[tuple[str, int], Best] = {}
+    for b in found:
+        key = (b.body, b.seed)
+        if key not in kept or b.fitness > kept[key].fitness:
+            kept[key] = b
+    reached = sum(b.successes >= GOAL for b in kept.values())
+    print(f"best-F repetition of each body and seed at >= {GOAL}: {share(reached, len(kept))}")
+
+
+def main(argv: list[str]) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--bodies", nargs="+", required=True, metavar="NAME|FILE")
+    parser.add_argument("--seeds", nargs="+", type=int, default=[1], metavar="S")
+    parser.add_argument("--repetitions", type=int, default=3)
+    parser.add_argument("--preset", default="arrival-amplitude-quick", choices=PRESET_NAMES)
+    parser.add_argument("--replicates", type=int, default=3, help="goto-eval's K")
+    parser.add_argument("--workers", type=int, default=None)
+    parser.add_argument("--dir", type=Path, required=True, help="where the stores go")
+    try:
+        summarise(ladder(parser.parse_args(argv)))
+    except MorphevoError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
