@@ -4,8 +4,8 @@ and sensory channels evolved on each body, each repetition's best sent to target
 For every body (a standard body's name, or a body, genome or phenotype file: ``morphevo develop --db DB
 --experiment NAME --robot ID --out-body b.json`` writes an evolved agent's) and seed: ``morphevo evolve
 --preset PRESET --body BODY --seed S --repetitions R`` into ``DIR/<body>-s<S>.sqlite`` (the experiment
-named after the preset; a seed gives every body the same initial genomes), then ``goto-eval`` of the
-best member of each repetition's final population (by the fitness selection used; its stored F) with K
+named after the preset; a seed gives every body the same initial genomes), then ``goto-eval --best``
+(the best member of each repetition's final population by the fitness selection used; its stored F) with K
 replicates (docs/goto.md: targets at the agent's own 30-s zero-gain distance D, bearings no evolution
 used). Printed: per repetition F, directions reached by feedback and by the open loop, D; then the share
 of bests reaching >= 7 and >= 6 of 8 (Clopper-Pearson), Spearman's rho of F against the directions, and
@@ -31,7 +31,7 @@ from morphevo.errors import MorphevoError
 from morphevo.evolve.run import run_experiment
 from morphevo.evolve.settings import PRESET_NAMES, preset, read_body
 from morphevo.goto.evaluate import run_goto_eval
-from morphevo.store.db import final_members, find_experiment, open_store
+from morphevo.store.db import find_experiment, open_store, repetition_bests
 
 #: Directions of 8 that rung (a) asks for.
 GOAL = 7
@@ -56,15 +56,10 @@ def bests(url: str, experiment: str) -> list[tuple[int, int, float]]:
     store = open_store(url, create=False)
     try:
         with store.session() as session:
-            found = find_experiment(session, experiment)
-            best: dict[int, tuple[int, float]] = {}
-            for member in final_members(session, found.id):
-                r = member.individual.repetition.index
-                if r not in best or member.fitness > best[r][1]:
-                    best[r] = (member.individual.id, member.fitness)
+            members = repetition_bests(session, find_experiment(session, experiment).id)
+            return [(m.individual.repetition.index, m.individual.id, m.fitness) for m in members]
     finally:
         store.close()
-    return [(r, robot, fitness) for r, (robot, fitness) in sorted(best.items())]
 
 
 def ladder(args: argparse.Namespace) -> list[Best]:

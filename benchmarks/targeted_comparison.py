@@ -82,7 +82,7 @@ from morphevo.steering.steer import (
     stored_replicates,
     trajectory,
 )
-from morphevo.store.db import Store, final_members, find_experiment, open_store
+from morphevo.store.db import Store, find_experiment, open_store, repetition_bests
 from morphevo.store.schema import GotoEvaluation
 from steerable_comparison import (
     StoredArm,
@@ -393,13 +393,10 @@ def winners(db: str, workers: int) -> None:
             for arm in EVOLVED_ARMS:
                 s = settings(arm)
                 try:
-                    finals = final_members(session, find_experiment(session, s.name).id)
+                    members = repetition_bests(session, find_experiment(session, s.name).id)
                 except MorphevoError:
                     continue  # an arm not evolved in this store
-                for r in range(s.repetitions):
-                    member = max(
-                        (m for m in finals if m.individual.repetition.index == r), key=lambda m: m.fitness
-                    )
+                for r, member in enumerate(members):
                     best = member.individual
                     fresh = list(pool.map(partial(fresh_score, s, best.genome), WINNER_SEEDS))
                     say(

@@ -116,6 +116,21 @@ def test_goto_eval_runs_the_chosen_agents_without_a_calibration(chosen, tmp_path
     assert len(out.read_text().splitlines()) == 1 + 11 and out.with_suffix(".png").stat().st_size > 0
 
 
+def test_goto_eval_best_runs_each_repetitions_fittest_final_member(chosen, tmp_path, capsys):
+    db = copy_store(chosen, tmp_path)
+    with sqlite3.connect(db) as connection:
+        fittest = connection.execute(
+            "SELECT m.individual_id FROM population_member m JOIN generation g ON g.id = m.generation_id "
+            'WHERE g."index" = (SELECT MAX("index") FROM generation) ORDER BY m.fitness DESC, m.slot'
+        ).fetchone()[0]
+    short = ["--duration", "2", "--distance-duration", "2", "--min-distance", "0", "--replicates", "1"]
+    argv = ["goto-eval", "--db", str(db), "--experiment", NAME, *short, "--format", "json", "--quiet"]
+    assert main([*argv, "--best"]) == 0
+    assert [agent["robot"] for agent in json.loads(capsys.readouterr().out)["agents"]] == [fittest]
+    assert main([*argv, "--best", "--robot", str(fittest)]) == 2
+    assert "not allowed with argument --best" in capsys.readouterr().err
+
+
 @pytest.mark.slow
 def test_the_targeted_job_evolves_steers_and_sends_its_agents_to_targets(tmp_path, capsys):
     job = tmp_path / "job.toml"

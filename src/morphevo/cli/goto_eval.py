@@ -16,10 +16,11 @@ from morphevo.cli._common import (
     seconds,
 )
 from morphevo.cli.goto import add_choice_arguments, add_law_arguments, choice_from_args, law_from_args
+from morphevo.errors import MorphevoError
 from morphevo.goto.evaluate import GotoDesign, GotoSummary, run_goto_eval
 from morphevo.limits import MAX_DISTANCE, MAX_GAIN, MAX_REPLICATES, MAX_SEED, MAX_WORKERS
 from morphevo.steering.steer import EVOLVED_CHANNEL
-from morphevo.store.db import check_writable, open_store
+from morphevo.store.db import Store, check_writable, find_experiment, open_store, repetition_bests
 
 _DEFAULT = GotoDesign()
 
@@ -31,15 +32,21 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "goto-eval",
         help="evaluate feedback steering to targets in 8 directions against open loop (docs/goto.md)",
-        description="Per agent (the chosen ones, or --robot): targets at D (its 30-s zero-gain "
-        "displacement, at most 3 m) in 8 directions, K replicates each, by feedback; the open loop and "
-        "the fixed gains on the same replicates. Success: the core comes within 0.25 D of the target. "
-        "Runs are stored; an interrupted evaluation resumes.",
+        description="Per agent (the chosen ones, --robot, or --best of each repetition): targets at D "
+        "(its 30-s zero-gain displacement, at most 3 m) in 8 directions, K replicates each, by feedback; "
+        "the open loop and the fixed gains on the same replicates. Success: the core comes within 0.25 D "
+        "of the target. Runs are stored; an interrupted evaluation resumes.",
     )
     add_db_argument(parser)
     add_experiment_argument(parser)
-    parser.add_argument(
+    agents = parser.add_mutually_exclusive_group()
+    agents.add_argument(
         "--robot", type=index(MAX_SEED), action="append", metavar="ID", help="an individual (repeatable)"
+    )
+    agents.add_argument(
+        "--best",
+        action="store_true",
+        help="the best member of each repetition's final population (by the fitness selection used)",
     )
     parser.add_argument(
         "--replicates", type=at_most(MAX_REPLICATES), default=3, metavar="K", help="replicates (default 3)"
@@ -113,6 +120,16 @@ def _print(summary: GotoSummary) -> None:
     )
 
 
+def best_robots(store: Store, experiment: str) -> list[int]:
+    """The best final member of each repetition of ``experiment``; ``MorphevoError`` when it has none."""
+    with store.session() as session:
+        found = find_experiment(session, experiment)
+        robots = [member.individual.id for member in repetition_bests(session, found.id)]
+    if not robots:
+        raise MorphevoError(f"experiment {found.name!r} has no final population yet: evolve it first")
+    return robots
+
+
 def run(args: argparse.Namespace) -> int:
     design = GotoDesign(
         args.duration,
@@ -130,7 +147,7 @@ def run(args: argparse.Namespace) -> int:
             args.experiment,
             design=design,
             replicates=args.replicates,
-            robots=args.robot,
+            robots=best_robots(store, args.experiment) if args.best else args.robot,
             choice=choice,
             threads=args.threads,
             progress=not args.quiet and sys.stderr.isatty(),

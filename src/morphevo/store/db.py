@@ -379,6 +379,17 @@ def final_members(session: Session, experiment_id: int) -> list[PopulationMember
     return list(session.scalars(query))
 
 
+def repetition_bests(session: Session, experiment_id: int) -> list[PopulationMember]:
+    """The best final member of each repetition of an experiment (by the fitness selection gave it; the
+    first slot of a tie), by repetition."""
+    best: dict[int, PopulationMember] = {}
+    for member in final_members(session, experiment_id):
+        r = member.individual.repetition.index
+        if r not in best or member.fitness > best[r].fitness:
+            best[r] = member
+    return [best[r] for r in sorted(best)]
+
+
 def individual_genome(session: Session, individual_id: int) -> dict[str, Any]:
     """The genome (``morphevo.genome.serialize`` form) of an individual."""
     genome = session.scalar(select(Individual.genome).where(Individual.id == individual_id))
