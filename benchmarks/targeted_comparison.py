@@ -29,6 +29,9 @@ number of individuals evaluated; the simulated seconds differ and are reported):
 - ``walk-arrival``: the ``amplitude-arrival`` arm with a walk W = ``WALK`` m (``fitness_walk``): a
   replicate that walks less than W at gain 0 is not sent and scores D / W - 1, so a random body that
   barely moves is ranked by how far it walks until it walks W, then by arriving.
+- ``tree-arrival``: the ``amplitude-arrival`` arm with bodies as module trees that start as the gecko
+  or the spider (``initial_bodies`` = ``TREE_BODIES``, docs/evolution.md "Bodies as trees"): bodies and
+  brains co-evolved from the bodies rung (a) steers, instead of from random GRN bodies.
 
 The study of an arm: ``choose_agents`` (diverse agents of the final populations), then the steering
 verdict on replicates the evolution never ran (the displacement arm: the calibration's held-out
@@ -125,6 +128,7 @@ ARMS = (
     "amplitude",
     "amplitude-arrival",
     "walk-arrival",
+    "tree-arrival",
 )
 #: Scores per survivor in the re-scored arms.
 RESCORES = 3
@@ -141,6 +145,8 @@ AMPLITUDE = {
 #: The walk of the ``walk-arrival`` arm, m in the arrival fitness's 20-s zero-gain run: above the 0.25-0.46
 #: m the best random bodies of the displacement arm walk in 20 s.
 WALK = 0.5
+#: The bodies the ``tree-arrival`` arm's trees start from: those whose brains rung (a) steers.
+TREE_BODIES = ("gecko", "spider")
 
 
 def settings(arm: str) -> EvolutionSettings:
@@ -159,6 +165,8 @@ def settings(arm: str) -> EvolutionSettings:
         return base.replace(**AMPLITUDE, **ARRIVAL)
     if arm == "walk-arrival":
         return base.replace(**AMPLITUDE, **ARRIVAL, fitness_walk=WALK)
+    if arm == "tree-arrival":
+        return base.replace(**AMPLITUDE, **ARRIVAL, initial_bodies=TREE_BODIES)
     if arm == "staged-arrival":
         return settings("staged").replace(name=base.name, **ARRIVAL)
     if arm == "staged-rescored":

@@ -34,7 +34,7 @@ import pytest
 from morphevo.body.io import body_to_json, standard_body, standard_body_names
 from morphevo.cli import build_parser, main
 from morphevo.evolve.settings import preset
-from morphevo.genome.genome import develop, random_genome
+from morphevo.genome.genome import develop, random_genome, tree_genome
 from morphevo.genome.phenotype import phenotype_to_dict
 from morphevo.genome.serialize import genome_to_json
 from tests.conftest import (
@@ -196,7 +196,10 @@ def _body_cases(seed: int = SEED) -> list[bytes]:
 def _genome_cases(seed: int = SEED) -> list[bytes]:
     rng = np.random.default_rng(seed + 1)
     genomes = [random_genome(np.random.default_rng(s)) for s in range(6)]
-    texts = [genome_to_json(g) for g in genomes]
+    trees = [
+        tree_genome(standard_body(n), np.random.default_rng(7), with_channel=True) for n in ("gecko", "snake")
+    ]
+    texts = [genome_to_json(g) for g in (*genomes, *trees)]
     texts += [json.dumps(phenotype_to_dict(*develop(g))) for g in genomes[:2]]
     return _mutated(texts, GENOME_CASES, rng)
 
@@ -694,6 +697,17 @@ _NUMBER_BASES = {
     "paper": ["paper", "--preset", "tiny", "--out", "/proc/x", "--quiet"],
     "report": ["report", "--db", "@steered", "--out", "/proc/x", "--quiet"],
     "random-genome": ["random-genome", "--seed", "1", "--out", "{out}/g.json"],
+    "develop": [
+        "develop",
+        "--db",
+        "@chosen",
+        "--experiment",
+        "study",
+        "--robot",
+        "1",
+        "--out-body",
+        "{out}/b.json",
+    ],
 }
 
 

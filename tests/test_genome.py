@@ -112,7 +112,8 @@ def _valid() -> dict:
 @pytest.mark.parametrize(
     ("edit", "message"),
     [
-        (lambda d: d.update(version=3), "unknown genome format version 3"),
+        (lambda d: d.update(version=4), "unknown genome format version 4"),
+        (lambda d: d.update(version=3), r"body: missing key\(s\) \['tree'\], unknown key\(s\) \['genes'\]"),
         (lambda d: d.update(version=2), r"missing key\(s\) \['channel'\]"),
         (lambda d: d.update(version="1"), "unknown genome format version"),
         (lambda d: d.update(format="other"), "format is 'other'"),

@@ -33,6 +33,8 @@ MAX_OFFSPRING_SIZE = 10_000
 MAX_GENERATIONS = 100_000
 MAX_REPETITIONS = 1_000
 MAX_TOURNAMENT_SIZE = 10_000
+#: Bodies a tree-body experiment starts from (``initial_bodies``), each held in its settings.
+MAX_INITIAL_BODIES = 100
 #: Individuals one experiment holds in memory at once: repetitions x (mu + lambda), about 10 kB each.
 MAX_LIVING_INDIVIDUALS = 100_000
 #: Evaluations of one experiment: repetitions x (mu + generations x lambda).

@@ -109,6 +109,11 @@ def standard_body(name: str) -> Body:
     return body_from_json(text, source=name)
 
 
+def body_of(spec: str | dict[str, Any]) -> Body:
+    """The body a setting names: a standard body's name, or a body's JSON form."""
+    return standard_body(spec) if isinstance(spec, str) else body_from_dict(spec)
+
+
 def load_body(spec: str | Path, max_modules: int | None = MAX_MODULES) -> Body:
     """A body from a file path, or a standard body's name."""
     if str(spec) in standard_body_names() and not Path(spec).exists():

@@ -51,6 +51,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "writes a stored individual's)",
     )
     parser.add_argument(
+        "--initial-body",
+        action="append",
+        metavar="NAME|FILE",
+        help="evolve bodies as module trees starting from this body (repeatable: each random genome "
+        "starts from one, drawn uniformly), not grown by the GRN: a standard body or a body, genome or "
+        'phenotype file (docs/evolution.md, "Bodies as trees")',
+    )
+    parser.add_argument(
         "--initial-population",
         metavar="EXPERIMENT",
         help="start each repetition from the final population of this experiment's (same store) "
@@ -86,6 +94,10 @@ def settings_from_args(args: argparse.Namespace) -> EvolutionSettings:
     }
     if args.body is not None:
         overrides["body"] = read_body(args.body, source="--body")
+    if args.initial_body is not None:
+        overrides["initial_bodies"] = tuple(
+            read_body(spec, source="--initial-body") for spec in args.initial_body
+        )
     return settings.replace(**{key: value for key, value in overrides.items() if value is not None})
 
 

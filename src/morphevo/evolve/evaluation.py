@@ -83,13 +83,11 @@ FixedBody = str | dict[str, Any] | None
 def develop_genome(genome: GenomeData, dynamics: str, body: FixedBody = None) -> tuple[Any, Any]:
     """The body and CPG of ``genome`` (``morphevo.genome.serialize`` form) in ``dynamics``; on the fixed
     ``body`` (a standard body's name or a body's JSON form) when one is given."""
-    from morphevo.body.io import body_from_dict, standard_body
+    from morphevo.body.io import body_of
     from morphevo.genome.genome import develop
     from morphevo.genome.serialize import genome_from_dict
 
-    if isinstance(body, str):
-        return develop(genome_from_dict(genome), dynamics, standard_body(body))
-    return develop(genome_from_dict(genome), dynamics, None if body is None else body_from_dict(body))
+    return develop(genome_from_dict(genome), dynamics, None if body is None else body_of(body))
 
 
 def evaluate_genome(

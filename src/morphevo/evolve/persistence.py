@@ -22,7 +22,7 @@ from morphevo import __version__
 from morphevo.errors import MorphevoError
 from morphevo.evolve.algorithm import Child, Member, Population
 from morphevo.evolve.evaluation import EvaluationResult, GenomeData
-from morphevo.evolve.settings import EvolutionSettings, describe_body
+from morphevo.evolve.settings import EvolutionSettings, describe_bodies, describe_body
 from morphevo.limits import MAX_SEED
 from morphevo.store.db import last_generation
 from morphevo.store.schema import (
@@ -84,7 +84,7 @@ def stored_experiment(
         check_extension(session, experiment, stored.generations, settings.generations)
     elif stored != settings:
         old, new = stored.to_dict(), settings.to_dict()
-        show = {"body": describe_body}
+        show = {"body": describe_body, "initial_bodies": describe_bodies}
         differences = ", ".join(
             f"{k} {show.get(k, repr)(old[k])} -> {show.get(k, repr)(new[k])}" for k in new if old[k] != new[k]
         )

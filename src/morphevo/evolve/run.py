@@ -11,6 +11,7 @@ read back on resume.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from concurrent.futures import Executor
 from functools import partial
@@ -18,6 +19,8 @@ from functools import partial
 import numpy as np
 from tqdm import tqdm
 
+from morphevo.body.body import Body
+from morphevo.body.io import body_of
 from morphevo.errors import MorphevoError
 from morphevo.evolve.algorithm import Child, Operators, Population, SteadyState
 from morphevo.evolve.evaluation import (
@@ -71,9 +74,20 @@ CHANNEL_OPERATORS: Operators[GenomeData] = Operators(
 )
 
 
+def _random_tree(bodies: tuple[Body, ...], with_channel: bool, rng: np.random.Generator) -> GenomeData:
+    body = bodies[int(rng.integers(len(bodies)))]
+    return genome_to_dict(genomes.tree_genome(body, rng, with_channel=with_channel))
+
+
 def genome_operators(settings: EvolutionSettings) -> Operators[GenomeData]:
-    """The operators of an experiment: ``CHANNEL_OPERATORS`` when its channel is evolved."""
-    return CHANNEL_OPERATORS if settings.channel == "evolved" else GENOME_OPERATORS
+    """The operators of an experiment: ``CHANNEL_OPERATORS`` when its channel is evolved; with
+    ``initial_bodies``, random genomes are tree genomes of one of them (uniform) with a random brain."""
+    operators = CHANNEL_OPERATORS if settings.channel == "evolved" else GENOME_OPERATORS
+    if settings.initial_bodies is None:
+        return operators
+    bodies = tuple(body_of(body) for body in settings.initial_bodies)
+    random = partial(_random_tree, bodies, settings.channel == "evolved")
+    return dataclasses.replace(operators, random=random)
 
 
 def generation_rng(seed: int, repetition: int, generation: int) -> np.random.Generator:

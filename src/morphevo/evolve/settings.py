@@ -34,6 +34,7 @@ from morphevo.limits import (
     MAX_EVALUATIONS,
     MAX_FITNESS_EVALUATIONS,
     MAX_GENERATIONS,
+    MAX_INITIAL_BODIES,
     MAX_LIVING_INDIVIDUALS,
     MAX_OFFSPRING_SIZE,
     MAX_POPULATION_SIZE,
@@ -106,7 +107,10 @@ class EvolutionSettings:
     ``body`` is the fixed body every individual has instead of the one its GRN grows (brains evolved on
     a fixed body): a standard body's name (``morphevo bodies``) or a body's JSON form
     (``morphevo.body.io``, kept canonical; ``load_settings`` reads a body file named in the TOML), None
-    for bodies and brains evolved together.
+    for bodies and brains evolved together. ``initial_bodies`` (standard bodies' names or bodies' JSON
+    forms, as ``body``) makes the body genotype a module tree (``morphevo.genome.tree``) that starts as
+    one of them, drawn uniformly per random genome, and evolves by adding, removing and turning modules
+    instead of being grown by the GRN; None: the GRN's bodies, the paper's.
     ``initial_population`` names an
     experiment in the same store whose final populations start this one's repetitions instead of random
     genomes (``morphevo.evolve.initial``; None: random genomes, the paper's).
@@ -139,6 +143,7 @@ class EvolutionSettings:
     carrier: str = "imu"
     sensory_entry: str = "state"
     body: str | dict[str, Any] | None = None
+    initial_bodies: tuple[str | dict[str, Any], ...] | None = None
     initial_population: str | None = None
 
     def __post_init__(self) -> None:
@@ -174,6 +179,8 @@ class EvolutionSettings:
         check_entry(self.sensory_entry)
         if self.body is not None:
             object.__setattr__(self, "body", fixed_body(self.body))
+        if self.initial_bodies is not None:
+            object.__setattr__(self, "initial_bodies", self._check_initial_bodies())
         if self.initial_population is not None and (
             not isinstance(self.initial_population, str) or not _NAME.match(self.initial_population)
         ):
@@ -181,6 +188,19 @@ class EvolutionSettings:
         if self.initial_population == self.name:
             raise MorphevoError(f"initial_population: experiment {self.name!r} cannot start from itself")
         self._check_fitness()
+
+    def _check_initial_bodies(self) -> tuple[str | dict[str, Any], ...]:
+        bodies = self.initial_bodies
+        if isinstance(bodies, str | dict) or not isinstance(bodies, list | tuple) or not bodies:
+            raise MorphevoError("initial_bodies must be a non-empty list of bodies (names or files)")
+        check_at_most("initial_bodies", len(bodies), MAX_INITIAL_BODIES)
+        for other in ("body", "initial_population"):
+            if getattr(self, other) is not None:
+                raise MorphevoError(f"initial_bodies and {other} exclude each other: set one")
+        try:
+            return tuple(fixed_body(body) for body in bodies)
+        except MorphevoError as exc:
+            raise MorphevoError(f"initial_bodies: {exc}") from None
 
     def _check_fitness(self) -> None:
         fitness = self.fitness_function(seed=0)
@@ -322,6 +342,11 @@ def describe_body(body: str | dict[str, Any] | None) -> str:
     return f"a body of {developed.num_modules} modules, {len(developed.hinges)} hinges"
 
 
+def describe_bodies(bodies: tuple[str | dict[str, Any], ...] | None) -> str:
+    """``initial_bodies`` in a few words (``describe_body`` of each)."""
+    return "None" if bodies is None else f"[{', '.join(map(describe_body, bodies))}]"
+
+
 def _number(key: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
         raise MorphevoError(f"{key} must be a finite number, not {value!r}")
@@ -333,8 +358,14 @@ def load_settings(path: str | Path) -> EvolutionSettings:
     ``body`` that is not a standard body's name is a file (body, genome or phenotype; relative to the
     settings file's folder) whose body is kept whole."""
     data = read_toml(path, "settings")
+    folder = Path(path).parent
     if isinstance(data.get("body"), str):
-        data["body"] = read_body(data["body"], Path(path).parent, f"{path}: body")
+        data["body"] = read_body(data["body"], folder, f"{path}: body")
+    if isinstance(data.get("initial_bodies"), list):
+        data["initial_bodies"] = [
+            read_body(body, folder, f"{path}: initial_bodies") if isinstance(body, str) else body
+            for body in data["initial_bodies"]
+        ]
     return EvolutionSettings.from_dict(data, source=str(path))
 
 

@@ -1,4 +1,5 @@
-"""A genome: a body genotype (GRN) and a brain genotype (CPPN), and the phenotype they develop into."""
+"""A genome: a body genotype (the paper's GRN, or a module tree) and a brain genotype (CPPN), and the
+phenotype they develop into."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ from morphevo.body.body import Body
 from morphevo.brain.cpg import CpgBrain, check_dynamics, hinge_neighbourhood
 from morphevo.genome.cppn import Cppn, mutate_brain, query_channel, query_weights, random_brain_genotype
 from morphevo.genome.grn import BodyGenotype, crossover_body, develop_body, mutate_body, random_body_genotype
+from morphevo.genome.tree import TreeGenotype, mutate_tree
 
 #: Probability that a child is mutated (docs/paper-notes.md section 2).
 MUTATION_PROBABILITY = 0.9
@@ -17,9 +19,10 @@ MUTATION_PROBABILITY = 0.9
 
 @dataclass(frozen=True)
 class Genome:
-    """One individual's heritable material: the body's GRN and the brain's CPPN."""
+    """One individual's heritable material: the body's GRN (or its module tree, ``morphevo.genome.tree``)
+    and the brain's CPPN."""
 
-    body: BodyGenotype
+    body: BodyGenotype | TreeGenotype
     brain: Cppn
 
 
@@ -33,12 +36,23 @@ def mutate(genome: Genome, rng: np.random.Generator, probability: float = MUTATI
     """With ``probability``, one body mutation and one brain mutation; otherwise the genome unchanged."""
     if rng.random() >= probability:
         return genome
+    if isinstance(genome.body, TreeGenotype):
+        return Genome(mutate_tree(genome.body, rng), mutate_brain(genome.brain, rng))
     return Genome(mutate_body(genome.body, rng), mutate_brain(genome.brain, rng))
 
 
 def crossover(parent1: Genome, parent2: Genome, rng: np.random.Generator) -> Genome:
-    """The bodies crossed over; the brain is parent 1's (the reference never crosses brains)."""
+    """The GRN bodies crossed over (a tree body is parent 1's); the brain is parent 1's (the reference
+    never crosses brains)."""
+    if isinstance(parent1.body, TreeGenotype) or isinstance(parent2.body, TreeGenotype):
+        return Genome(parent1.body, parent1.brain)
     return Genome(crossover_body(parent1.body, parent2.body, rng), parent1.brain)
+
+
+def tree_genome(body: Body, rng: np.random.Generator, *, with_channel: bool = False) -> Genome:
+    """A genome whose body genotype is ``body`` as a module tree and whose brain is random (as
+    ``random_genome``'s, from ``rng``)."""
+    return Genome(TreeGenotype.of(body), random_brain_genotype(rng, with_channel=with_channel))
 
 
 def cpg_weights(brain: Cppn, body: Body) -> np.ndarray:
@@ -62,10 +76,12 @@ def sensory_channel(brain: Cppn, body: Body) -> np.ndarray | None:
 
 
 def develop(genome: Genome, dynamics: str = "continuous", body: Body | None = None) -> tuple[Body, CpgBrain]:
-    """The phenotype: the body the GRN grows (or ``body``, a fixed one, whatever the GRN says) and a CPG
+    """The phenotype: the body the GRN grows or the tree is (or ``body``, a fixed one, whatever the
+    genotype says) and a CPG
     brain whose weights (and, for a CPPN with the channel, sensory channel) the CPPN gives on it,
     running ``dynamics`` (one of ``morphevo.brain.cpg.DYNAMICS``; docs/cpg.md)."""
     dynamics = check_dynamics(dynamics)
-    body = develop_body(genome.body) if body is None else body
+    if body is None:
+        body = genome.body.develop() if isinstance(genome.body, TreeGenotype) else develop_body(genome.body)
     channel = sensory_channel(genome.brain, body)
     return body, CpgBrain(cpg_weights(genome.brain, body), dynamics=dynamics, input_weights=channel)

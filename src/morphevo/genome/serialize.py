@@ -13,21 +13,28 @@ Version 2 is version 1 whose brain has the sensory channel output (``morphevo.ge
 the channel output, node -1. A genome without the channel is written as version 1, byte for byte as
 before, so every stored genome and its seeds stay as they were.
 
+Version 3 is a genome whose body genotype is a module tree (``morphevo.genome.tree``): its body object
+is ``{"tree": BODY}``, BODY a body file's form (``morphevo.body.io``), and its brain has the channel
+key when the CPPN has the channel output. GRN genomes are written as versions 1 and 2 as before.
+
 Floats are written with Python's shortest round-trip repr, so ``genome_from_json(genome_to_json(g)) == g``
 exactly. A reader of a later version keeps reading the earlier ones; an unknown version is refused.
 """
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 from typing import Any
 
+from morphevo.body.io import body_from_dict
 from morphevo.errors import MorphevoError
 from morphevo.files import json_text, parse_json, read_text, write_text
 from morphevo.genome.cppn import Cppn, Link, Node
 from morphevo.genome.genome import Genome
 from morphevo.genome.grn import BodyGenotype
+from morphevo.genome.tree import TreeGenotype
 
 #: The ``format`` field that marks a genome file.
 GENOME_FORMAT = "morphevo-genome"
@@ -35,7 +42,8 @@ GENOME_FORMAT = "morphevo-genome"
 #: reads.
 VERSION = 1
 CHANNEL_VERSION = 2
-READABLE_VERSIONS = (1, 2)
+TREE_VERSION = 3
+READABLE_VERSIONS = (1, 2, 3)
 
 
 def genome_to_dict(genome: Genome) -> dict[str, Any]:
@@ -51,12 +59,12 @@ def genome_to_dict(genome: Genome) -> dict[str, Any]:
     }
     if brain.with_channel:
         fields["channel"] = True
-    return {
-        "format": GENOME_FORMAT,
-        "version": CHANNEL_VERSION if brain.with_channel else VERSION,
-        "body": {"genes": list(genome.body.genes)},
-        "brain": fields,
-    }
+    if isinstance(genome.body, TreeGenotype):
+        version, body = TREE_VERSION, {"tree": json.loads(genome.body.tree)}
+    else:
+        version = CHANNEL_VERSION if brain.with_channel else VERSION
+        body = {"genes": list(genome.body.genes)}
+    return {"format": GENOME_FORMAT, "version": version, "body": body, "brain": fields}
 
 
 def _object(data: Any, where: str, keys: set[str]) -> dict[str, Any]:
@@ -96,14 +104,17 @@ def genome_from_dict(data: Any) -> Genome:
         raise MorphevoError(
             f"unknown genome format version {top['version']!r} (readable: {READABLE_VERSIONS})"
         )
-    body = _object(top["body"], "body", {"genes"})
-    genes = tuple(_float(g, f"body gene {i}") for i, g in enumerate(_list(body["genes"], "body genes")))
-    keys = {"hidden", "links", "next_innovation"} | (
-        {"channel"} if top["version"] == CHANNEL_VERSION else set()
-    )
+    version = top["version"]
+    body = _body_genotype(top["body"], version)
+    keys = {"hidden", "links", "next_innovation"}
+    channel = isinstance(top["brain"], dict) and "channel" in top["brain"]  # optional in version 3
+    if version == CHANNEL_VERSION or (version == TREE_VERSION and channel):
+        keys.add("channel")
     brain = _object(top["brain"], "brain", keys)
     if brain.get("channel", True) is not True:
-        raise MorphevoError(f"brain channel must be true in a version-2 genome, not {brain['channel']!r}")
+        raise MorphevoError(
+            f"brain channel must be true in a version-{version} genome, not {brain['channel']!r}"
+        )
     hidden = []
     for i, node in enumerate(_list(brain["hidden"], "brain hidden")):
         node = _object(node, f"brain hidden node {i}", {"id", "activation"})
@@ -126,7 +137,21 @@ def genome_from_dict(data: Any) -> Genome:
         )
     next_innovation = _int(brain["next_innovation"], "brain next_innovation")
     cppn = Cppn(tuple(hidden), tuple(links), next_innovation, with_channel="channel" in brain)
-    return Genome(BodyGenotype(genes), cppn)
+    return Genome(body, cppn)
+
+
+def _body_genotype(data: Any, version: int) -> BodyGenotype | TreeGenotype:
+    """The body genotype of a genome's ``body`` object: GRN genes (versions 1, 2) or a module tree (3)."""
+    if version != TREE_VERSION:
+        body = _object(data, "body", {"genes"})
+        return BodyGenotype(
+            tuple(_float(g, f"body gene {i}") for i, g in enumerate(_list(body["genes"], "body genes")))
+        )
+    body = _object(data, "body", {"tree"})
+    try:
+        return TreeGenotype.of(body_from_dict(body["tree"]))
+    except MorphevoError as exc:
+        raise MorphevoError(f"body tree: {exc}") from None
 
 
 def genome_to_json(genome: Genome) -> str:
