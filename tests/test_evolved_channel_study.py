@@ -169,7 +169,8 @@ def test_the_targeted_job_evolves_steers_and_sends_its_agents_to_targets(tmp_pat
         ("sensory_limit = 0.0", "sensory_limit 0 is below the limit of 1e-06"),
         ("sensory_limit = 1e9", "sensory_limit 1e+09 is above the limit of 1e+06"),
         ('carrier = "gps"', "unknown carrier 'gps'"),
-        ('body = "horse"', "body 'horse' is not a standard body"),
+        ('body = "horse"', "horse: cannot read body, genome or phenotype file"),
+        ("body = 3", "body must be a standard body's name or a body, not int"),
     ],
 )
 def test_bad_targeted_settings_exit_2_and_store_nothing(tmp_path, capsys, lines, message):
