@@ -355,8 +355,8 @@ def _number(key: str, value: Any) -> float:
 
 def load_settings(path: str | Path) -> EvolutionSettings:
     """Settings from a TOML file; an unreadable, malformed or invalid file raises ``MorphevoError``. A
-    ``body`` that is not a standard body's name is a file (body, genome or phenotype; relative to the
-    settings file's folder) whose body is kept whole."""
+    ``body`` or ``initial_bodies`` entry that is not a standard body's name is a file (body, genome or
+    phenotype; relative to the settings file's folder) whose body is kept whole."""
     data = read_toml(path, "settings")
     folder = Path(path).parent
     if isinstance(data.get("body"), str):
