@@ -182,6 +182,22 @@ def test_replicated_folder_gets_the_significance_verdict(tmp_path, capsys):
     assert capsys.readouterr().out.startswith(
         "robot,verdict,effect_-0.05,low_-0.05,high_-0.05,p_-0.05,effect_0.05"
     )
+    # the command verdict: robots 1 and 2 turn both ways (their left command +0.05 and -0.05), robot 3
+    # turns at 0-0.9 deg/s under every gain
+    assert main(["verdicts", str(tmp_path), "--commands", "--format", "json"]) == 0
+    commands = json.loads(capsys.readouterr().out)
+    assert [(r["robot"], r["verdict"], r["left"], r["right"]) for r in commands["robots"]] == [
+        ("1", "turns both ways", 0.05, -0.05),
+        ("2", "turns both ways", -0.05, 0.05),
+        ("3", "no turn", None, None),
+    ]
+    rates = {r["command"]: r for r in commands["robots"][0]["rates"]}
+    assert rates[0.05]["rate"] == pytest.approx(3.45, abs=0.05) and rates[0.0]["n"] == 4
+    assert main(["verdicts", str(tmp_path), "--commands", "--format", "csv"]) == 0
+    assert capsys.readouterr().out.startswith("robot,verdict,left,right,rate_-0.05,low_-0.05,high_-0.05")
+    assert main(["verdicts", str(tmp_path), "--commands", "--min-effect", "4"]) == 0
+    shown = capsys.readouterr().out
+    assert "| 1 | no turn | none | none |" in shown and "minimum effect 4 deg/s" in shown
 
 
 @pytest.mark.parametrize(
@@ -195,6 +211,9 @@ def test_replicated_folder_gets_the_significance_verdict(tmp_path, capsys):
         (["--min-effect", "nan"], "minimum effect must be a finite number"),
         (["--single-run", "--gains", "0.05"], "--gains: options of the statistical verdict"),
         (["--single-run", "--alpha", "0.1", "--min-effect", "2"], "--alpha, --min-effect: options of the"),
+        (["--commands", "--single-run"], "--commands: the command verdict needs replicates"),
+        (["--commands", "--gains", "0.05"], "--gains: the command verdict takes every gain"),
+        (["--commands", "--alpha", "1"], "alpha must be in (0, 1)"),
     ],
 )
 def test_bad_verdict_options(tmp_path, capsys, arguments, message):
@@ -208,3 +227,5 @@ def test_bad_verdict_options(tmp_path, capsys, arguments, message):
     assert err.startswith("error: ") and message in err
     assert main(["verdicts", str(PAPER_DATA / "pop10"), "--chance", "--format", "csv"]) == 2
     assert "printed with --format markdown or json" in capsys.readouterr().err
+    assert main(["verdicts", str(PAPER_DATA / "pop10"), "--commands"]) == 2
+    assert "needs replicates" in capsys.readouterr().err

@@ -146,7 +146,8 @@ def _verdict(
     return SteeringVerdict.NO_EFFECT
 
 
-def _check_level(alpha: float, min_effect: float) -> None:
+def check_level(alpha: float, min_effect: float) -> None:
+    """``MorphevoError`` unless 0 < ``alpha`` < 1 and ``min_effect`` is a finite number >= 0."""
     if not 0 < alpha < 1:
         raise MorphevoError(f"alpha must be in (0, 1), not {alpha!r}")
     if not (math.isfinite(min_effect) and min_effect >= 0):
@@ -163,7 +164,7 @@ def judge_values(
 
     The robots are judged together (Holm across them); the order is kept.
     """
-    _check_level(alpha, min_effect)
+    check_level(alpha, min_effect)
     if not robots:
         raise MorphevoError("no robots to judge")
     effects = {robot: gain_effects(values, 1 - alpha) for robot, values in robots.items()}
