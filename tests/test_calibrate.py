@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 from sqlalchemy import select
 
+from morphevo.analysis.commands import judge_commands
 from morphevo.analysis.significance import GainEffect
 from morphevo.cli import main
 from morphevo.errors import MorphevoError
@@ -22,6 +23,7 @@ from morphevo.genome.serialize import genome_from_dict
 from morphevo.report.calibration import calibration_sections
 from morphevo.steering.calibrate import Candidate, Design, choose, screen
 from morphevo.steering.choose import chosen_agents
+from morphevo.steering.steer import trajectory
 from morphevo.store.db import final_individuals, find_experiment, open_store
 from morphevo.store.schema import Calibration, ChosenAgent, SteeringRun
 from tests.conftest import EXPERIMENT, copy_store, digest, result_rows, tiny_store
@@ -167,6 +169,13 @@ def test_calibrate_reports_every_agent_stores_its_choice_and_shares_zero_gain_ru
     assert {r.input_hinge for r in runs if r.gain == 0} == {0}  # zero-gain runs are shared by every hinge
     assert {(choice.input_hinge, choice.gain)} == {(agent["input_hinge"], agent["gain"])}
     assert len(choice.candidates) == 2  # hinges x magnitudes
+    # The paper protocol's command verdict is that of its held-out runs: gain 0 and both gains as commands.
+    held = {
+        g: [trajectory(r) for r in runs if (r.input_hinge, r.gain) == (0, g) and r.replicate in (2, 3)]
+        for g in (0.0, 0.05, -0.05)
+    }
+    [turns] = judge_commands({"agent": held})
+    assert agent["paper_protocol"]["commands"] == str(turns.verdict)
     # Again: everything is stored, nothing runs, the same answer.
     before = digest(path)
     assert main(["calibrate", "--db", str(path), *ARGS, "--format", "json"]) == 0

@@ -23,6 +23,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from sqlalchemy import select
 
+from morphevo.analysis.commands import CommandVerdict, command_verdicts
 from morphevo.analysis.significance import SteeringVerdict, steering_significance
 from morphevo.analysis.trajectories import read_steering_folder, run_file_name
 from morphevo.cli import main
@@ -161,10 +162,16 @@ def test_the_tiny_job_stores_every_stage_draws_the_figures_and_reports_it(finish
             counts = ", ".join(f"{sum(str(v.verdict) == w for v in judged)} {w}" for w in VERDICT_WORDS)
             block = stdout.split(f"{experiment.name}: best fitness")[1].split("\n  figures:")[0]
             assert f"verdicts (statistical, {replicates} replicates): {counts}" in block
+            turns = {v.robot_id: v for v in command_verdicts(read_steering_folder(trajectories))}
+            words = ", ".join(
+                f"{sum(str(v.verdict) == w for v in turns.values())} {w}" for w in CommandVerdict
+            )
+            assert f"command verdicts: {words}" in block
             rows = _rows(_part(text, experiment.name, "verdicts over replicates"))
             for result in judged:
                 (row,) = (r for r in rows if r[0] == result.robot_id)
                 assert row[1] == str(result.verdict) and row[-2] == effect_cell(result.effects[-1])
+                assert row[4] == str(turns[result.robot_id].verdict)
             # The calibration the job printed and reported is what `morphevo calibrate` answers.
             answer = _calibration_json(out / "morphevo.sqlite", experiment.name, tmp_path)
             assert answer["runs_simulated"] == 0 and len(answer["agents"]) == len(steerable)

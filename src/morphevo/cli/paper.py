@@ -82,6 +82,8 @@ def _print(outcome: JobOutcome) -> None:
         print(f"{e.name}: best fitness {e.best_fitness:.3f} m (final populations)")
         print(f"  chosen agents: {len(e.chosen)} (individuals {chosen})")
         print(f"  verdicts ({e.verdict_kind}): {verdicts}")
+        if e.commands:
+            print(f"  command verdicts: {', '.join(f'{count} {word}' for word, count in e.commands.items())}")
         if e.calibration is not None:
             print(f"  calibration: {e.calibration.describe()}")
         if e.goto is not None:

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from morphevo.analysis.commands import CommandVerdict, command_verdicts
 from morphevo.analysis.significance import SteeringVerdict, steering_significance
 from morphevo.analysis.trajectories import read_steering_folder
 from morphevo.analysis.verdicts import Verdict, steering_verdicts
@@ -109,7 +110,8 @@ class ExperimentOutcome:
     """What one experiment of the job gave: the best fitness of its final populations (paper Eq. 4),
     its chosen agents (individual ids, by rank), the verdict counts of the robots steered with every
     gain in every replicate (``verdict_kind``: the statistical verdict with replicates, else the
-    single-run verdict of criterion ``lateral``), its calibration (None: none), its goto evaluation
+    single-run verdict of criterion ``lateral``), with replicates their command verdict counts
+    (``analysis.commands``; empty without), its calibration (None: none), its goto evaluation
     (None: none), where its trajectories and figures are, and notes."""
 
     name: str
@@ -117,6 +119,7 @@ class ExperimentOutcome:
     chosen: list[int]
     verdicts: dict[str, int]
     verdict_kind: str
+    commands: dict[str, int]
     calibration: CalibrationOutcome | None
     goto: GotoOutcome | None
     trajectories: Path
@@ -277,15 +280,18 @@ def _goto(job: JobSettings, store: Store, say: Say, progress: bool) -> dict[str,
     return results
 
 
-def _verdict_counts(export: Export, replicates: int) -> dict[str, int]:
+def _verdict_counts(export: Export, replicates: int) -> tuple[dict[str, int], dict[str, int]]:
     """The verdict counts (word -> count) of an exported folder: the statistical verdict with
-    replicates, the single-run verdict (criterion ``lateral``) with one run per gain."""
+    replicates, the single-run verdict (criterion ``lateral``) with one run per gain; and with
+    replicates the command verdict counts (else empty)."""
     data = read_steering_folder(export.folder)
     if replicates > 1:
         found = Counter(str(v.verdict) for v in steering_significance(data))
-        return {str(word): found[str(word)] for word in SteeringVerdict}
+        turns = Counter(str(v.verdict) for v in command_verdicts(data))
+        verdicts = {str(word): found[str(word)] for word in SteeringVerdict}
+        return verdicts, {str(word): turns[str(word)] for word in CommandVerdict}
     found = Counter(str(v.verdict) for v in steering_verdicts(data))
-    return {str(word): found[str(word)] for word in Verdict}
+    return {str(word): found[str(word)] for word in Verdict}, {}
 
 
 def _outcome(
@@ -301,7 +307,8 @@ def _outcome(
         chosen = [a.individual_id for a in chosen_agents(session, find_experiment(session, name).id)]
     best = max(fitness for _, fitness in _last_generations(store, name).values())
     export = summary.export
-    verdicts = _verdict_counts(export, summary.replicates) if export is not None and export.robots else {}
+    exported = export is not None and export.robots
+    verdicts, commands = _verdict_counts(export, summary.replicates) if exported else ({}, {})
     kind = "lateral" if summary.replicates == 1 else f"statistical, {summary.replicates} replicates"
     notes = summary.notes + [f"failed: {f}" for f in summary.failures] + (export.notes if export else [])
     if calibration is not None:
@@ -312,6 +319,7 @@ def _outcome(
         chosen,
         verdicts,
         kind,
+        commands,
         None if calibration is None else CalibrationOutcome.of(calibration),
         None if goto is None else GotoOutcome.of(goto),
         folder.trajectories(name),

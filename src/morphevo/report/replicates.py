@@ -2,7 +2,8 @@
 
 ``significance_section`` judges a replicated trajectory folder with ``analysis.significance`` (the course
 turning rate, Welch per gain, Holm across robots, minimum effect) and tabulates per robot its verdict,
-its p before and after Holm's correction and every steered gain's effect with its interval;
+its p before and after Holm's correction, its command verdict (``analysis.commands``: a gain that turns
+it left and one that turns it right) and every steered gain's effect with its interval;
 ``dose_section`` draws ``analysis.dose``'s figure (effect and displacement kept against the gain) of a
 folder, possibly one with more gains than the verdict's (e.g. a calibration's magnitudes at hinge 0).
 What the measure, the test and the levels are is the glossary's (``report.terms``); the parts link to it.
@@ -13,12 +14,13 @@ from __future__ import annotations
 from collections import Counter
 from pathlib import Path
 
+from morphevo.analysis.commands import RobotCommands, command_verdicts
 from morphevo.analysis.dose import dose_response, plot_dose_response
 from morphevo.analysis.significance import MIN_EFFECT, GainEffect, steering_significance
 from morphevo.analysis.trajectories import SteeringData
 from morphevo.errors import MorphevoError
 from morphevo.report.html import Figure, Section, Table, term
-from morphevo.report.terms import STATISTICAL, family, verdict
+from morphevo.report.terms import COMMANDS, STATISTICAL, family, verdict
 
 
 def effect_cell(effect: GainEffect) -> str:
@@ -32,11 +34,13 @@ def significance_section(data: SteeringData, label: str = "this setup") -> tuple
     section = Section("verdicts over replicates", level=3)
     try:
         results = steering_significance(data)
+        commands = {r.robot_id: r for r in command_verdicts(data)}
     except MorphevoError as exc:
         section.paragraphs.append(f"No statistical verdict for these runs: {exc}.")
         return section, {}
     steered = [g for g in data.gains if g != 0]
     header = ["robot", "verdict", "p (largest of its gains)", "p, Holm-corrected"]
+    header += [family(COMMANDS, "command verdict"), "commands turning it left, right"]
     for gain in steered:
         header += [f"gain {gain:g}: {term('effect', 'effect')} (deg/s) [95% CI]", f"gain {gain:g}: p"]
     rows = []
@@ -46,6 +50,8 @@ def significance_section(data: SteeringData, label: str = "this setup") -> tuple
             verdict(str(result.verdict), STATISTICAL),
             result.p,
             result.p_adjusted,
+            verdict(str(commands[result.robot_id].verdict), COMMANDS),
+            _sides(commands[result.robot_id]),
         ]
         for effect in result.effects:
             row += [effect_cell(effect), effect.p]
@@ -62,11 +68,17 @@ def significance_section(data: SteeringData, label: str = "this setup") -> tuple
             "steered gain's effect with its own p.",
             kind="the verdicts over replicates",
             reading=f"p: uncorrected (the largest of the robot's gains), then Holm-corrected across the "
-            f"robots judged together; effects on the {term('course-turning-rate', 'course turning rate')} "
+            "robots judged together; the command verdict of the same runs, with the gains that turn the "
+            f"robot left and right; effects on the {term('course-turning-rate', 'course turning rate')} "
             "with Welch's 95% interval, and each gain's uncorrected p.",
         )
     )
     return section, {r.robot_id: str(r.verdict) for r in results}
+
+
+def _sides(result: RobotCommands) -> str:
+    """``+0.05, 0``: the gains that turn a robot left and right ("none" for a side none turns)."""
+    return ", ".join("none" if g is None else f"{g:+g}" for g in (result.left, result.right))
 
 
 def verdict_counts(by_robot: dict[str, str], words: list[str]) -> dict[str, int]:

@@ -4,10 +4,11 @@
 those it links to (``html.glossary``), so a word is defined at the end of the page, once, and every use
 is a link (``html.term``). Verdicts come in families, each with its own words (``VERDICT_MEANINGS``:
 family -> word -> meaning): the single-run verdicts of ``analysis.verdicts`` (the paper's protocol, one
-run per gain), the statistical verdict over replicates of ``analysis.significance``, and the held-out
-verdict of a calibration (``steering.calibrate``); a word two families share ("as intended") has an
-entry in each. The single-run family's criteria are ``CRITERION_MEANINGS``; the ``PRIMARY_CRITERION``
-is the one the summary counts. A physics preset is a term of its own (``physics_definitions``).
+run per gain), the statistical verdict over replicates of ``analysis.significance``, the command verdict
+over the same replicates of ``analysis.commands``, and the held-out verdict of a calibration
+(``steering.calibrate``); a word two families share ("as intended") has an entry in each. The single-run
+family's criteria are ``CRITERION_MEANINGS``; the ``PRIMARY_CRITERION`` is the one the summary counts. A
+physics preset is a term of its own (``physics_definitions``).
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping
 from typing import Any
 
+from morphevo.analysis.commands import CommandVerdict
 from morphevo.analysis.significance import ALPHA, MIN_EFFECT, SteeringVerdict
 from morphevo.analysis.verdicts import COURSE_WINDOW_S, Verdict
 from morphevo.errors import MorphevoError
@@ -29,10 +31,16 @@ from morphevo.steering.steer import SteeringSetup, describe_input
 SINGLE_RUN = "one run per gain"
 STATISTICAL = "over replicates"
 HELD_OUT = "held out"
+COMMANDS = "by command"
 #: A held-out verdict where a run of the agent failed.
 FAILED = "failed"
 #: The glossary key of each family (its words' keys start with it).
-FAMILY_KEYS = {SINGLE_RUN: "single-run", STATISTICAL: "statistical", HELD_OUT: "held-out-verdict"}
+FAMILY_KEYS = {
+    SINGLE_RUN: "single-run",
+    STATISTICAL: "statistical",
+    COMMANDS: "command-verdict",
+    HELD_OUT: "held-out-verdict",
+}
 #: What each verdict word of each family means.
 VERDICT_MEANINGS: dict[str, dict[str, str]] = {
     SINGLE_RUN: {
@@ -55,6 +63,14 @@ VERDICT_MEANINGS: dict[str, dict[str, str]] = {
         "opposite sign turned it to the same side: these runs show no steering (it may exist below what "
         "they can detect)",
     },
+    COMMANDS: {
+        CommandVerdict.BOTH_WAYS: "some gain turned the course left and some gain right (gain 0 counts as "
+        f"one), each by at least the minimum effect and {term('significant', 'significantly')}: the "
+        "feedback of goto has a command for each side",
+        CommandVerdict.ONE_WAY: "a gain turned the course significantly to one side, none to the other "
+        "(not corrected across the robots)",
+        CommandVerdict.NO_TURN: "no gain turned the course significantly by the minimum effect",
+    },
     HELD_OUT: {
         SteeringVerdict.AS_INTENDED: f"on the {term('held-out', 'held-out replicates')} the protocol's left "
         f"gain (the {term('paper-protocol', 'paper')}'s or the calibrated g into its hinge) turned the "
@@ -75,6 +91,11 @@ FAMILY_MEANINGS = {
     STATISTICAL: f"the verdict on every {term('replicate', 'replicate')} of every gain, by the "
     f"{term('course-turning-rate', 'course turning rate')}: is each steered gain's "
     f"{term('effect', 'effect')} {term('significant', 'significant')}, and on the intended side?",
+    COMMANDS: "beyond the paper: every gain, 0 included, as a command of a feedback that measures what "
+    "each does (docs/steering-analysis.md, the command verdict): does one command turn the course left "
+    "and another right, whichever gain 0 does? Student's one-sample t of each command's mean "
+    f"{term('course-turning-rate', 'course turning rate')}, Bonferroni over the commands, the weaker "
+    "side's p Holm-corrected across the robots",
     HELD_OUT: f"a {term('calibration', 'calibration')}'s verdict on the "
     f"{term('held-out', 'held-out replicates')}, of the paper's protocol and of the calibrated choice",
 }
@@ -169,6 +190,7 @@ GLOSSARY: tuple[Definition, ...] = (
         f"robots judged together. Significant: below alpha = {ALPHA:g}, with an effect of at least the "
         f"minimum, {MIN_EFFECT:g} deg/s (a course turned 30 degrees further in 30 s)",
     ),
+    *_family(COMMANDS, "command verdict"),
     Definition(
         "displacement-kept",
         "displacement kept",

@@ -42,6 +42,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from sqlalchemy import select
 
+from morphevo.analysis.commands import judge_commands
 from morphevo.analysis.significance import (
     ALPHA,
     MIN_EFFECT,
@@ -231,13 +232,16 @@ class Candidate:
 @dataclass(frozen=True)
 class Judgement:
     """One protocol's held-out verdict of an agent: the gains used (left one first), their effects
-    (deg/s, with CIs and uncorrected p) and the Holm-corrected p; ``verdict`` "failed" when runs failed."""
+    (deg/s, with CIs and uncorrected p) and the Holm-corrected p; ``verdict`` "failed" when runs failed.
+    ``commands``: the command verdict of the same runs, gain 0 and both gains as commands
+    (``analysis.commands``: whether the feedback of goto has a command for each side)."""
 
     input_hinge: int
     gains: tuple[float, float]
     verdict: str
     p_adjusted: float | None = None
     effects: tuple[GainEffect, ...] = ()
+    commands: str = "failed"
 
     def record(self) -> dict:
         return {
@@ -245,6 +249,7 @@ class Judgement:
             "gains": list(self.gains),
             "verdict": self.verdict,
             "p_adjusted": self.p_adjusted,
+            "commands": self.commands,
             "effects": [
                 {"gain": e.gain, "effect": e.effect, "low": e.low, "high": e.high, "p": e.p}
                 for e in self.effects
@@ -512,6 +517,7 @@ def _judge(
                 -abs(left): [trajectory(r) for r in rights],
             }
     verdicts: dict[str, RobotSignificance] = {v.robot_id: v for v in judge(groups)} if groups else {}
+    commands = {v.robot_id: str(v.verdict) for v in judge_commands(groups)} if groups else {}
     judged = []
     for agent in agents:
         hinge, left = protocol(agent)
@@ -523,7 +529,8 @@ def _judge(
         effects = tuple(
             GainEffect(e.gain * sign, e.effect, e.low, e.high, e.p, e.n, e.n_zero) for e in found.effects
         )
-        judged.append(Judgement(hinge, (left, -left), str(found.verdict), found.p_adjusted, effects))
+        verdict, turns = str(found.verdict), commands[str(agent.robot)]
+        judged.append(Judgement(hinge, (left, -left), verdict, found.p_adjusted, effects, turns))
     return judged
 
 
