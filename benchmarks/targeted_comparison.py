@@ -32,17 +32,23 @@ number of individuals evaluated; the simulated seconds differ and are reported):
 - ``tree-arrival``: the ``amplitude-arrival`` arm with bodies as module trees that start as the gecko
   or the spider (``initial_bodies`` = ``TREE_BODIES``, docs/evolution.md "Bodies as trees"): bodies and
   brains co-evolved from the bodies rung (a) steers, instead of from random GRN bodies.
+- ``tree-displacement``: its control, the ``displacement`` arm with the same trees (``TREE_BODIES``):
+  what evolving for displacement makes of the same start; studied as the ``displacement`` arm.
 
 The study of an arm: ``choose_agents`` (diverse agents of the final populations), then the steering
 verdict on replicates the evolution never ran (the displacement arm: the calibration's held-out
 verdict of its choice; the targeted arm: ``steering.steer`` at -g, 0, +g in replicates 1..FRESH,
-judged by ``significance.judge``, Holm across the arm's agents), then ``goto-eval`` (8 directions 45
+judged by ``significance.judge``, Holm across the arm's agents; and the command verdict of the same
+runs, ``commands.judge_commands``: a command that turns the agent left and one that turns it right),
+then ``goto-eval`` (8 directions 45
 deg apart at the agent's own 30-s zero-gain distance D, K replicates of 60 s; the evolution's targets
-were at random bearings drawn per genome, never these). Compared (``morphevo.analysis.groups``, each
-against its minimum effect): the share of agents steerable ("as intended" or "swapped"), the share
+were at random bearings drawn per genome, never these). Compared, each arm against its control
+(``CONTROLS``; ``displacement`` unless named there; ``morphevo.analysis.groups``, each quantity against
+its minimum effect): the share of agents steerable ("as intended" or "swapped"), turning both ways, the share
 reaching >= 6 of 8 directions by feedback, the directions reached, the zero-gain displacement D. The
-nine measures of the steerable agents against the others (Mann-Whitney, Holm across the nine) say
-which traits go with being steerable.
+nine measures of the steerable agents (by either verdict) against the others (Mann-Whitney, Holm across
+the nine) say which traits go with being steerable. ``--seed`` evolves the arms of a store on another
+seed (default ``SEED``; one store per seed).
 
 Run everything and print the analysis (resumable: the same command continues)::
 
@@ -59,6 +65,7 @@ import argparse
 import json
 import math
 import sys
+from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from functools import partial
@@ -68,6 +75,7 @@ import numpy as np
 from scipy import stats
 from sqlalchemy import select
 
+from morphevo.analysis.commands import CommandVerdict, judge_commands
 from morphevo.analysis.groups import median_difference, share_difference
 from morphevo.analysis.significance import SteeringVerdict, holm, judge
 from morphevo.body.measures import PAPER_MEASURES
@@ -129,13 +137,18 @@ ARMS = (
     "amplitude-arrival",
     "walk-arrival",
     "tree-arrival",
+    "tree-displacement",
 )
 #: Scores per survivor in the re-scored arms.
 RESCORES = 3
 #: The fitness seeds a repetition's best is scored under again (``winners``): the experiment's is 18.
 WINNER_SEEDS = range(1000, 1006)
+#: The arms evolved for displacement with the paper's channel (studied by calibration).
+DISPLACEMENT_ARMS = ("displacement", "tree-displacement")
 #: The arms that take the evolved channel (studied without calibration).
-EVOLVED_ARMS = ARMS[1:]
+EVOLVED_ARMS = tuple(arm for arm in ARMS if arm not in DISPLACEMENT_ARMS)
+#: The arm each arm is compared with, where it is not ``displacement``: the same start, for displacement.
+CONTROLS = {"tree-arrival": "tree-displacement"}
 #: What the arrival arms change of the targeted arms: the ``arrival-quick`` preset's fitness.
 ARRIVAL = {key: getattr(preset("arrival-quick"), key) for key in ("fitness", "duration")}
 #: What the amplitude arm changes of the targeted arm: the ``targeted-amplitude-quick`` preset's entry.
@@ -182,13 +195,15 @@ def settings(arm: str) -> EvolutionSettings:
         }
         | {"fitness": "displacement"}
     )
+    if arm == "tree-displacement":
+        return displacement.replace(initial_bodies=TREE_BODIES)
     return displacement.replace(generations=half) if arm == "staged-first" else displacement
 
 
-def evolve(db: str, arm: str, workers: int) -> None:
+def evolve(db: str, arm: str, workers: int, seed: int = SEED) -> None:
     if arm.startswith("staged"):
-        run_evolution(db, settings("staged-first"), SEED, workers)
-    run_evolution(db, settings(arm), SEED, workers)
+        run_evolution(db, settings("staged-first"), seed, workers)
+    run_evolution(db, settings(arm), seed, workers)
 
 
 def chosen_ids(store: Store, name: str) -> list[int]:
@@ -230,13 +245,15 @@ def study(db: str, arm: str) -> None:
 
 @dataclass
 class Agent:
-    """One chosen agent: its repetition, measures, steering verdict on fresh replicates ("failed" when a
-    fresh run failed), goto directions reached (feedback, open loop) and D."""
+    """One chosen agent: its repetition, measures, steering verdict and command verdict on fresh
+    replicates ("failed" when a fresh run failed), goto directions reached (feedback, open loop) and D."""
 
     id: int
+    seed: int
     repetition: int
     measures: dict[str, float]
     verdict: str
+    commands: str
     successes: int
     baseline: int
     distance: float
@@ -245,13 +262,19 @@ class Agent:
     def steerable(self) -> bool:
         return self.verdict in (SteeringVerdict.AS_INTENDED, SteeringVerdict.SWAPPED)
 
+    @property
+    def turns_both_ways(self) -> bool:
+        return self.commands == CommandVerdict.BOTH_WAYS
 
-def _verdicts(found: StoredArm, s: EvolutionSettings, arm: str) -> dict[int, str]:
-    """Each chosen agent's steering verdict on fresh replicates, from what is stored."""
-    if arm == "displacement":
+
+def _verdicts(found: StoredArm, s: EvolutionSettings, arm: str) -> dict[int, tuple[str, str]]:
+    """Each chosen agent's steering verdict and command verdict (``analysis.commands``: gain 0 and both
+    gains as commands) on fresh replicates, from what is stored."""
+    failed = ("failed", "failed")
+    if arm in DISPLACEMENT_ARMS:
         result = stored_calibration(found.store, s.name, CALIBRATION, duration=STEERING_DURATION)
-        verdicts = {a.robot: a.calibrated.verdict for a in result.agents}
-        return {c.individual_id: verdicts.get(c.individual_id, "failed") for c in found.chosen}
+        verdicts = {a.robot: (a.calibrated.verdict, a.calibrated.commands) for a in result.agents}
+        return {c.individual_id: verdicts.get(c.individual_id, failed) for c in found.chosen}
     setup = SteeringSetup(EVOLVED_CHANNEL, s.physics, STEERING_DURATION, s.dynamics)
     runs = stored_replicates(found.session, [c.individual_id for c in found.chosen], setup)
     gains = (-s.fitness_gain, 0.0, s.fitness_gain)
@@ -260,8 +283,11 @@ def _verdicts(found: StoredArm, s: EvolutionSettings, arm: str) -> dict[int, str
         own = {g: [runs.get((c.individual_id, g, r)) for r in range(1, FRESH + 1)] for g in gains}
         if not any(run is None or run.failure for group in own.values() for run in group):
             groups[str(c.individual_id)] = {g: [trajectory(r) for r in group] for g, group in own.items()}
-    judged = {int(v.robot_id): str(v.verdict) for v in judge(groups)} if groups else {}
-    return {c.individual_id: judged.get(c.individual_id, "failed") for c in found.chosen}
+    if not groups:
+        return {c.individual_id: failed for c in found.chosen}
+    commands = {int(v.robot_id): str(v.verdict) for v in judge_commands(groups)}
+    judged = {int(v.robot_id): (str(v.verdict), commands[int(v.robot_id)]) for v in judge(groups)}
+    return {c.individual_id: judged.get(c.individual_id, failed) for c in found.chosen}
 
 
 def load_arm(db: str, arm: str) -> list[Agent] | None:
@@ -283,14 +309,16 @@ def load_arm(db: str, arm: str) -> list[Agent] | None:
         verdicts = _verdicts(found, s, arm)
         individuals = {c.individual_id: c.individual for c in found.chosen}
         agents = []
-        for robot, verdict in verdicts.items():
+        for robot, (verdict, commands) in verdicts.items():
             result, individual = results.get(robot), individuals[robot]
             agents.append(
                 Agent(
                     robot,
+                    found.experiment.seed,
                     individual.repetition.index,
                     {m: individual.measures[m] for m in PAPER_MEASURES},
                     verdict,
+                    commands,
                     0 if result is None else result.successes(result.feedback),
                     0 if result is None else result.successes(result.open_loop),
                     math.nan if result is None or result.distance is None else result.distance,
@@ -302,6 +330,7 @@ def load_arm(db: str, arm: str) -> list[Agent] | None:
 #: Compared quantities: name -> (label, share or median, unit, minimum effect, per-agent value).
 QUANTITIES = {
     "steerable": ('steerable ("as intended" or "swapped")', "share", "", 0.30, lambda a: a.steerable),
+    "both ways": ("turns both ways (command verdict)", "share", "", 0.30, lambda a: a.turns_both_ways),
     "goal": ("reaches >= 6 of 8 directions (feedback)", "share", "", 0.30, lambda a: a.successes >= 6),
     "successes": ("directions reached of 8 (feedback)", "median", "", 2.0, lambda a: a.successes),
     "baseline": ("directions reached of 8 (open loop)", "median", "", 2.0, lambda a: a.baseline),
@@ -330,61 +359,88 @@ def table(a: list[Agent], b: list[Agent], names: tuple[str, str]) -> str:
             cells = [median_text(v[np.isfinite(v)], unit) for v in (x, y)]
             d = median_difference(x[np.isfinite(x)], y[np.isfinite(y)], delta, resampler())
         reps = [
-            per_repetition_values(v, np.array([g.repetition for g in agents]), kind)
+            per_repetition_values(v, np.array([f"{g.seed}:{g.repetition}" for g in agents]), kind)
             for v, agents in ((x, a), (y, b))
         ]
         lines.append(table_row(label, cells, d, reps))
     return "\n".join(lines)
 
 
-def traits(agents: list[Agent]) -> list[tuple[str, float, float, float, float]]:
-    """Each of the nine measures: the medians of the steerable and the other agents (both arms), the
-    Mann-Whitney p and Holm's p across the nine: which traits the steerable bodies share."""
-    yes = [a for a in agents if a.steerable]
-    no = [a for a in agents if not a.steerable]
+#: The two verdicts the traits are read against: name -> whether an agent passes it.
+VERDICTS = {
+    "steerable": lambda a: a.steerable,
+    "turns both ways": lambda a: a.turns_both_ways,
+}
+
+
+def traits(agents: list[Agent], verdict: str = "steerable") -> list[tuple[str, float, float, float, float]]:
+    """Each of the nine measures: the medians of the agents that pass ``verdict`` (``VERDICTS``) and the
+    others (all arms), the Mann-Whitney p and Holm's p across the nine: which traits those bodies share."""
+    passes = VERDICTS[verdict]
+    yes = [a for a in agents if passes(a)]
+    no = [a for a in agents if not passes(a)]
     found = []
     for name in PAPER_MEASURES:
         x, y = np.array([a.measures[name] for a in yes]), np.array([a.measures[name] for a in no])
         p = stats.mannwhitneyu(x, y).pvalue if len(x) and len(y) and np.ptp(np.r_[x, y]) > 0 else math.nan
-        found.append((name, float(np.median(x)) if len(x) else math.nan, float(np.median(y)), float(p)))
+        median = [float(np.median(v)) if len(v) else math.nan for v in (x, y)]
+        found.append((name, *median, float(p)))
     p = np.array([row[3] for row in found])
     adjusted = np.full_like(p, math.nan)
     adjusted[np.isfinite(p)] = holm(p[np.isfinite(p)])
     return [(*row, float(q)) for row, q in zip(found, adjusted, strict=True)]
 
 
-def analyse(db: str, as_json: bool) -> None:
-    """Each studied arm's agents, each other arm against ``displacement``, and the traits of the
-    steerable agents of all of them."""
-    loaded = {arm: load_arm(db, arm) for arm in ARMS}
-    arms = {arm: agents for arm, agents in loaded.items() if agents is not None}
+def analyse(dbs: Sequence[str], as_json: bool) -> None:
+    """Each studied arm's agents (pooled over the stores ``dbs``, one seed each), each other arm against
+    its control (when studied), and the traits of the agents that pass either verdict, of all of them."""
+    arms: dict[str, list[Agent]] = {}
+    for db in dbs:
+        for arm in ARMS:
+            agents = load_arm(db, arm)
+            if agents is None:
+                continue
+            twice = {a.seed for a in agents} & {a.seed for a in arms.get(arm, [])}
+            if twice:
+                raise MorphevoError(f"{db}: the {arm} arm of seed {min(twice)} is in an earlier store too")
+            arms.setdefault(arm, []).extend(agents)
     missing = [arm for arm in ARMS if arm not in arms]
     if missing:
         say(f"not studied yet: {', '.join(missing)}")
-    if "displacement" not in arms or len(arms) < 2:
+    if not arms:
         return
     everyone = [agent for agents in arms.values() for agent in agents]
     cost = {
         arm: {"simulated_s_per_evaluation": settings(arm).simulated_seconds_per_evaluation} for arm in arms
     }
+    found_traits = {verdict: traits(everyone, verdict) for verdict in VERDICTS}
     if as_json:
         data = {arm: [vars(agent) for agent in agents] for arm, agents in arms.items()}
-        print(json.dumps({"agents": data, "cost": cost, "traits": traits(everyone)}, indent=2, default=str))
+        document = {"agents": data, "cost": cost, "traits": found_traits}
+        print(json.dumps(document, indent=2, default=str))
         return
-    say(f"common: {COMMON}, seed {SEED}, {AGENTS} agents per arm, fresh replicates 1..{FRESH}")
+    arm_seeds = {arm: sorted({a.seed for a in agents}) for arm, agents in arms.items()}
+    say(f"common: {COMMON}, seeds {arm_seeds}, {AGENTS} agents per arm, fresh replicates 1..{FRESH}")
     for arm, agents in arms.items():
         verdicts = {str(v): sum(x.verdict == v for x in agents) for v in (*SteeringVerdict, "failed")}
-        say(f"{arm}: {len(agents)} agents; verdicts {verdicts}; cost {cost[arm]}")
+        commands = {str(v): sum(x.commands == v for x in agents) for v in (*CommandVerdict, "failed")}
+        say(
+            f"{arm}: {len(agents)} agents; verdicts {verdicts}; command verdicts {commands}; cost {cost[arm]}"
+        )
         for agent in agents:
             say(
-                f"  robot {agent.id} (repetition {agent.repetition}): {agent.verdict}, goto "
-                f"{agent.successes}/8 (open loop {agent.baseline}/8), D {agent.distance:.2f} m"
+                f"  robot {agent.id} (seed {agent.seed}, repetition {agent.repetition}): {agent.verdict}, "
+                f"{agent.commands}, "
+                f"goto {agent.successes}/8 (open loop {agent.baseline}/8), D {agent.distance:.2f} m"
             )
     for arm in [arm for arm in arms if arm != "displacement"]:
-        say("\n" + table(arms["displacement"], arms[arm], ("displacement", arm)))
-    say("\nthe nine measures, steerable agents against the others (Mann-Whitney, Holm across the nine):")
-    for name, yes, no, p, q in traits(everyone):
-        say(f"  {name:24s} median {yes:.3f} vs {no:.3f}  p {p:.3f}  Holm p {q:.3f}")
+        control = CONTROLS.get(arm, "displacement")
+        if control in arms:
+            say("\n" + table(arms[control], arms[arm], (control, arm)))
+    for verdict, rows in found_traits.items():
+        say(f"\nthe nine measures, agents {verdict} against the others (Mann-Whitney, Holm across the nine):")
+        for name, yes, no, p, q in rows:
+            say(f"  {name:24s} median {yes:.3f} vs {no:.3f}  p {p:.3f}  Holm p {q:.3f}")
 
 
 def fresh_score(s: EvolutionSettings, genome: dict, seed: int) -> float:
@@ -420,17 +476,30 @@ def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("step", choices=("evolve", "study", "all", "analyse", "winners"))
     parser.add_argument("arm", nargs="?", choices=ARMS, help="the arm of evolve, study")
-    parser.add_argument("--db", default="runs/targeted-comparison.sqlite")
+    parser.add_argument(
+        "--db",
+        nargs="+",
+        default=["runs/targeted-comparison.sqlite"],
+        help="the store (analyse: one or more, one seed each, their arms' agents pooled)",
+    )
     parser.add_argument("--workers", type=int, default=default_workers())
     parser.add_argument("--json", action="store_true")
+    parser.add_argument("--seed", type=int, default=SEED, help=f"the evolutions' seed (default {SEED})")
     args = parser.parse_args(argv)
     if args.step in ("evolve", "study") and args.arm is None:
         parser.error(f"{args.step} needs an arm ({', '.join(ARMS)})")
+    if args.step != "analyse" and len(args.db) > 1:
+        parser.error(f"{args.step} takes one store (only analyse pools several)")
+    dbs, args.db = args.db, args.db[0]
     Path(args.db).parent.mkdir(parents=True, exist_ok=True)
-    if args.step == "winners":
-        winners(args.db, args.workers)
-    else:
-        run_step(args, ARMS, evolve, study, analyse)
+    try:
+        if args.step == "winners":
+            winners(args.db, args.workers)
+        else:
+            run_step(args, ARMS, partial(evolve, seed=args.seed), study, lambda _, js: analyse(dbs, js))
+    except MorphevoError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     return 0
 
 
