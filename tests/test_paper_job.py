@@ -163,10 +163,12 @@ def test_the_tiny_job_stores_every_stage_draws_the_figures_and_reports_it(finish
             block = stdout.split(f"{experiment.name}: best fitness")[1].split("\n  figures:")[0]
             assert f"verdicts (statistical, {replicates} replicates): {counts}" in block
             turns = {v.robot_id: v for v in command_verdicts(read_steering_folder(trajectories))}
-            words = ", ".join(
-                f"{sum(str(v.verdict) == w for v in turns.values())} {w}" for w in CommandVerdict
-            )
+            found = [str(v.verdict) for v in turns.values()]
+            words = ", ".join(f"{found.count(w)} {w}" for w in CommandVerdict)
             assert f"command verdicts: {words}" in block
+            steering = text.split('<h3 id="steering-verdicts">')[1].split("<h3")[0]
+            (counted,) = (r for r in _rows(steering) if r[0] == experiment.name)
+            assert counted[-3:] == [str(found.count(w)) for w in CommandVerdict]  # the summary's counts
             rows = _rows(_part(text, experiment.name, "verdicts over replicates"))
             for result in judged:
                 (row,) = (r for r in rows if r[0] == result.robot_id)

@@ -111,7 +111,13 @@ def test_the_report_reads_on_its_own_and_renders(tmp_path_factory, tmp_path, cap
     row = _row(summary, "study", SETUP)
     n = len(data.robots)
     single = [str(counts[v]) for v in Verdict]
-    assert _cells(row)[2:] == ["-0.05, 0, 0.05", "1", f"{n} of {n}", *single, "-", "-", "-"]
+    assert _cells(row)[2:] == [
+        "-0.05, 0, 0.05",
+        "1",
+        f"{n} of {n}",
+        *single,
+        *["-"] * 6,
+    ]  # no replicates: neither verdict over them
     # Each verdict word links to its definition: in the summary's header and in the verdicts table.
     verdicts = text.split("verdicts (one run per gain)</h3>")[1].split("<h")[0]
     for word in Verdict:
@@ -270,7 +276,9 @@ def test_parts_not_run_yet_are_named_not_failed(tmp_path_factory, tmp_path):
     text = _report(chosen, tmp_path / "one-gain", experiments=["1"])
     assert "No analysis of these runs:" in text and "need a zero gain" in text and "Table I" not in text
     row = _row(text, "study", SETUP.replace("1 s per run", "0.2 s per run"))
-    assert _cells(row)[-6:] == ["n/a"] * 3 + ["-"] * 3
+    assert (
+        _cells(row)[-9:] == ["n/a"] * 3 + ["-"] * 6
+    )  # no analysis; one run per gain: no verdict over replicates
     assert sorted(p.stem for p in (tmp_path / "one-gain").rglob("*.png")) == ["chosen-bodies", "fitness"]
     check_html(text)
 

@@ -26,6 +26,7 @@ from sqlalchemy.orm import Session
 from tqdm import tqdm
 
 from morphevo import __version__
+from morphevo.analysis.commands import CommandVerdict
 from morphevo.analysis.significance import SteeringVerdict
 from morphevo.analysis.trajectories import FILE_SUFFIX, SteeringData, read_steering_folder
 from morphevo.body.draw import DPI as BODY_DPI
@@ -404,9 +405,10 @@ def _replicate_sections(
     replicates (with one run per gain: nothing)."""
     sections = []
     if data.replicates > 1:
-        section, digest.statistical = significance_section(data, experiment.name)
+        section, digest.statistical, turns = significance_section(data, experiment.name)
         if digest.statistical:
             digest.significance = verdict_counts(digest.statistical, [str(w) for w in SteeringVerdict])
+            digest.commands = verdict_counts(turns, [str(w) for w in CommandVerdict])
         sections.append(section)
     dose = dose_runs(counts)
     if dose is None:

@@ -28,16 +28,19 @@ def effect_cell(effect: GainEffect) -> str:
     return f"{effect.effect:+.2f} [{effect.low:+.2f}, {effect.high:+.2f}]"
 
 
-def significance_section(data: SteeringData, label: str = "this setup") -> tuple[Section, dict[str, str]]:
+def significance_section(
+    data: SteeringData, label: str = "this setup"
+) -> tuple[Section, dict[str, str], dict[str, str]]:
     """The statistical verdict of a replicated folder per robot (its captions naming it ``label``), and
-    each robot's verdict word (empty when the folder cannot be judged, the section then says why)."""
+    each robot's verdict word and command verdict word (both empty when the folder cannot be judged, the
+    section then says why)."""
     section = Section("verdicts over replicates", level=3)
     try:
         results = steering_significance(data)
         commands = {r.robot_id: r for r in command_verdicts(data)}
     except MorphevoError as exc:
         section.paragraphs.append(f"No statistical verdict for these runs: {exc}.")
-        return section, {}
+        return section, {}, {}
     steered = [g for g in data.gains if g != 0]
     header = ["robot", "verdict", "p (largest of its gains)", "p, Holm-corrected"]
     header += [family(COMMANDS, "command verdict"), "commands turning it left, right"]
@@ -73,7 +76,8 @@ def significance_section(data: SteeringData, label: str = "this setup") -> tuple
             "with Welch's 95% interval, and each gain's uncorrected p.",
         )
     )
-    return section, {r.robot_id: str(r.verdict) for r in results}
+    words = {r.robot_id: str(r.verdict) for r in results}
+    return section, words, {robot: str(r.verdict) for robot, r in commands.items()}
 
 
 def _sides(result: RobotCommands) -> str:

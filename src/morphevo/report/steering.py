@@ -65,8 +65,8 @@ class Headline:
 class SetupDigest:
     """What one steering setup gave, for the summary: the replicates analysed, robots analysed, the
     single-run verdict counts by criterion (word -> count) and each robot's by the primary criterion, the
-    statistical verdict's counts and each robot's (empty with one run per gain), Table I's strongest
-    cells; ``missing`` says why there is no analysis."""
+    statistical verdict's counts and each robot's and the command verdict's counts (empty with one run
+    per gain), Table I's strongest cells; ``missing`` says why there is no analysis."""
 
     description: str
     gains: tuple[float, ...]
@@ -77,6 +77,7 @@ class SetupDigest:
     single: dict[str, str] = field(default_factory=dict)
     significance: dict[str, int] = field(default_factory=dict)
     statistical: dict[str, str] = field(default_factory=dict)
+    commands: dict[str, int] = field(default_factory=dict)
     headlines: list[Headline] = field(default_factory=list)
     missing: str = ""
 

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from morphevo.analysis.commands import CommandVerdict
 from morphevo.analysis.significance import SteeringVerdict
 from morphevo.analysis.statistics import METRIC_LABELS
 from morphevo.analysis.verdicts import Verdict
@@ -24,6 +25,7 @@ from morphevo.report.goto import GotoDigest, goal_rows
 from morphevo.report.html import Figure, Section, Table, term
 from morphevo.report.steering import SetupDigest
 from morphevo.report.terms import (
+    COMMANDS,
     HELD_OUT,
     PRIMARY_CRITERION,
     SINGLE_RUN,
@@ -129,6 +131,7 @@ def _ran_table(digests: Sequence[ExperimentDigest], presets: Mapping[str, str]) 
 def _steering_table(digests: Sequence[ExperimentDigest]) -> Table:
     single = [str(v) for v in Verdict]
     statistical = [str(v) for v in SteeringVerdict]
+    commanded = [str(v) for v in CommandVerdict]
     header = [
         "experiment",
         "steering setup",
@@ -137,6 +140,7 @@ def _steering_table(digests: Sequence[ExperimentDigest]) -> Table:
         "robots analysed",
         *(f"one run: {verdict(w, SINGLE_RUN)}" for w in single),
         *(f"replicates: {verdict(w, STATISTICAL)}" for w in statistical),
+        *(f"commands: {verdict(w, COMMANDS)}" for w in commanded),
     ]
     rows: list[list[object]] = []
     for d in digests:
@@ -152,6 +156,7 @@ def _steering_table(digests: Sequence[ExperimentDigest]) -> Table:
                     f"{setup.n_robots} of {setup.n_chosen}",
                     *(counts.get(w, "n/a") for w in single),
                     *(judged.get(w, "n/a" if setup.replicates > 1 else "-") for w in statistical),
+                    *(setup.commands.get(w, "n/a" if setup.replicates > 1 else "-") for w in commanded),
                 ]
             )
         if not d.setups:
@@ -160,8 +165,9 @@ def _steering_table(digests: Sequence[ExperimentDigest]) -> Table:
         "Verdict counts per steering setup over the robots with a successful run at every gain and "
         f"replicate. One run: the {family(SINGLE_RUN, 'verdict of one run per gain')} of replicate 0 by the "
         f"{criterion(PRIMARY_CRITERION)} criterion; replicates: the "
-        f"{family(STATISTICAL, 'verdict over replicates')} (-: one run per gain; n/a: no analysis, the "
-        "setup's section says why)."
+        f"{family(STATISTICAL, 'verdict over replicates')}; commands: the "
+        f"{family(COMMANDS, 'command verdict')} of the same replicates (-: one run per gain; n/a: no "
+        "analysis, the setup's section says why)."
     )
     return Table(header, rows, caption)
 

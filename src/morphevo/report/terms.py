@@ -65,8 +65,8 @@ VERDICT_MEANINGS: dict[str, dict[str, str]] = {
     },
     COMMANDS: {
         CommandVerdict.BOTH_WAYS: "some gain turned the course left and some gain right (gain 0 counts as "
-        f"one), each by at least the minimum effect and {term('significant', 'significantly')}: the "
-        "feedback of goto has a command for each side",
+        f"one), each by at least the minimum effect and {term('significant', 'significantly')}: a "
+        "feedback that chooses among the commands has one for each side",
         CommandVerdict.ONE_WAY: "a gain turned the course significantly to one side, none to the other "
         "(not corrected across the robots)",
         CommandVerdict.NO_TURN: "no gain turned the course significantly by the minimum effect",
