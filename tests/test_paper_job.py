@@ -167,8 +167,8 @@ def test_the_tiny_job_stores_every_stage_draws_the_figures_and_reports_it(finish
             words = ", ".join(f"{found.count(w)} {w}" for w in CommandVerdict)
             assert f"command verdicts: {words}" in block
             steering = text.split('<h3 id="steering-verdicts">')[1].split("<h3")[0]
-            (counted,) = (r for r in _rows(steering) if r[0] == experiment.name)
-            assert counted[-3:] == [str(found.count(w)) for w in CommandVerdict]  # the summary's counts
+            counted = [r for r in _rows(steering) if r[0] == experiment.name][-1]  # the command verdicts'
+            assert counted[2:] == [str(found.count(w)) for w in CommandVerdict]
             rows = _rows(_part(text, experiment.name, "verdicts over replicates"))
             for result in judged:
                 (row,) = (r for r in rows if r[0] == result.robot_id)

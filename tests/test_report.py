@@ -116,8 +116,8 @@ def test_the_report_reads_on_its_own_and_renders(tmp_path_factory, tmp_path, cap
         "1",
         f"{n} of {n}",
         *single,
-        *["-"] * 6,
-    ]  # no replicates: neither verdict over them
+        *["-"] * 3,
+    ]  # no replicates: no verdict over them
     # Each verdict word links to its definition: in the summary's header and in the verdicts table.
     verdicts = text.split("verdicts (one run per gain)</h3>")[1].split("<h")[0]
     for word in Verdict:
@@ -276,9 +276,8 @@ def test_parts_not_run_yet_are_named_not_failed(tmp_path_factory, tmp_path):
     text = _report(chosen, tmp_path / "one-gain", experiments=["1"])
     assert "No analysis of these runs:" in text and "need a zero gain" in text and "Table I" not in text
     row = _row(text, "study", SETUP.replace("1 s per run", "0.2 s per run"))
-    assert (
-        _cells(row)[-9:] == ["n/a"] * 3 + ["-"] * 6
-    )  # no analysis; one run per gain: no verdict over replicates
+    # no analysis; one run per gain: no verdict over replicates
+    assert _cells(row)[-6:] == ["n/a"] * 3 + ["-"] * 3
     assert sorted(p.stem for p in (tmp_path / "one-gain").rglob("*.png")) == ["chosen-bodies", "fitness"]
     check_html(text)
 

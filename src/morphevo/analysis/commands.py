@@ -58,8 +58,9 @@ class CommandRate:
 @dataclass(frozen=True)
 class RobotCommands:
     """A robot's command verdict: every command's rate (ascending command), the command that turns it
-    left and the one that turns it right (None: none does by the minimum effect), the intersection-union
-    p, that p Holm-corrected across the robots judged together, and the verdict."""
+    left and the one that turns it right (None where no command does by the minimum effect with its
+    side's p < alpha, not corrected across robots), the intersection-union p, that p Holm-corrected
+    across the robots judged together, and the verdict."""
 
     robot_id: str
     rates: tuple[CommandRate, ...]
@@ -132,7 +133,8 @@ def judge_command_values(
             verdict = CommandVerdict.ONE_WAY
         else:
             verdict = CommandVerdict.NO_TURN
-        results.append(RobotCommands(robot, rates, left, right, max(p_left, p_right), float(q), verdict))
+        shown = (left if p_left < alpha else None, right if p_right < alpha else None)
+        results.append(RobotCommands(robot, rates, *shown, max(p_left, p_right), float(q), verdict))
     return results
 
 

@@ -82,7 +82,7 @@ def significance_section(
 
 def _sides(result: RobotCommands) -> str:
     """``+0.05, 0``: the gains that turn a robot left and right ("none" for a side none turns)."""
-    return ", ".join("none" if g is None else f"{g:+g}" for g in (result.left, result.right))
+    return ", ".join("none" if g is None else f"{g:+g}" if g else "0" for g in (result.left, result.right))
 
 
 def verdict_counts(by_robot: dict[str, str], words: list[str]) -> dict[str, int]:

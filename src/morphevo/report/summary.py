@@ -131,7 +131,6 @@ def _ran_table(digests: Sequence[ExperimentDigest], presets: Mapping[str, str]) 
 def _steering_table(digests: Sequence[ExperimentDigest]) -> Table:
     single = [str(v) for v in Verdict]
     statistical = [str(v) for v in SteeringVerdict]
-    commanded = [str(v) for v in CommandVerdict]
     header = [
         "experiment",
         "steering setup",
@@ -140,7 +139,6 @@ def _steering_table(digests: Sequence[ExperimentDigest]) -> Table:
         "robots analysed",
         *(f"one run: {verdict(w, SINGLE_RUN)}" for w in single),
         *(f"replicates: {verdict(w, STATISTICAL)}" for w in statistical),
-        *(f"commands: {verdict(w, COMMANDS)}" for w in commanded),
     ]
     rows: list[list[object]] = []
     for d in digests:
@@ -156,7 +154,6 @@ def _steering_table(digests: Sequence[ExperimentDigest]) -> Table:
                     f"{setup.n_robots} of {setup.n_chosen}",
                     *(counts.get(w, "n/a") for w in single),
                     *(judged.get(w, "n/a" if setup.replicates > 1 else "-") for w in statistical),
-                    *(setup.commands.get(w, "n/a" if setup.replicates > 1 else "-") for w in commanded),
                 ]
             )
         if not d.setups:
@@ -165,11 +162,28 @@ def _steering_table(digests: Sequence[ExperimentDigest]) -> Table:
         "Verdict counts per steering setup over the robots with a successful run at every gain and "
         f"replicate. One run: the {family(SINGLE_RUN, 'verdict of one run per gain')} of replicate 0 by the "
         f"{criterion(PRIMARY_CRITERION)} criterion; replicates: the "
-        f"{family(STATISTICAL, 'verdict over replicates')}; commands: the "
-        f"{family(COMMANDS, 'command verdict')} of the same replicates (-: one run per gain; n/a: no "
-        "analysis, the setup's section says why)."
+        f"{family(STATISTICAL, 'verdict over replicates')} (-: one run per gain; n/a: no analysis, the "
+        "setup's section says why)."
     )
     return Table(header, rows, caption)
+
+
+def _commands_table(digests: Sequence[ExperimentDigest]) -> Table | None:
+    """The command verdict's counts of every steering setup with replicates (None: no such setup)."""
+    words = [str(v) for v in CommandVerdict]
+    rows: list[list[object]] = [
+        [d.name, setup.description, *(setup.commands[w] for w in words)]
+        for d in digests
+        for setup in d.setups
+        if setup.commands
+    ]
+    if not rows:
+        return None
+    caption = (
+        f"The {family(COMMANDS, 'command verdict')} of the same robots and replicates: does one gain turn "
+        "the course left and another right?"
+    )
+    return Table(["experiment", "steering setup", *(verdict(w, COMMANDS) for w in words)], rows, caption)
 
 
 def _calibration_table(digests: Sequence[ExperimentDigest]) -> Table:
@@ -322,7 +336,9 @@ def summary_sections(
         summary.paragraphs.append("No experiment has steering runs to show yet.")
     else:
         summary.figures.append(figure)
-    sections = [summary, Section("Steering verdicts", tables=[_steering_table(digests)], level=3)]
+    commands = _commands_table(digests)
+    tables = [_steering_table(digests), *([commands] if commands else [])]
+    sections = [summary, Section("Steering verdicts", tables=tables, level=3)]
     if any(d.calibrations for d in digests):
         sections.append(Section("Calibration", tables=[_calibration_table(digests)], level=3))
     if any(d.goto for d in digests):
