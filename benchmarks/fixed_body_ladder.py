@@ -85,9 +85,11 @@ def bests(url: str, experiment: str) -> list[tuple[int, int, float]]:
         store.close()
 
 
-def steering_runs(url: str, settings: EvolutionSettings, robot: int) -> dict[float, list[Trajectory]]:
+def steering_runs(
+    url: str, settings: EvolutionSettings, robot: int, replicates: range = FRESH
+) -> dict[float, list[Trajectory]]:
     """The stored individual ``robot`` steered through its evolved channel at -g, 0, +g (g the fitness's
-    gain) in the replicates ``FRESH`` (seeded as ``morphevo steer`` seeds them), simulated, not stored."""
+    gain) in ``replicates`` (seeded as ``morphevo steer`` seeds them), simulated, not stored."""
     store = open_store(url, create=False)
     try:
         with store.session() as session:
@@ -97,7 +99,7 @@ def steering_runs(url: str, settings: EvolutionSettings, robot: int) -> dict[flo
     finally:
         store.close()
     gains = (-settings.fitness_gain, 0.0, settings.fitness_gain)
-    plans = [(g, r) for g in gains for r in FRESH]
+    plans = [(g, r) for g in gains for r in replicates]
     brains = [run_brain(brain, seed, robot, g, r, EVOLVED_CHANNEL) for g, r in plans]
     runs: dict[float, list[Trajectory]] = {g: [] for g in gains}
     outcomes = iter_batch(Simulator(body, settings.physics), brains, STEERING_DURATION)
