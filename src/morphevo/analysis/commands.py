@@ -30,10 +30,10 @@ from enum import StrEnum
 import numpy as np
 from scipy import stats
 
-from morphevo.analysis.significance import ALPHA, MIN_EFFECT, check_level, holm
+from morphevo.analysis.significance import ALPHA, MIN_EFFECT, check_level, holm, turning_rates
 from morphevo.analysis.trajectories import SteeringData
 from morphevo.errors import MorphevoError
-from morphevo.sim.course import Track, course_turning_rate
+from morphevo.sim.course import Track
 
 
 class CommandVerdict(StrEnum):
@@ -146,11 +146,7 @@ def judge_commands(
 ) -> list[RobotCommands]:
     """Command verdicts from plain runs: robot id -> command -> the replicates' trajectories, each
     measured by ``course_turning_rate``."""
-    values = {
-        robot: {command: [course_turning_rate(run) for run in runs] for command, runs in by_command.items()}
-        for robot, by_command in robots.items()
-    }
-    return judge_command_values(values, alpha=alpha, min_effect=min_effect)
+    return judge_command_values(turning_rates(robots), alpha=alpha, min_effect=min_effect)
 
 
 def command_verdicts(

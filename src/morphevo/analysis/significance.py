@@ -187,11 +187,17 @@ def judge(
     For calibration and other callers without a folder: e.g. ``judge({"7": {0.0: zero_runs, 0.05:
     left_runs, -0.05: right_runs}})``. Each run is measured by ``course_turning_rate``.
     """
-    values = {
+    return judge_values(turning_rates(robots), alpha=alpha, min_effect=min_effect)
+
+
+def turning_rates(
+    robots: Mapping[str, Mapping[float, Sequence[Track]]],
+) -> dict[str, dict[float, list[float]]]:
+    """Robot id -> gain -> each replicate's ``course_turning_rate``: what the verdicts judge."""
+    return {
         robot: {gain: [course_turning_rate(run) for run in runs] for gain, runs in by_gain.items()}
         for robot, by_gain in robots.items()
     }
-    return judge_values(values, alpha=alpha, min_effect=min_effect)
 
 
 def steering_significance(
