@@ -7,7 +7,8 @@ replicate 1 alone (then the means of 1-2 and 1-3) the ordering score
 
     O = max(min(r(+g) - r(0), r(0) - r(-g)), min(r(0) - r(+g), r(-g) - r(0)))
 
-of the course turning rates r (deg/s): > 0 when the two commands turn the course to opposite sides of
+of the course turning rates r (deg/s; ``morphevo.evolve.fitness.ordering``, what the arrival fitness's
+ordering term scores): > 0 when the two commands turn the course to opposite sides of
 gain 0's, as the verdict asks. Printed: the agents steerable on 7-12, the AUC of O for them against the
 others (Mann-Whitney, one-sided), and how many of each have O > 0. What a fitness term measured in
 the evaluation from one run per command would see::
@@ -25,6 +26,7 @@ from scipy.stats import mannwhitneyu
 from fixed_body_ladder import steering_runs
 from morphevo.analysis.significance import SteeringVerdict, judge_values
 from morphevo.errors import MorphevoError
+from morphevo.evolve.fitness import ordering
 from morphevo.sim.course import course_turning_rate
 from morphevo.steering.steer import experiment_settings
 from morphevo.store.db import open_store
@@ -50,10 +52,10 @@ def rates(spec: str) -> dict[float, list[float]]:
     return {gain: [course_turning_rate(run) for run in group] for gain, group in runs.items()}
 
 
-def ordering(mean: dict[float, float]) -> float:
-    """The ordering score O of the commands' mean rates (module docstring)."""
+def command_ordering(mean: dict[float, float]) -> float:
+    """The ordering score O of the commands' mean rates (``morphevo.evolve.fitness.ordering``)."""
     left, zero, right = (mean[g] for g in sorted(mean, reverse=True))
-    return max(min(left - zero, zero - right), min(zero - left, right - zero))
+    return ordering(left, zero, right)
 
 
 def main(argv: list[str]) -> int:
@@ -71,7 +73,8 @@ def main(argv: list[str]) -> int:
     print(f"steerable on replicates 7-12: {sum(verdicts.values())} of {len(verdicts)}")
     for n in (1, 2, 3):
         score = {
-            spec: ordering({g: float(np.mean(v[:n])) for g, v in r.items()}) for spec, r in found.items()
+            spec: command_ordering({g: float(np.mean(v[:n])) for g, v in r.items()})
+            for spec, r in found.items()
         }
         yes = [score[s] for s in found if verdicts[s]]
         no = [score[s] for s in found if not verdicts[s]]

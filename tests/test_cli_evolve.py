@@ -47,9 +47,9 @@ def test_presets_lists_every_preset(capsys):
     [
         (
             ["--preset", "paper"],
-            "unknown preset 'paper' (presets: arrival-amplitude-quick, arrival-quick, paper-pop10, "
-            "paper-pop50, quick, steerable-pop10, steerable-quick, targeted-amplitude-quick, targeted-pop10, "
-            "targeted-quick, tiny)",
+            "unknown preset 'paper' (presets: arrival-amplitude-quick, arrival-ordered-quick, arrival-quick, "
+            "paper-pop10, paper-pop50, quick, steerable-pop10, steerable-quick, targeted-amplitude-quick, "
+            "targeted-pop10, targeted-quick, tiny)",
         ),
         (["--config", "missing.toml"], "missing.toml: cannot read settings file"),
         (["--preset", "tiny", "--name", "no spaces"], "name 'no spaces' must be"),

@@ -20,6 +20,7 @@ def to_toml(data: dict) -> str:
 def test_the_paper_presets_hold_the_paper_settings():
     assert set(PRESET_NAMES) == {
         "arrival-amplitude-quick",
+        "arrival-ordered-quick",
         "arrival-quick",
         "paper-pop10",
         "paper-pop50",

@@ -56,6 +56,9 @@ MAX_FITNESS_EVALUATIONS = 100
 #: walks that far in an evaluation of ``MAX_DURATION``).
 MAX_TARGETS = 360
 MAX_TARGET_DISTANCE = 1000.0
+#: The arrival fitness's largest ordering scale O_s, deg/s (``fitness_ordering``): a quarter turn per
+#: second; a body's course turns by a few deg/s.
+MAX_ORDERING_SCALE = 90.0
 #: Agents chosen for steering (``select --n``) and candidates scanned (``--top``).
 MAX_CHOSEN = 1_000
 #: Final individuals the selection compares pairwise: n^2 distances, 1.2 GB at this limit.

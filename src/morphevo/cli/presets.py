@@ -42,6 +42,7 @@ def run(args: argparse.Namespace) -> int:
             + (f", s into the {s.sensory_entry}" if s.sensory_entry != "state" else "")
             + (f", {s.fitness_evaluations} scores per survivor" if s.fitness_evaluations > 1 else "")
             + (f", walk {s.fitness_walk:g} m" if s.fitness_walk else "")
+            + (f", ordering {s.fitness_ordering:g} deg/s" if s.fitness_ordering else "")
         )
     print(
         "\njob presets (morphevo paper --preset NAME), every evolution and steering run in the job's physics:"

@@ -105,9 +105,10 @@ def evaluate_genome(
     when that is >= 1 (``Fitness.rescore``).
 
     The runs of one body go through ``sim.batch.run_batch`` (threads over one model); under ``arrival``
-    the zero-gain runs that measure the agent's own distance first, then the feedback runs toward targets
-    at it. The behaviour summary is that of the fitness's ``summary_run`` (replicate 0: unperturbed). A
-    failing run gives fitness 0 with the reason (the measures are kept).
+    the zero-gain runs that measure the agent's own distance (and with an ordering scale the runs at -g
+    and +g beside them) first, then the feedback runs toward targets at it. The behaviour summary is
+    that of the fitness's ``summary_run`` (replicate 0: unperturbed). A failing run gives fitness 0 with
+    the reason (the measures are kept).
     """
     from morphevo.body.measures import compute_measures
     from morphevo.evolve.targeted import own_distance
@@ -120,17 +121,19 @@ def evaluate_genome(
     measures = compute_measures(body_)
     try:
         simulator = Simulator(body_, physics=physics)
-        distances, summary_runs = None, None
+        distances, summary_runs, orders = None, None, None
         if fitness.kind == "arrival":
-            summary_runs = run_batch(
-                simulator, fitness.distance_brains(brain, genome), fitness.distance_duration(duration)
-            )
-            for r, run in zip(fitness.replicate_indices, summary_runs, strict=True):
+            short = fitness.distance_brains(brain, genome) + fitness.ordering_brains(brain, genome)
+            short_runs = run_batch(simulator, short, fitness.distance_duration(duration))
+            for i, run in enumerate(short_runs):
                 if isinstance(run, Exception):
                     return EvaluationResult.failed(
-                        f"zero-gain run, replicate {r}: {type(run).__name__}: {run}", measures
+                        f"{_describe_short_run(fitness, i)}: {type(run).__name__}: {run}", measures
                     )
+            summary_runs = short_runs[: fitness.replicates]
             distances = [own_distance(run) for run in summary_runs]
+            if fitness.ordering:
+                orders = fitness.orders(summary_runs, short_runs[fitness.replicates :])
         runs = run_batch(simulator, fitness.brains(brain, genome, distances), duration)
         for i, run in enumerate(runs):
             if isinstance(run, Exception):
@@ -138,7 +141,7 @@ def evaluate_genome(
                 return EvaluationResult.failed(f"{where}{type(run).__name__}: {run}", measures)
         summary = (summary_runs or runs)[fitness.summary_run].summary()
         return EvaluationResult(
-            fitness=fitness.score(runs, genome, distances),
+            fitness=fitness.score(runs, genome, distances, orders),
             final_x=summary["final_x"],
             final_y=summary["final_y"],
             heading=summary["final_heading"],
@@ -147,6 +150,16 @@ def evaluate_genome(
         )
     except Exception as exc:
         return EvaluationResult.failed(exc, measures)
+
+
+def _describe_short_run(fitness: Fitness, index: int) -> str:
+    """Which of the ``arrival`` fitness's short runs (its zero-gain runs, then its ordering runs) run
+    ``index`` is, e.g. "zero-gain run, replicate 1" or "ordering run at gain -1, replicate 0"."""
+    replicates = list(fitness.replicate_indices)
+    if index < len(replicates):
+        return f"zero-gain run, replicate {replicates[index]}"
+    pair, side = divmod(index - len(replicates), 2)
+    return f"ordering run at gain {fitness.ordering_gains[side]:+g}, replicate {replicates[pair]}"
 
 
 def phenotype_key(

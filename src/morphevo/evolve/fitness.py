@@ -56,6 +56,7 @@ from morphevo.evolve.targeted import (
 from morphevo.limits import (
     MAX_FITNESS_EVALUATIONS,
     MAX_GAIN,
+    MAX_ORDERING_SCALE,
     MAX_REPLICATES,
     MAX_TARGET_DISTANCE,
     MAX_TARGETS,
@@ -110,12 +111,12 @@ class Fitness:
     with the paper's channel), ``threshold`` m0 >= 0 in deg/s (``steerable`` only), ``targets`` N >= 1
     (``arrival``: N >= 2) and their ``distance`` D > 0 in m (``targeted`` only; under ``arrival`` D is
     the agent's own; ``walk`` W, 0 or a distance in [``MIN_OWN_DISTANCE``, ``MAX_OWN_DISTANCE``] m, the
-    own distance below which an ``arrival`` replicate is not sent, ``unsent_score``), ``replicates`` K >=
-    1 aggregated by ``statistic``
-    ("mean" or a quantile), ``seed`` the experiment's (it seeds the replicates' noise and the targets'
-    bearings), ``sensory_limit`` the saturation S of s, ``carrier`` what carries the gain into s and
-    ``sensory_entry`` where s enters in every run (``CpgBrain``: None, no saturation; "imu", Eq. 3;
-    "state", Eq. 2); ``rescore`` n which score of an
+    own distance below which an ``arrival`` replicate is not sent, ``unsent_score``; ``ordering`` O_s, 0
+    or the scale in deg/s of the ordering term of an ``arrival`` replicate, module docstring),
+    ``replicates`` K >= 1 aggregated by ``statistic`` ("mean" or a quantile), ``seed`` the experiment's
+    (it seeds the replicates' noise and the targets' bearings), ``sensory_limit`` the saturation S of s,
+    ``carrier`` what carries the gain into s and ``sensory_entry`` where s enters in every run
+    (``CpgBrain``: None, no saturation; "imu", Eq. 3; "state", Eq. 2); ``rescore`` n which score of an
     individual this is (0 at birth; n >= 1 runs replicates nK..nK + K - 1, module docstring)."""
 
     kind: str = "displacement"
@@ -132,6 +133,7 @@ class Fitness:
     rescore: int = 0
     sensory_entry: str = "state"
     walk: float = 0.0
+    ordering: float = 0.0
 
     def __post_init__(self) -> None:
         check_fitness_name(self.kind)
@@ -165,6 +167,15 @@ class Fitness:
                 f"not {w!r}"
             )
         object.__setattr__(self, "walk", float(w))
+        o = self.ordering
+        number = isinstance(o, int | float) and not isinstance(o, bool)
+        if not (number and math.isfinite(o) and 0 <= o <= MAX_ORDERING_SCALE):
+            raise MorphevoError(
+                f"fitness_ordering must be 0 or a number of deg/s in (0, {MAX_ORDERING_SCALE:g}], not {o!r}"
+            )
+        if o and self.kind != "arrival":
+            raise MorphevoError(f'fitness_ordering = {o!r}: not a setting of fitness "{self.kind}"')
+        object.__setattr__(self, "ordering", float(o))
         if self.sensory_limit is not None:
             object.__setattr__(self, "sensory_limit", check_sensory_limit(self.sensory_limit))
 
@@ -207,8 +218,8 @@ class Fitness:
 
     def simulated_seconds(self, duration: float) -> float:
         """Simulated seconds of one evaluation of ``duration`` s per run (at most, under ``arrival``)."""
-        distance_runs = self.replicates * self.distance_duration(duration) if self.kind == "arrival" else 0.0
-        return duration * self.runs + distance_runs
+        short_runs = (1 + len(self.ordering_gains)) * self.replicates if self.kind == "arrival" else 0
+        return duration * self.runs + short_runs * self.distance_duration(duration)
 
     def bearings(self, genome: dict[str, Any], replicate: int) -> np.ndarray:
         """The targets' bearings (rad) of one replicate of ``genome`` under ``targeted`` or ``arrival``
@@ -231,6 +242,33 @@ class Fitness:
         return [
             steered if r == 0 else perturbed(steered, noise_rng(self.seed, genome, r))
             for r in self.replicate_indices
+        ]
+
+    @property
+    def ordering_gains(self) -> tuple[float, ...]:
+        """The fixed commands (-g, +g) of each replicate's ordering runs; none without an ordering scale."""
+        return (-self.gain, self.gain) if self.ordering else ()
+
+    def ordering_brains(self, brain: CpgBrain, genome: dict[str, Any]) -> list[CpgBrain]:
+        """Each replicate's CPG at the commands of ``ordering_gains``, replicate by replicate, from the
+        start of its zero-gain run (``distance_brains``: a paired design); none without an ordering
+        scale."""
+        starts = self.distance_brains(brain, genome) if self.ordering else []
+        return [dataclasses.replace(start, sensory_gain=g) for start in starts for g in self.ordering_gains]
+
+    def orders(self, zero_gain: Sequence[Trajectory], ordering_runs: Sequence[Trajectory]) -> list[float]:
+        """The ordering score O (deg/s) of each replicate, from its zero-gain run and its runs at -g and
+        +g (in the order of ``distance_brains`` and ``ordering_brains``)."""
+        if (
+            len(zero_gain) != self.replicates
+            or len(ordering_runs) != 2 * self.replicates
+            or not self.ordering
+        ):
+            raise ValueError(f"{len(zero_gain)} zero-gain and {len(ordering_runs)} ordering runs")
+        rates = [course_turning_rate(run) for run in ordering_runs]
+        return [
+            ordering(rates[2 * i + 1], course_turning_rate(zero), rates[2 * i])
+            for i, zero in enumerate(zero_gain)
         ]
 
     def brains(
@@ -260,18 +298,30 @@ class Fitness:
         return f"{what}, replicate {replicate}"
 
     def score(
-        self, runs: Sequence[Trajectory], genome: dict[str, Any], distances: Sequence[float] | None = None
+        self,
+        runs: Sequence[Trajectory],
+        genome: dict[str, Any],
+        distances: Sequence[float] | None = None,
+        orders: Sequence[float] | None = None,
     ) -> float:
         """The fitness of ``genome`` from its runs, in the order of ``brains`` (with the same
-        ``distances`` under ``arrival``; a replicate below ``least_distance`` scores ``unsent_score``)."""
+        ``distances`` under ``arrival``; a replicate below ``least_distance`` scores ``unsent_score``;
+        with an ordering scale O_s, ``orders`` holds each replicate's ordering score O, from the method
+        ``orders``, and a sent replicate scores min(F, tanh(O / O_s)))."""
         running, width = self._running(distances), self.runs_per_replicate
         if len(runs) != width * len(running):
             raise ValueError(f"{len(runs)} runs for a fitness of {width * len(running)}")
+        if (orders is not None) != bool(self.ordering) or (
+            orders is not None and len(orders) != self.replicates
+        ):
+            raise ValueError(f"{self.replicates} ordering scores with an ordering scale, else none")
         per_replicate = (
             [0.0] * self.replicates if distances is None else list(map(self.unsent_score, distances))
         )
         for k, (i, r, distance) in enumerate(running):
             per_replicate[i] = self._replicate_score(runs[k * width : (k + 1) * width], genome, r, distance)
+            if orders is not None:
+                per_replicate[i] = min(per_replicate[i], math.tanh(orders[i] / self.ordering))
         return aggregate(per_replicate, self.statistic)
 
     @property
@@ -325,6 +375,13 @@ def separation(rate_left: float, rate_zero: float, rate_right: float) -> float:
     positive only when the positive gain turns the course left of the zero-gain run and the negative
     gain right of it."""
     return min(rate_left - rate_zero, rate_zero - rate_right)
+
+
+def ordering(rate_left: float, rate_zero: float, rate_right: float) -> float:
+    """O = max(m, m'), deg/s: the separation m of the runs at +g (left), 0 and -g (right), or m' that of
+    the commands swapped (``separation``): > 0 only when the two commands turn the course to opposite
+    sides of the zero-gain run's, whichever turns it left; <= 0 when both turn it the same way."""
+    return max(separation(rate_left, rate_zero, rate_right), separation(rate_right, rate_zero, rate_left))
 
 
 def steering_factor(m: float, threshold: float = 0.0) -> float:

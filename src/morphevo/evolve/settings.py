@@ -93,7 +93,9 @@ class EvolutionSettings:
     with left gain g toward targets ``fitness_distance`` m away; evaluations of at least 5 s) or
     ``arrival`` (the goto evaluation's geometry: ``fitness_targets`` >= 2 feedback runs toward targets at
     the agent's own zero-gain distance, scored by arriving; evaluations of at least 10 s; with
-    ``fitness_walk`` W > 0 m a replicate that walks less than W is not sent and scores D / W - 1); each
+    ``fitness_walk`` W > 0 m a replicate that walks less than W is not sent and scores D / W - 1; with
+    ``fitness_ordering`` O_s > 0 deg/s a sent replicate scores at most tanh(O / O_s), O how far the
+    fixed commands -g and +g turn the course to opposite sides of gain 0's); each
     individual is scored over ``fitness_replicates`` perturbed replicates, aggregated by
     ``fitness_statistic`` ("mean" or a quantile in [0, 1]); with ``fitness_evaluations`` M > 1 a
     survivor is scored again, on its next replicates, in each generation it survives until it has M
@@ -138,6 +140,7 @@ class EvolutionSettings:
     fitness_targets: int = DEFAULT_TARGETS
     fitness_distance: float = DEFAULT_TARGET_DISTANCE
     fitness_walk: float = 0.0
+    fitness_ordering: float = 0.0
     channel: str = "paper"
     sensory_limit: float | None = None
     carrier: str = "imu"
@@ -210,6 +213,7 @@ class EvolutionSettings:
             ("fitness_threshold", fitness.threshold),
             ("fitness_distance", fitness.distance),
             ("fitness_walk", fitness.walk),
+            ("fitness_ordering", fitness.ordering),
             ("sensory_limit", fitness.sensory_limit),
         ):
             object.__setattr__(self, key, value)
@@ -227,6 +231,11 @@ class EvolutionSettings:
         if named:
             raise MorphevoError(f'{", ".join(named)}: not a setting of fitness "{fitness.kind}"')
         shortest, why = _SHORTEST.get(fitness.kind, (0.0, ""))
+        if fitness.ordering:
+            shortest, why = (
+                2 * MIN_STEERABLE_DURATION,
+                "its ordering runs of half of it need two course windows",
+            )
         if self.duration < shortest:
             raise MorphevoError(
                 f'fitness "{fitness.kind}" needs a duration of at least {shortest:g} s ({why}), not '
@@ -249,6 +258,7 @@ class EvolutionSettings:
             self.carrier,
             sensory_entry=self.sensory_entry,
             walk=self.fitness_walk,
+            ordering=self.fitness_ordering,
         )
 
     def develop(self, genome: dict[str, Any], dynamics: str | None = None) -> tuple[Body, CpgBrain]:
