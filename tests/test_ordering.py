@@ -17,6 +17,7 @@ from morphevo.cli import main
 from morphevo.errors import MorphevoError
 from morphevo.evolve.evaluation import _describe_short_run, develop_genome, evaluate_genome, phenotype_key
 from morphevo.evolve.fitness import Fitness, ordering, separation
+from morphevo.evolve.run import run_experiment
 from morphevo.evolve.settings import preset
 from morphevo.genome.genome import random_genome
 from morphevo.genome.serialize import genome_to_dict
@@ -24,6 +25,8 @@ from morphevo.sim.batch import run_batch
 from morphevo.sim.course import course_turning_rate
 from morphevo.sim.simulate import Simulator
 from morphevo.sim.trajectory import Trajectory
+from morphevo.store.db import open_store
+from morphevo.store.schema import Individual
 
 ORDERED = Fitness(
     "arrival", gain=1.0, targets=3, replicates=2, statistic=0.0, seed=4, carrier="command", ordering=5.0
@@ -195,3 +198,27 @@ def test_evolve_refuses_a_bad_ordering_scale_and_stores_nothing(tmp_path, capsys
     err = capsys.readouterr().err
     assert err.startswith("error: ") and "fitness_ordering" in err and "Traceback" not in err
     assert not db.exists()
+
+
+def test_an_ordered_evolution_stores_the_scores_its_genomes_get_again(tmp_path):
+    settings = preset("arrival-ordered-quick").replace(
+        name="ord",
+        population_size=3,
+        offspring_size=2,
+        generations=1,
+        repetitions=1,
+        duration=20.0,
+        body="gecko",
+    )
+    db = tmp_path / "o.sqlite"
+    run_experiment(settings, f"sqlite:///{db}", seed=5, workers=1, progress=False)
+    store = open_store(f"sqlite:///{db}")
+    with store.session() as session:
+        individuals = session.query(Individual).order_by(Individual.id).all()
+        stored = [(i.genome, i.fitness, i.failure) for i in individuals]
+    store.close()
+    assert len(stored) == 5 and all(failure is None for _, _, failure in stored)
+    fitness = settings.fitness_function(seed=5)
+    for genome, score, _ in stored[:2]:
+        again = evaluate_genome(genome, settings.physics, 20.0, settings.dynamics, fitness, "gecko")
+        assert again.fitness == score and -1 <= score <= 1
