@@ -32,6 +32,9 @@ number of individuals evaluated; the simulated seconds differ and are reported):
 - ``tree-arrival``: the ``amplitude-arrival`` arm with bodies as module trees that start as the gecko
   or the spider (``initial_bodies`` = ``TREE_BODIES``, docs/evolution.md "Bodies as trees"): bodies and
   brains co-evolved from the bodies rung (a) steers, instead of from random GRN bodies.
+- ``tree-ordered``: the ``tree-arrival`` arm with the ordering term (``fitness_ordering`` = ``ORDERING``
+  deg/s, the ``arrival-ordered-quick`` preset's: each replicate also runs the commands held, and a sent
+  replicate scores at most tanh(O / O_s); docs/evolution.md, "The ordering term"); the same control.
 - ``tree-displacement``: its control, the ``displacement`` arm with the same trees (``TREE_BODIES``):
   what evolving for displacement makes of the same start; studied as the ``displacement`` arm.
 
@@ -137,6 +140,7 @@ ARMS = (
     "amplitude-arrival",
     "walk-arrival",
     "tree-arrival",
+    "tree-ordered",
     "tree-displacement",
 )
 #: Scores per survivor in the re-scored arms.
@@ -148,7 +152,7 @@ DISPLACEMENT_ARMS = ("displacement", "tree-displacement")
 #: The arms that take the evolved channel (studied without calibration).
 EVOLVED_ARMS = tuple(arm for arm in ARMS if arm not in DISPLACEMENT_ARMS)
 #: The arm each arm is compared with, where it is not ``displacement``: the same start, for displacement.
-CONTROLS = {"tree-arrival": "tree-displacement"}
+CONTROLS = {"tree-arrival": "tree-displacement", "tree-ordered": "tree-displacement"}
 #: What the arrival arms change of the targeted arms: the ``arrival-quick`` preset's fitness.
 ARRIVAL = {key: getattr(preset("arrival-quick"), key) for key in ("fitness", "duration")}
 #: What the amplitude arm changes of the targeted arm: the ``targeted-amplitude-quick`` preset's entry.
@@ -160,6 +164,8 @@ AMPLITUDE = {
 WALK = 0.5
 #: The bodies the ``tree-arrival`` arm's trees start from: those whose brains rung (a) steers.
 TREE_BODIES = ("gecko", "spider")
+#: The ordering scale of the ``tree-ordered`` arm (deg/s): the ``arrival-ordered-quick`` preset's.
+ORDERING = preset("arrival-ordered-quick").fitness_ordering
 
 
 def settings(arm: str) -> EvolutionSettings:
@@ -180,6 +186,8 @@ def settings(arm: str) -> EvolutionSettings:
         return base.replace(**AMPLITUDE, **ARRIVAL, fitness_walk=WALK)
     if arm == "tree-arrival":
         return base.replace(**AMPLITUDE, **ARRIVAL, initial_bodies=TREE_BODIES)
+    if arm == "tree-ordered":
+        return settings("tree-arrival").replace(name=base.name, fitness_ordering=ORDERING)
     if arm == "staged-arrival":
         return settings("staged").replace(name=base.name, **ARRIVAL)
     if arm == "staged-rescored":
