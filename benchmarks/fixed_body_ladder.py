@@ -31,7 +31,7 @@ from scipy.stats import spearmanr
 
 from morphevo.analysis.commands import CommandVerdict, judge_commands
 from morphevo.analysis.groups import clopper_pearson
-from morphevo.analysis.significance import SteeringVerdict, judge
+from morphevo.analysis.significance import STEERED, judge
 from morphevo.errors import MorphevoError
 from morphevo.evolve.run import run_experiment
 from morphevo.evolve.settings import PRESET_NAMES, EvolutionSettings, preset, read_body
@@ -67,7 +67,7 @@ class Best:
 
     @property
     def steerable(self) -> bool:
-        return self.verdict in (SteeringVerdict.AS_INTENDED, SteeringVerdict.SWAPPED)
+        return self.verdict in STEERED
 
     @property
     def both_ways(self) -> bool:

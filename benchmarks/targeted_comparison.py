@@ -80,7 +80,7 @@ from sqlalchemy import select
 
 from morphevo.analysis.commands import CommandVerdict, judge_commands
 from morphevo.analysis.groups import median_difference, share_difference
-from morphevo.analysis.significance import SteeringVerdict, holm, judge
+from morphevo.analysis.significance import STEERED, SteeringVerdict, holm, judge
 from morphevo.body.measures import PAPER_MEASURES
 from morphevo.errors import MorphevoError
 from morphevo.evolve.evaluation import default_workers, evaluate_genome
@@ -268,7 +268,7 @@ class Agent:
 
     @property
     def steerable(self) -> bool:
-        return self.verdict in (SteeringVerdict.AS_INTENDED, SteeringVerdict.SWAPPED)
+        return self.verdict in STEERED
 
     @property
     def turns_both_ways(self) -> bool:

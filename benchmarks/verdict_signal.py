@@ -24,7 +24,7 @@ import numpy as np
 from scipy.stats import mannwhitneyu
 
 from fixed_body_ladder import steering_runs
-from morphevo.analysis.significance import SteeringVerdict, judge_values
+from morphevo.analysis.significance import STEERED, judge_values
 from morphevo.errors import MorphevoError
 from morphevo.evolve.fitness import ordering
 from morphevo.sim.course import course_turning_rate
@@ -68,8 +68,7 @@ def main(argv: list[str]) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     held = {spec: {g: values[HELD_OUT] for g, values in r.items()} for spec, r in found.items()}
-    steered = {SteeringVerdict.AS_INTENDED, SteeringVerdict.SWAPPED}
-    verdicts = {v.robot_id: v.verdict in steered for v in judge_values(held)}
+    verdicts = {v.robot_id: v.verdict in STEERED for v in judge_values(held)}
     print(f"steerable on replicates 7-12: {sum(verdicts.values())} of {len(verdicts)}")
     for n in (1, 2, 3):
         score = {

@@ -55,6 +55,10 @@ class SteeringVerdict(StrEnum):
     NO_EFFECT = "no effect"
 
 
+#: The verdicts that show steering, either sign convention: a robot "steerable".
+STEERED = frozenset({SteeringVerdict.AS_INTENDED, SteeringVerdict.SWAPPED})
+
+
 @dataclass(frozen=True)
 class GainEffect:
     """The effect of one steered gain: mean turning rate at ``gain`` minus at gain 0 (deg/s), its
