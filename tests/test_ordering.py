@@ -15,7 +15,7 @@ from morphevo.body.io import standard_body
 from morphevo.brain.cpg import random_cpg_brain
 from morphevo.cli import main
 from morphevo.errors import MorphevoError
-from morphevo.evolve.evaluation import _describe_short_run, develop_genome, evaluate_genome, phenotype_key
+from morphevo.evolve.evaluation import develop_genome, evaluate_genome, phenotype_key
 from morphevo.evolve.fitness import Fitness, ordering, separation
 from morphevo.evolve.run import run_experiment
 from morphevo.evolve.settings import preset
@@ -55,11 +55,9 @@ def _arc(rate_deg: float, seconds: float = 20.0, speed: float = 0.05) -> Traject
     """A path at constant speed whose course turns at ``rate_deg`` deg/s (left positive), 5 Hz."""
     t = np.arange(int(seconds * 5) + 1) * 0.2
     w = math.radians(rate_deg)
-    heading = w * t
-    if abs(rate_deg) > 1e-6:
-        x, y = speed / w * np.sin(heading), speed / w * (1 - np.cos(heading))
-    else:
-        x, y = speed * t, np.zeros_like(t)
+    # sin(w t) / w and (1 - cos(w t)) / w = 2 sin^2(w t / 2) / w, written with sinc: exact at w = 0
+    x = speed * t * np.sinc(w * t / math.pi)
+    y = speed * t * np.sin(w * t / 2) * np.sinc(w * t / (2 * math.pi))
     zeros = np.zeros_like(t)
     ticks = 4 * t.size
     return Trajectory(t, x, y, zeros, zeros, zeros, np.arange(ticks) * 0.05, np.zeros(ticks))
@@ -67,7 +65,7 @@ def _arc(rate_deg: float, seconds: float = 20.0, speed: float = 0.05) -> Traject
 
 def test_each_replicate_runs_the_commands_from_its_zero_gain_start():
     zero = ORDERED.distance_brains(GECKO_CPG, GENOME)
-    paired = ORDERED.ordering_brains(GECKO_CPG, GENOME)
+    paired = ORDERED.ordering_brains(zero)
     assert ORDERED.ordering_gains == (-1.0, 1.0)
     assert [b.sensory_gain for b in paired] == [-1.0, 1.0, -1.0, 1.0]
     for i, start in enumerate(zero):
@@ -78,10 +76,10 @@ def test_each_replicate_runs_the_commands_from_its_zero_gain_start():
     )
     assert ORDERED.simulated_seconds(40.0) == 6 * 40.0 + 3 * 2 * 20.0
     plain = dataclasses.replace(ORDERED, ordering=0.0)
-    assert plain.ordering_brains(GECKO_CPG, GENOME) == [] and plain.simulated_seconds(40.0) == 280.0
-    assert _describe_short_run(ORDERED, 1) == "zero-gain run, replicate 1"
-    assert _describe_short_run(ORDERED, 3) == "ordering run at gain +1, replicate 0"
-    assert _describe_short_run(ORDERED, 4) == "ordering run at gain -1, replicate 1"
+    assert plain.ordering_brains(zero) == [] and plain.simulated_seconds(40.0) == 280.0
+    assert ORDERED.describe_short_run(1) == "zero-gain run, replicate 1"
+    assert ORDERED.describe_short_run(3) == "ordering run at gain +1, replicate 0"
+    assert ORDERED.describe_short_run(4) == "ordering run at gain -1, replicate 1"
 
 
 @given(st.floats(-20, 20), st.floats(-20, 20), st.floats(-20, 20), st.floats(-20, 20))
@@ -136,8 +134,9 @@ def test_an_agent_that_ignores_its_input_orders_nothing_in_real_mujoco():
     cpg = random_cpg_brain(gecko, np.random.default_rng(1))
     deaf = cpg.__class__(cpg.weights, input_weights=np.zeros(cpg.weights.shape[0]), carrier="command")
     fitness = dataclasses.replace(ORDERED, replicates=1)
-    zero = run_batch(simulator, fitness.distance_brains(deaf, GENOME), 11.0)
-    paired = run_batch(simulator, fitness.ordering_brains(deaf, GENOME), 11.0)
+    starts = fitness.distance_brains(deaf, GENOME)
+    zero = run_batch(simulator, starts, 11.0)
+    paired = run_batch(simulator, fitness.ordering_brains(starts), 11.0)
     assert all(np.array_equal(run.x, zero[0].x) for run in paired)  # one path at every command
     assert fitness.orders(zero, paired) == [0.0]
     distance = max(zero[0].fitness, 0.05)
@@ -157,8 +156,9 @@ def test_the_term_never_raises_a_genome_above_its_arrival_score_in_real_mujoco()
     # the measured O decides the score: recompute it from the runs the evaluation made
     _, cpg = develop_genome(genome, "continuous", "gecko")
     simulator = Simulator(standard_body("gecko"), "RK4@5ms")
-    zero = run_batch(simulator, ordered.distance_brains(cpg, genome), 11.0)
-    paired = run_batch(simulator, ordered.ordering_brains(cpg, genome), 11.0)
+    starts = ordered.distance_brains(cpg, genome)
+    zero = run_batch(simulator, starts, 11.0)
+    paired = run_batch(simulator, ordered.ordering_brains(starts), 11.0)
     (o,) = ordered.orders(zero, paired)
     assert first.fitness == pytest.approx(min(plain.fitness, math.tanh(o / 5.0)))
     assert o == ordering(*(course_turning_rate(r) for r in (paired[1], zero[0], paired[0])))

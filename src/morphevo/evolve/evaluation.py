@@ -123,12 +123,13 @@ def evaluate_genome(
         simulator = Simulator(body_, physics=physics)
         distances, summary_runs, orders = None, None, None
         if fitness.kind == "arrival":
-            short = fitness.distance_brains(brain, genome) + fitness.ordering_brains(brain, genome)
+            zero_gain = fitness.distance_brains(brain, genome)
+            short = zero_gain + fitness.ordering_brains(zero_gain)
             short_runs = run_batch(simulator, short, fitness.distance_duration(duration))
             for i, run in enumerate(short_runs):
                 if isinstance(run, Exception):
                     return EvaluationResult.failed(
-                        f"{_describe_short_run(fitness, i)}: {type(run).__name__}: {run}", measures
+                        f"{fitness.describe_short_run(i)}: {type(run).__name__}: {run}", measures
                     )
             summary_runs = short_runs[: fitness.replicates]
             distances = [own_distance(run) for run in summary_runs]
@@ -150,16 +151,6 @@ def evaluate_genome(
         )
     except Exception as exc:
         return EvaluationResult.failed(exc, measures)
-
-
-def _describe_short_run(fitness: Fitness, index: int) -> str:
-    """Which of the ``arrival`` fitness's short runs (its zero-gain runs, then its ordering runs) run
-    ``index`` is, e.g. "zero-gain run, replicate 1" or "ordering run at gain -1, replicate 0"."""
-    replicates = list(fitness.replicate_indices)
-    if index < len(replicates):
-        return f"zero-gain run, replicate {replicates[index]}"
-    pair, side = divmod(index - len(replicates), 2)
-    return f"ordering run at gain {fitness.ordering_gains[side]:+g}, replicate {replicates[pair]}"
 
 
 def phenotype_key(

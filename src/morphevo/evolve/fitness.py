@@ -249,11 +249,10 @@ class Fitness:
         """The fixed commands (-g, +g) of each replicate's ordering runs; none without an ordering scale."""
         return (-self.gain, self.gain) if self.ordering else ()
 
-    def ordering_brains(self, brain: CpgBrain, genome: dict[str, Any]) -> list[CpgBrain]:
-        """Each replicate's CPG at the commands of ``ordering_gains``, replicate by replicate, from the
-        start of its zero-gain run (``distance_brains``: a paired design); none without an ordering
-        scale."""
-        starts = self.distance_brains(brain, genome) if self.ordering else []
+    def ordering_brains(self, starts: Sequence[CpgBrain]) -> list[CpgBrain]:
+        """Each replicate's CPG at the commands of ``ordering_gains``, replicate by replicate, from
+        ``starts``, its zero-gain brains (``distance_brains``: a paired design); none without an
+        ordering scale."""
         return [dataclasses.replace(start, sensory_gain=g) for start in starts for g in self.ordering_gains]
 
     def orders(self, zero_gain: Sequence[Trajectory], ordering_runs: Sequence[Trajectory]) -> list[float]:
@@ -296,6 +295,16 @@ class Fitness:
         replicate = self._running(distances)[offset][1]
         what = f"target {run}" if self.kind in SENT else f"gain {self.gains[run]:+g}"
         return f"{what}, replicate {replicate}"
+
+    def describe_short_run(self, index: int) -> str:
+        """Which of an ``arrival`` evaluation's short runs (``distance_brains``, then
+        ``ordering_brains``) run ``index`` is, e.g. "zero-gain run, replicate 1" or "ordering run at gain
+        -1, replicate 0"."""
+        replicates = self.replicate_indices
+        if index < len(replicates):
+            return f"zero-gain run, replicate {replicates[index]}"
+        pair, side = divmod(index - len(replicates), 2)
+        return f"ordering run at gain {self.ordering_gains[side]:+g}, replicate {replicates[pair]}"
 
     def score(
         self,
