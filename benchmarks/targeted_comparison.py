@@ -35,6 +35,9 @@ number of individuals evaluated; the simulated seconds differ and are reported):
 - ``tree-ordered``: the ``tree-arrival`` arm with the ordering term (``fitness_ordering`` = ``ORDERING``
   deg/s, the ``arrival-ordered-quick`` preset's: each replicate also runs the commands held, and a sent
   replicate scores at most tanh(O / O_s); docs/evolution.md, "The ordering term"); the same control.
+- ``tree-ordered-slow``: the ``tree-ordered`` arm with the body mutated in a share ``SLOW_BODY`` of
+  the mutated children only (``body_mutation_probability``; the brain in every one): a brain gets
+  generations to learn a body before the body changes; the same control.
 - ``tree-displacement``: its control, the ``displacement`` arm with the same trees (``TREE_BODIES``):
   what evolving for displacement makes of the same start; studied as the ``displacement`` arm.
 
@@ -141,6 +144,7 @@ ARMS = (
     "walk-arrival",
     "tree-arrival",
     "tree-ordered",
+    "tree-ordered-slow",
     "tree-displacement",
 )
 #: Scores per survivor in the re-scored arms.
@@ -152,7 +156,7 @@ DISPLACEMENT_ARMS = ("displacement", "tree-displacement")
 #: The arms that take the evolved channel (studied without calibration).
 EVOLVED_ARMS = tuple(arm for arm in ARMS if arm not in DISPLACEMENT_ARMS)
 #: The arm each arm is compared with, where it is not ``displacement``: the same start, for displacement.
-CONTROLS = {"tree-arrival": "tree-displacement", "tree-ordered": "tree-displacement"}
+CONTROLS = {arm: "tree-displacement" for arm in ("tree-arrival", "tree-ordered", "tree-ordered-slow")}
 #: What the arrival arms change of the targeted arms: the ``arrival-quick`` preset's fitness.
 ARRIVAL = {key: getattr(preset("arrival-quick"), key) for key in ("fitness", "duration")}
 #: What the amplitude arm changes of the targeted arm: the ``targeted-amplitude-quick`` preset's entry.
@@ -166,6 +170,8 @@ WALK = 0.5
 TREE_BODIES = ("gecko", "spider")
 #: The ordering scale of the ``tree-ordered`` arm (deg/s): the ``arrival-ordered-quick`` preset's.
 ORDERING = preset("arrival-ordered-quick").fitness_ordering
+#: The share of mutated children whose body the ``tree-ordered-slow`` arm mutates (their brain: all).
+SLOW_BODY = 0.25
 
 
 def settings(arm: str) -> EvolutionSettings:
@@ -188,6 +194,8 @@ def settings(arm: str) -> EvolutionSettings:
         return base.replace(**AMPLITUDE, **ARRIVAL, initial_bodies=TREE_BODIES)
     if arm == "tree-ordered":
         return settings("tree-arrival").replace(name=base.name, fitness_ordering=ORDERING)
+    if arm == "tree-ordered-slow":
+        return settings("tree-ordered").replace(name=base.name, body_mutation_probability=SLOW_BODY)
     if arm == "staged-arrival":
         return settings("staged").replace(name=base.name, **ARRIVAL)
     if arm == "staged-rescored":

@@ -165,3 +165,54 @@ def test_settings_refuse_initial_bodies_that_are_not_a_list_of_bodies():
             TINY.replace(initial_bodies=bad)
     with pytest.raises(MorphevoError, match="initial_bodies: body: it has no active hinge"):
         TINY.replace(initial_bodies=({"type": "core"},))
+
+
+@settings(deadline=None, max_examples=20)
+@given(st.integers(0, 2**32 - 1), st.sampled_from([0.0, 0.25, 1.0]))
+def test_a_mutated_child_changes_its_body_only_as_often_as_body_mutation_probability(seed, p):
+    rng = np.random.default_rng(seed)
+    parent = tree_genome(standard_body("spider"), rng, with_channel=True)
+    children = [mutate(parent, rng, probability=1.0, body_probability=p) for _ in range(200)]
+    assert all(child.brain != parent.brain for child in children)
+    changed = sum(child.body != parent.body for child in children)
+    if p == 0.0:
+        assert changed == 0
+    else:  # a turn of a hinge may give the same body back, rarely; binomial sd of 200 draws <= 7.1
+        assert abs(changed - 200 * p) <= 5 * 7.1 + 0.05 * 200 * p
+    again = np.random.default_rng(seed)
+    tree_genome(standard_body("spider"), again, with_channel=True)
+    assert [mutate(parent, again, probability=1.0, body_probability=p) for _ in range(200)] == children
+
+
+def test_an_evolution_whose_bodies_never_mutate_keeps_its_start_bodies_and_evolves_brains(tmp_path):
+    starts = (body_to_dict(standard_body("gecko")), body_to_dict(standard_body("spider")))
+    still = TINY.replace(initial_bodies=("gecko", "spider"), generations=4, body_mutation_probability=0.0)
+    url = f"sqlite:///{tmp_path / 's.sqlite'}"
+    run_experiment(still, url, seed=2, workers=1, progress=False)
+    store = open_store(url, create=False)
+    with store.session() as session:
+        genomes = [i.genome for i in session.query(Individual)]
+    store.close()
+    assert len(genomes) == 2 * (TINY.population_size + 4 * TINY.offspring_size)
+    assert all(genome["body"]["tree"] in starts for genome in genomes)
+    assert len({json.dumps(genome["brain"], sort_keys=True) for genome in genomes}) > 2 * TINY.population_size
+
+
+@pytest.mark.parametrize(
+    ("line", "message"),
+    [
+        ("body_mutation_probability = 1.5", "body_mutation_probability must be in [0, 1], not 1.5"),
+        ("body_mutation_probability = -0.1", "body_mutation_probability must be in [0, 1], not -0.1"),
+        ('body_mutation_probability = "half"', "body_mutation_probability"),
+        ('body_mutation_probability = 0.5\nbody = "gecko"', "the body is fixed"),
+    ],
+)
+def test_a_bad_body_mutation_probability_exits_2_and_stores_nothing(tmp_path, capsys, line, message):
+    (tmp_path / "bad.toml").write_text(
+        'name = "bad"\npopulation_size = 3\noffspring_size = 2\ngenerations = 1\nrepetitions = 1\n'
+        f"duration = 0.6\n{line}\n"
+    )
+    db = tmp_path / "b.sqlite"
+    assert main(["evolve", "--config", str(tmp_path / "bad.toml"), "--db", str(db), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and message in err and "Traceback" not in err and not db.exists()

@@ -61,9 +61,12 @@ def _crossover(first: GenomeData, second: GenomeData, rng: np.random.Generator) 
     return genome_to_dict(genomes.crossover(genome_from_dict(first), genome_from_dict(second), rng))
 
 
-def _mutate(genome: GenomeData, rng: np.random.Generator) -> GenomeData:
+def _mutate(genome: GenomeData, rng: np.random.Generator, body_probability: float = 1.0) -> GenomeData:
     # The algorithm already decided to mutate (mutation_probability): mutate for sure.
-    return genome_to_dict(genomes.mutate(genome_from_dict(genome), rng, probability=1.0))
+    mutated = genomes.mutate(
+        genome_from_dict(genome), rng, probability=1.0, body_probability=body_probability
+    )
+    return genome_to_dict(mutated)
 
 
 #: The genome operators on the serialised form; with the sensory channel, random genomes get the CPPN's
@@ -81,8 +84,12 @@ def _random_tree(bodies: tuple[Body, ...], with_channel: bool, rng: np.random.Ge
 
 def genome_operators(settings: EvolutionSettings) -> Operators[GenomeData]:
     """The operators of an experiment: ``CHANNEL_OPERATORS`` when its channel is evolved; with
+    ``body_mutation_probability`` below 1 a mutation changes the body that often only; with
     ``initial_bodies``, random genomes are tree genomes of one of them (uniform) with a random brain."""
     operators = CHANNEL_OPERATORS if settings.channel == "evolved" else GENOME_OPERATORS
+    if settings.body_mutation_probability < 1.0:
+        mutate = partial(_mutate, body_probability=settings.body_mutation_probability)
+        operators = dataclasses.replace(operators, mutate=mutate)
     if settings.initial_bodies is None:
         return operators
     bodies = tuple(body_of(body) for body in settings.initial_bodies)

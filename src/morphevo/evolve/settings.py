@@ -79,7 +79,9 @@ class EvolutionSettings:
     ``generations`` counts the offspring generations after the initial population (generation 0), so a
     repetition evaluates ``population_size + generations * offspring_size`` individuals (paper-pop50:
     3800; its 10 repetitions 38,000).
-    ``tournament_size`` is the size of every tournament (parents and survivors). ``elitism`` keeps the
+    ``tournament_size`` is the size of every tournament (parents and survivors). A mutated child's body
+    is mutated with probability ``body_mutation_probability`` (its brain always; 1: both always, the
+    paper's; not with a fixed ``body``). ``elitism`` keeps the
     fittest individual among the survivors whatever the tournaments say (the paper's presets turn it off:
     the paper's algorithm has none). ``physics`` names a ``morphevo.physics`` preset or spec (kept as
     its ``recorded_physics``: ``paper`` or the spec), ``duration`` is the simulated time of one
@@ -126,6 +128,7 @@ class EvolutionSettings:
     tournament_size: int = 4
     crossover_probability: float = 1.0
     mutation_probability: float = 0.9
+    body_mutation_probability: float = 1.0
     elitism: bool = True
     physics: str = "paper"
     duration: float = 30.0
@@ -162,7 +165,7 @@ class EvolutionSettings:
         check_at_most("repetitions x (population_size + offspring_size)", living, MAX_LIVING_INDIVIDUALS)
         evaluations = self.repetitions * self.evaluations_until(self.generations)
         check_at_most("evaluations (repetitions x (mu + generations x lambda))", evaluations, MAX_EVALUATIONS)
-        for key in ("crossover_probability", "mutation_probability"):
+        for key in ("crossover_probability", "mutation_probability", "body_mutation_probability"):
             value = _number(key, getattr(self, key))
             if not 0.0 <= value <= 1.0:
                 raise MorphevoError(f"{key} must be in [0, 1], not {value}")
@@ -182,6 +185,11 @@ class EvolutionSettings:
         check_entry(self.sensory_entry)
         if self.body is not None:
             object.__setattr__(self, "body", fixed_body(self.body))
+            if self.body_mutation_probability != 1.0:
+                raise MorphevoError(
+                    f"body_mutation_probability = {self.body_mutation_probability!r}: the body is fixed "
+                    "(body), there is no body to mutate"
+                )
         if self.initial_bodies is not None:
             object.__setattr__(self, "initial_bodies", self._check_initial_bodies())
         if self.initial_population is not None and (

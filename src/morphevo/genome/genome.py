@@ -32,13 +32,23 @@ def random_genome(rng: np.random.Generator, *, with_channel: bool = False) -> Ge
     return Genome(random_body_genotype(rng), random_brain_genotype(rng, with_channel=with_channel))
 
 
-def mutate(genome: Genome, rng: np.random.Generator, probability: float = MUTATION_PROBABILITY) -> Genome:
-    """With ``probability``, one body mutation and one brain mutation; otherwise the genome unchanged."""
+def mutate(
+    genome: Genome,
+    rng: np.random.Generator,
+    probability: float = MUTATION_PROBABILITY,
+    body_probability: float = 1.0,
+) -> Genome:
+    """With ``probability``, one body mutation and one brain mutation; otherwise the genome unchanged.
+
+    With ``body_probability`` below 1 the body is mutated only with that probability (one more draw),
+    the brain always: the body changes less often than the brain (docs/evolution.md, "Bodies as trees").
+    """
     if rng.random() >= probability:
         return genome
-    if isinstance(genome.body, TreeGenotype):
-        return Genome(mutate_tree(genome.body, rng), mutate_brain(genome.brain, rng))
-    return Genome(mutate_body(genome.body, rng), mutate_brain(genome.brain, rng))
+    body = genome.body
+    if body_probability >= 1.0 or rng.random() < body_probability:
+        body = mutate_tree(body, rng) if isinstance(body, TreeGenotype) else mutate_body(body, rng)
+    return Genome(body, mutate_brain(genome.brain, rng))
 
 
 def crossover(parent1: Genome, parent2: Genome, rng: np.random.Generator) -> Genome:

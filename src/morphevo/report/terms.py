@@ -285,6 +285,7 @@ SETTING_LABELS: dict[str, tuple[str, str]] = {
     "tournament_size": ("tournament size", ""),
     "crossover_probability": ("crossover probability", ""),
     "mutation_probability": ("mutation probability", ""),
+    "body_mutation_probability": ("body mutation probability (of a mutated child)", ""),
     "elitism": ("elitism (the fittest always survives)", ""),
     "physics": ("physics", ""),
     "duration": ("evaluation duration (simulated)", "s"),
