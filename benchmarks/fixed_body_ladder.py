@@ -4,7 +4,8 @@ and sensory channels evolved on each body, each repetition's best sent to target
 For every body (a standard body's name, or a body, genome or phenotype file: ``morphevo develop --db DB
 --experiment NAME --robot ID --out-body b.json`` writes an evolved agent's) and seed: ``morphevo evolve
 --preset PRESET --body BODY --seed S --repetitions R`` into ``DIR/<body>-s<S>.sqlite`` (the experiment
-named after the preset; a seed gives every body the same initial genomes), then ``goto-eval --best``
+named after the preset; ``--config FILE`` a settings file's instead; a seed gives every body the same
+initial genomes), then ``goto-eval --best``
 (the best member of each repetition's final population by the fitness selection used; its stored F) with K
 replicates (docs/goto.md: targets at the agent's own 30-s zero-gain distance D, bearings no evolution
 used), and both steering verdicts on fresh replicates (simulated, not stored: the evolved channel at -g, 0,
@@ -34,7 +35,7 @@ from morphevo.analysis.groups import clopper_pearson
 from morphevo.analysis.significance import STEERED, judge
 from morphevo.errors import MorphevoError
 from morphevo.evolve.run import run_experiment
-from morphevo.evolve.settings import PRESET_NAMES, EvolutionSettings, preset, read_body
+from morphevo.evolve.settings import PRESET_NAMES, EvolutionSettings, load_settings, preset, read_body
 from morphevo.goto.evaluate import run_goto_eval
 from morphevo.sim.batch import iter_batch
 from morphevo.sim.simulate import Simulator
@@ -129,7 +130,8 @@ def ladder(args: argparse.Namespace) -> list[Best]:
     args.dir.mkdir(parents=True, exist_ok=True)
     for spec in args.bodies:
         label = Path(spec).stem
-        settings = preset(args.preset).replace(body=read_body(spec), repetitions=args.repetitions)
+        base = load_settings(args.config) if args.config else preset(args.preset)
+        settings = base.replace(body=read_body(spec), repetitions=args.repetitions)
         for seed in args.seeds:
             url = str(args.dir / f"{label}-s{seed}.sqlite")
             run_experiment(settings, url, seed=seed, workers=args.workers, resume=True, progress=False)
@@ -209,6 +211,7 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--seeds", nargs="+", type=int, default=[1], metavar="S")
     parser.add_argument("--repetitions", type=int, default=3)
     parser.add_argument("--preset", default="arrival-amplitude-quick", choices=PRESET_NAMES)
+    parser.add_argument("--config", type=Path, help="a settings file instead of --preset")
     parser.add_argument("--replicates", type=int, default=3, help="goto-eval's K")
     parser.add_argument("--workers", type=int, default=None)
     parser.add_argument("--dir", type=Path, required=True, help="where the stores go")
