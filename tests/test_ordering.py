@@ -87,9 +87,9 @@ def test_the_orders_come_from_the_runs_course_turning_rates(left0, right0, left1
     zero = [_arc(2.0), _arc(-3.0)]
     paired = [_arc(right0), _arc(left0), _arc(right1), _arc(left1)]
     expected = [ordering(left0, 2.0, right0), ordering(left1, -3.0, right1)]
-    assert ORDERED.orders(zero, paired) == pytest.approx(expected, abs=1e-6)
+    assert ORDERED.ordering_scores(zero, paired) == pytest.approx(expected, abs=1e-6)
     with pytest.raises(ValueError, match="ordering runs"):
-        ORDERED.orders(zero, paired[:2])
+        ORDERED.ordering_scores(zero, paired[:2])
 
 
 @given(st.floats(-30, 30), st.floats(-30, 30))
@@ -138,7 +138,7 @@ def test_an_agent_that_ignores_its_input_orders_nothing_in_real_mujoco():
     zero = run_batch(simulator, starts, 11.0)
     paired = run_batch(simulator, fitness.ordering_brains(starts), 11.0)
     assert all(np.array_equal(run.x, zero[0].x) for run in paired)  # one path at every command
-    assert fitness.orders(zero, paired) == [0.0]
+    assert fitness.ordering_scores(zero, paired) == [0.0]
     distance = max(zero[0].fitness, 0.05)
     runs = run_batch(simulator, fitness.brains(deaf, GENOME, [distance]), 11.0)
     assert fitness.score(runs, GENOME, [distance], [0.0]) <= 0.0
@@ -159,7 +159,7 @@ def test_the_term_never_raises_a_genome_above_its_arrival_score_in_real_mujoco()
     starts = ordered.distance_brains(cpg, genome)
     zero = run_batch(simulator, starts, 11.0)
     paired = run_batch(simulator, ordered.ordering_brains(starts), 11.0)
-    (o,) = ordered.orders(zero, paired)
+    (o,) = ordered.ordering_scores(zero, paired)
     assert first.fitness == pytest.approx(min(plain.fitness, math.tanh(o / 5.0)))
     assert o == ordering(*(course_turning_rate(r) for r in (paired[1], zero[0], paired[0])))
     key = phenotype_key(genome, "RK4@5ms", 22.0, "continuous", ordered, body="gecko")

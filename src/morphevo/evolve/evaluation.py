@@ -134,7 +134,7 @@ def evaluate_genome(
             summary_runs = short_runs[: fitness.replicates]
             distances = [own_distance(run) for run in summary_runs]
             if fitness.ordering:
-                orders = fitness.orders(summary_runs, short_runs[fitness.replicates :])
+                orders = fitness.ordering_scores(summary_runs, short_runs[fitness.replicates :])
         runs = run_batch(simulator, fitness.brains(brain, genome, distances), duration)
         for i, run in enumerate(runs):
             if isinstance(run, Exception):

@@ -255,7 +255,9 @@ class Fitness:
         ordering scale."""
         return [dataclasses.replace(start, sensory_gain=g) for start in starts for g in self.ordering_gains]
 
-    def orders(self, zero_gain: Sequence[Trajectory], ordering_runs: Sequence[Trajectory]) -> list[float]:
+    def ordering_scores(
+        self, zero_gain: Sequence[Trajectory], ordering_runs: Sequence[Trajectory]
+    ) -> list[float]:
         """The ordering score O (deg/s) of each replicate, from its zero-gain run and its runs at -g and
         +g (in the order of ``distance_brains`` and ``ordering_brains``)."""
         if (
@@ -316,7 +318,7 @@ class Fitness:
         """The fitness of ``genome`` from its runs, in the order of ``brains`` (with the same
         ``distances`` under ``arrival``; a replicate below ``least_distance`` scores ``unsent_score``;
         with an ordering scale O_s, ``orders`` holds each replicate's ordering score O, from the method
-        ``orders``, and a sent replicate scores min(F, tanh(O / O_s)))."""
+        ``ordering_scores``, and a sent replicate scores min(F, tanh(O / O_s)))."""
         running, width = self._running(distances), self.runs_per_replicate
         if len(runs) != width * len(running):
             raise ValueError(f"{len(runs)} runs for a fitness of {width * len(running)}")
