@@ -38,6 +38,10 @@ number of individuals evaluated; the simulated seconds differ and are reported):
 - ``tree-ordered-slow``: the ``tree-ordered`` arm with the body mutated in a share ``SLOW_BODY`` of
   the mutated children only (``body_mutation_probability``; the brain in every one): a brain gets
   generations to learn a body before the body changes; the same control.
+- ``tree-staged-ordered``: ``tree-arrival``'s final populations (``initial_population``) evolved
+  ``STAGE`` generations more with the ordering term (the ``tree-ordered`` arm's fitness): selection for
+  commands that order among bodies and brains that already arrive; its budget is ``tree-arrival``'s
+  and ``STAGE`` generations more (reported); the same control.
 - ``tree-displacement``: its control, the ``displacement`` arm with the same trees (``TREE_BODIES``):
   what evolving for displacement makes of the same start; studied as the ``displacement`` arm.
 
@@ -145,6 +149,7 @@ ARMS = (
     "tree-arrival",
     "tree-ordered",
     "tree-ordered-slow",
+    "tree-staged-ordered",
     "tree-displacement",
 )
 #: Scores per survivor in the re-scored arms.
@@ -156,7 +161,10 @@ DISPLACEMENT_ARMS = ("displacement", "tree-displacement")
 #: The arms that take the evolved channel (studied without calibration).
 EVOLVED_ARMS = tuple(arm for arm in ARMS if arm not in DISPLACEMENT_ARMS)
 #: The arm each arm is compared with, where it is not ``displacement``: the same start, for displacement.
-CONTROLS = {arm: "tree-displacement" for arm in ("tree-arrival", "tree-ordered", "tree-ordered-slow")}
+CONTROLS = {
+    arm: "tree-displacement"
+    for arm in ("tree-arrival", "tree-ordered", "tree-ordered-slow", "tree-staged-ordered")
+}
 #: What the arrival arms change of the targeted arms: the ``arrival-quick`` preset's fitness.
 ARRIVAL = {key: getattr(preset("arrival-quick"), key) for key in ("fitness", "duration")}
 #: What the amplitude arm changes of the targeted arm: the ``targeted-amplitude-quick`` preset's entry.
@@ -172,6 +180,8 @@ TREE_BODIES = ("gecko", "spider")
 ORDERING = preset("arrival-ordered-quick").fitness_ordering
 #: The share of mutated children whose body the ``tree-ordered-slow`` arm mutates (their brain: all).
 SLOW_BODY = 0.25
+#: The generations the ``tree-staged-ordered`` arm adds to ``tree-arrival``'s.
+STAGE = 30
 
 
 def settings(arm: str) -> EvolutionSettings:
@@ -196,6 +206,13 @@ def settings(arm: str) -> EvolutionSettings:
         return settings("tree-arrival").replace(name=base.name, fitness_ordering=ORDERING)
     if arm == "tree-ordered-slow":
         return settings("tree-ordered").replace(name=base.name, body_mutation_probability=SLOW_BODY)
+    if arm == "tree-staged-ordered":
+        return settings("tree-ordered").replace(
+            name=base.name,
+            initial_bodies=None,
+            initial_population=settings("tree-arrival").name,
+            generations=STAGE,
+        )
     if arm == "staged-arrival":
         return settings("staged").replace(name=base.name, **ARRIVAL)
     if arm == "staged-rescored":
@@ -219,6 +236,8 @@ def settings(arm: str) -> EvolutionSettings:
 def evolve(db: str, arm: str, workers: int, seed: int = SEED) -> None:
     if arm.startswith("staged"):
         run_evolution(db, settings("staged-first"), seed, workers)
+    if arm == "tree-staged-ordered":
+        run_evolution(db, settings("tree-arrival"), seed, workers)
     run_evolution(db, settings(arm), seed, workers)
 
 
