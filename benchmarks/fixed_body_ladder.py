@@ -128,9 +128,9 @@ def ladder(args: argparse.Namespace) -> list[Best]:
     out: list[Best] = []
     runs: dict[int, dict[float, list[Trajectory]]] = {}
     args.dir.mkdir(parents=True, exist_ok=True)
+    base = load_settings(args.config) if args.config else preset(args.preset)
     for spec in args.bodies:
         label = Path(spec).stem
-        base = load_settings(args.config) if args.config else preset(args.preset)
         settings = base.replace(body=read_body(spec), repetitions=args.repetitions)
         for seed in args.seeds:
             url = str(args.dir / f"{label}-s{seed}.sqlite")
@@ -210,8 +210,9 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--bodies", nargs="+", required=True, metavar="NAME|FILE")
     parser.add_argument("--seeds", nargs="+", type=int, default=[1], metavar="S")
     parser.add_argument("--repetitions", type=int, default=3)
-    parser.add_argument("--preset", default="arrival-amplitude-quick", choices=PRESET_NAMES)
-    parser.add_argument("--config", type=Path, help="a settings file instead of --preset")
+    settings = parser.add_mutually_exclusive_group()
+    settings.add_argument("--preset", default="arrival-amplitude-quick", choices=PRESET_NAMES)
+    settings.add_argument("--config", type=Path, help="a settings file instead of --preset")
     parser.add_argument("--replicates", type=int, default=3, help="goto-eval's K")
     parser.add_argument("--workers", type=int, default=None)
     parser.add_argument("--dir", type=Path, required=True, help="where the stores go")
