@@ -38,6 +38,10 @@ number of individuals evaluated; the simulated seconds differ and are reported):
 - ``tree-ordered-slow``: the ``tree-ordered`` arm with the body mutated in a share ``SLOW_BODY`` of
   the mutated children only (``body_mutation_probability``; the brain in every one): a brain gets
   generations to learn a body before the body changes; the same control.
+- ``tree-sides-slow``: the ``tree-ordered-slow`` arm with the ordering term on both sides of 0
+  (``fitness_ordering_form`` = "both-sides"): a sent replicate scores at most tanh(B / O_s), B how far
+  one command turns the course left and another right, what the feedback needs to reach targets on
+  both sides; the same control.
 - ``tree-staged-ordered``: ``tree-arrival``'s final populations (``initial_population``) evolved
   ``STAGE`` generations more with the ordering term (the ``tree-ordered`` arm's fitness): selection for
   commands that order among bodies and brains that already arrive; its budget is ``tree-arrival``'s
@@ -149,6 +153,7 @@ ARMS = (
     "tree-arrival",
     "tree-ordered",
     "tree-ordered-slow",
+    "tree-sides-slow",
     "tree-staged-ordered",
     "tree-displacement",
 )
@@ -163,7 +168,7 @@ EVOLVED_ARMS = tuple(arm for arm in ARMS if arm not in DISPLACEMENT_ARMS)
 #: The arm each arm is compared with, where it is not ``displacement``: the same start, for displacement.
 CONTROLS = {
     arm: "tree-displacement"
-    for arm in ("tree-arrival", "tree-ordered", "tree-ordered-slow", "tree-staged-ordered")
+    for arm in ("tree-arrival", "tree-ordered", "tree-ordered-slow", "tree-sides-slow", "tree-staged-ordered")
 }
 #: What the arrival arms change of the targeted arms: the ``arrival-quick`` preset's fitness.
 ARRIVAL = {key: getattr(preset("arrival-quick"), key) for key in ("fitness", "duration")}
@@ -206,6 +211,8 @@ def settings(arm: str) -> EvolutionSettings:
         return settings("tree-arrival").replace(name=base.name, fitness_ordering=ORDERING)
     if arm == "tree-ordered-slow":
         return settings("tree-ordered").replace(name=base.name, body_mutation_probability=SLOW_BODY)
+    if arm == "tree-sides-slow":
+        return settings("tree-ordered-slow").replace(name=base.name, fitness_ordering_form="both-sides")
     if arm == "tree-staged-ordered":
         return settings("tree-ordered").replace(
             name=base.name,

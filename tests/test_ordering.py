@@ -1,7 +1,8 @@
 """The arrival fitness's ordering term (docs/evolution.md, "The ordering term"): the ordering score O
-of three course turning rates, the paired runs at -g and +g beside each zero-gain run, the score
-min(F, tanh(O / O_s)) on synthetic paths, real MuJoCo runs of an agent that ignores its input (O = 0,
-score <= 0) and of a genome (never above its score without the term), and the refused settings."""
+of three course turning rates and its form on both sides of 0 (B), the paired runs at -g and +g beside
+each zero-gain run, the score min(F, tanh(O / O_s)) on synthetic paths, real MuJoCo runs of an agent
+that ignores its input (O = 0, B <= 0, score <= 0) and of a genome (never above its score without the
+term), and the refused settings."""
 
 import dataclasses
 import math
@@ -16,7 +17,7 @@ from morphevo.brain.cpg import random_cpg_brain
 from morphevo.cli import main
 from morphevo.errors import MorphevoError
 from morphevo.evolve.evaluation import develop_genome, evaluate_genome, phenotype_key
-from morphevo.evolve.fitness import Fitness, ordering, separation
+from morphevo.evolve.fitness import Fitness, ordering, separation, sides
 from morphevo.evolve.run import run_experiment
 from morphevo.evolve.settings import preset
 from morphevo.genome.genome import random_genome
@@ -49,6 +50,28 @@ def test_the_ordering_score_is_positive_only_when_gain_zero_lies_between_the_com
     assert o >= separation(left, zero, right)
     if (left - zero) * (right - zero) >= 0:  # both commands turn it the same side of gain 0's course
         assert o <= 0
+
+
+@given(rates, rates, rates, st.floats(0, 90))
+def test_the_both_sides_score_is_positive_only_when_one_command_turns_left_and_another_right(
+    left, zero, right, shift
+):
+    b, three = sides(left, zero, right), (left, zero, right)
+    assert (b > 0) == (max(three) > 0 > min(three))
+    assert b == sides(right, zero, left) == sides(zero, left, right)  # whichever command turns which way
+    assert b == pytest.approx(sides(-left, -zero, -right))  # a mirrored body
+    assert b <= max(three) and b <= -min(three)
+    # unlike O, a drift matters: once every command turns the course left, the feedback cannot turn right
+    assert sides(*(r + shift + abs(min(three)) for r in three)) <= 0
+
+
+def test_the_two_forms_part_where_the_agents_measured_by_the_feedback_did():
+    # course turning rates (deg/s) at -1, 0, +1 of two evolved geckos that reach 3 and 0 of 8 targets:
+    # every command turns them left, yet O > 0
+    for right, zero, left in ((4.6, 8.6, 17.5), (0.0, 2.7, 13.4)):
+        assert ordering(left, zero, right) > 0 >= sides(left, zero, right)
+    # one that reaches 7-8 of 8 with -1 straight and +1 left of a course turning right: O < 0 < B
+    assert sides(15.3, -3.4, 0.1) == pytest.approx(3.4) and ordering(15.3, -3.4, 0.1) < 0
 
 
 def _arc(rate_deg: float, seconds: float = 20.0, speed: float = 0.05) -> Trajectory:
@@ -90,6 +113,9 @@ def test_the_orders_come_from_the_runs_course_turning_rates(left0, right0, left1
     assert ORDERED.ordering_scores(zero, paired) == pytest.approx(expected, abs=1e-6)
     with pytest.raises(ValueError, match="ordering runs"):
         ORDERED.ordering_scores(zero, paired[:2])
+    both = dataclasses.replace(ORDERED, ordering_form="both-sides")
+    expected = [sides(left0, 2.0, right0), sides(left1, -3.0, right1)]
+    assert both.ordering_scores(zero, paired) == pytest.approx(expected, abs=1e-6)
 
 
 @given(st.floats(-30, 30), st.floats(-30, 30))
@@ -139,15 +165,18 @@ def test_an_agent_that_ignores_its_input_orders_nothing_in_real_mujoco():
     paired = run_batch(simulator, fitness.ordering_brains(starts), 11.0)
     assert all(np.array_equal(run.x, zero[0].x) for run in paired)  # one path at every command
     assert fitness.ordering_scores(zero, paired) == [0.0]
+    both = dataclasses.replace(fitness, ordering_form="both-sides")  # no command turns it the other way
+    assert both.ordering_scores(zero, paired) == [-abs(course_turning_rate(zero[0]))]
     distance = max(zero[0].fitness, 0.05)
     runs = run_batch(simulator, fitness.brains(deaf, GENOME, [distance]), 11.0)
     assert fitness.score(runs, GENOME, [distance], [0.0]) <= 0.0
 
 
-def test_the_term_never_raises_a_genome_above_its_arrival_score_in_real_mujoco():
+@pytest.mark.parametrize("form", ["ordered", "both-sides"])
+def test_the_term_never_raises_a_genome_above_its_arrival_score_in_real_mujoco(form):
     genome = genome_to_dict(random_genome(np.random.default_rng(11), with_channel=True))
     fitness = Fitness("arrival", gain=1.0, targets=2, seed=3, carrier="command", sensory_entry="amplitude")
-    ordered = dataclasses.replace(fitness, ordering=5.0)
+    ordered = dataclasses.replace(fitness, ordering=5.0, ordering_form=form)
     plain = evaluate_genome(genome, "RK4@5ms", 22.0, "continuous", fitness, body="gecko")
     first = evaluate_genome(genome, "RK4@5ms", 22.0, "continuous", ordered, body="gecko")
     assert first == evaluate_genome(genome, "RK4@5ms", 22.0, "continuous", ordered, body="gecko")
@@ -161,7 +190,8 @@ def test_the_term_never_raises_a_genome_above_its_arrival_score_in_real_mujoco()
     paired = run_batch(simulator, ordered.ordering_brains(starts), 11.0)
     (o,) = ordered.ordering_scores(zero, paired)
     assert first.fitness == pytest.approx(min(plain.fitness, math.tanh(o / 5.0)))
-    assert o == ordering(*(course_turning_rate(r) for r in (paired[1], zero[0], paired[0])))
+    measure = ordering if form == "ordered" else sides
+    assert o == measure(*(course_turning_rate(r) for r in (paired[1], zero[0], paired[0])))
     key = phenotype_key(genome, "RK4@5ms", 22.0, "continuous", ordered, body="gecko")
     assert key != phenotype_key(genome, "RK4@5ms", 22.0, "continuous", fitness, body="gecko")
 
@@ -187,12 +217,54 @@ def test_only_the_arrival_fitness_has_an_ordering_term(name):
     assert preset("arrival-quick").replace(duration=10.0).duration == 10.0
 
 
-def test_evolve_refuses_a_bad_ordering_scale_and_stores_nothing(tmp_path, capsys):
+@pytest.mark.parametrize(
+    ("settings", "message"),
+    [
+        (
+            {"fitness_ordering_form": "left"},
+            r"unknown fitness_ordering_form 'left' \(fitness_ordering_form: ",
+        ),
+        ({"fitness_ordering_form": 1}, "unknown fitness_ordering_form 1"),
+        ({"fitness_ordering_form": None}, "unknown fitness_ordering_form None"),
+        (
+            {"fitness_ordering": 0.0, "fitness_ordering_form": "both-sides"},
+            r"fitness_ordering_form = 'both-sides' needs an ordering scale \(fitness_ordering > 0\)",
+        ),
+    ],
+    ids=["unknown", "number", "none", "no-scale"],
+)
+def test_a_bad_ordering_form_is_refused(settings, message):
+    with pytest.raises(MorphevoError, match=message):
+        preset("arrival-ordered-quick").replace(**settings)
+    with pytest.raises(MorphevoError, match="needs an ordering scale"):
+        preset("quick").replace(fitness_ordering_form="both-sides")
+
+
+def test_the_ordering_form_is_kept_with_the_settings_and_defaults_to_ordered():
+    both = preset("arrival-ordered-quick").replace(fitness_ordering_form="both-sides")
+    assert type(both).from_dict(both.to_dict()) == both
+    assert both.fitness_function(1).ordering_form == "both-sides"
+    earlier = {
+        k: v for k, v in preset("arrival-ordered-quick").to_dict().items() if k != "fitness_ordering_form"
+    }
+    assert type(both).from_dict(earlier).fitness_ordering_form == "ordered"  # a settings file of before
+
+
+@pytest.mark.parametrize(
+    ("old", "new"),
+    [
+        ("fitness_ordering = 5.0", "fitness_ordering = -2"),
+        ("fitness_ordering = 5.0", 'fitness_ordering = 5.0\nfitness_ordering_form = "sideways"'),
+        ("fitness_ordering = 5.0", 'fitness_ordering = 0\nfitness_ordering_form = "both-sides"'),
+    ],
+    ids=["scale", "form", "form-without-scale"],
+)
+def test_evolve_refuses_a_bad_ordering_term_and_stores_nothing(tmp_path, capsys, old, new):
     from importlib.resources import files
 
     text = (files("morphevo.evolve") / "presets" / "arrival-ordered-quick.toml").read_text(encoding="utf-8")
     config = tmp_path / "bad.toml"
-    config.write_text(text.replace("fitness_ordering = 5.0", "fitness_ordering = -2"))
+    config.write_text(text.replace(old, new))
     db = tmp_path / "bad.sqlite"
     assert main(["evolve", "--config", str(config), "--db", str(db), "--body", "gecko", "--quiet"]) == 2
     err = capsys.readouterr().err

@@ -43,6 +43,7 @@ def run(args: argparse.Namespace) -> int:
             + (f", {s.fitness_evaluations} scores per survivor" if s.fitness_evaluations > 1 else "")
             + (f", walk {s.fitness_walk:g} m" if s.fitness_walk else "")
             + (f", ordering {s.fitness_ordering:g} deg/s" if s.fitness_ordering else "")
+            + (f" ({s.fitness_ordering_form})" if s.fitness_ordering_form != "ordered" else "")
         )
     print(
         "\njob presets (morphevo paper --preset NAME), every evolution and steering run in the job's physics:"

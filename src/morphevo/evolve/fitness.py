@@ -71,6 +71,10 @@ from morphevo.sim.trajectory import Trajectory
 FITNESSES = ("displacement", "steerable", "targeted", "arrival")
 #: The fitnesses whose runs are sent toward targets by feedback.
 SENT = ("targeted", "arrival")
+#: What the ordering term of ``arrival`` measures of the three commands' course turning rates:
+#: "ordered" (``ordering``: -g and +g turn the course to opposite sides of gain 0's) or "both-sides"
+#: (``sides``: one command turns it left and another right).
+ORDERING_FORMS = ("ordered", "both-sides")
 #: The paper's steering gain (its runs use -0.05, 0, +0.05): the default g of ``steerable``.
 DEFAULT_GAIN = 0.05
 #: Separation of the turning rates (deg/s) at which the steering factor is (1 + tanh 1) / 2 = 0.88.
@@ -134,6 +138,7 @@ class Fitness:
     sensory_entry: str = "state"
     walk: float = 0.0
     ordering: float = 0.0
+    ordering_form: str = "ordered"
 
     def __post_init__(self) -> None:
         check_fitness_name(self.kind)
@@ -176,6 +181,15 @@ class Fitness:
         if o and self.kind != "arrival":
             raise MorphevoError(f'fitness_ordering = {o!r}: not a setting of fitness "{self.kind}"')
         object.__setattr__(self, "ordering", float(o))
+        form = self.ordering_form
+        if not isinstance(form, str) or form not in ORDERING_FORMS:
+            raise MorphevoError(
+                f"unknown fitness_ordering_form {form!r} (fitness_ordering_form: {', '.join(ORDERING_FORMS)})"
+            )
+        if form != "ordered" and not o:
+            raise MorphevoError(
+                f"fitness_ordering_form = {form!r} needs an ordering scale (fitness_ordering > 0)"
+            )
         if self.sensory_limit is not None:
             object.__setattr__(self, "sensory_limit", check_sensory_limit(self.sensory_limit))
 
@@ -259,7 +273,8 @@ class Fitness:
         self, zero_gain: Sequence[Trajectory], ordering_runs: Sequence[Trajectory]
     ) -> list[float]:
         """The ordering score O (deg/s) of each replicate, from its zero-gain run and its runs at -g and
-        +g (in the order of ``distance_brains`` and ``ordering_brains``)."""
+        +g (in the order of ``distance_brains`` and ``ordering_brains``): ``ordering`` of their course
+        turning rates, or with ``ordering_form`` "both-sides" ``sides``."""
         if (
             len(zero_gain) != self.replicates
             or len(ordering_runs) != 2 * self.replicates
@@ -267,8 +282,9 @@ class Fitness:
         ):
             raise ValueError(f"{len(zero_gain)} zero-gain and {len(ordering_runs)} ordering runs")
         rates = [course_turning_rate(run) for run in ordering_runs]
+        form = ordering if self.ordering_form == "ordered" else sides
         return [
-            ordering(rates[2 * i + 1], course_turning_rate(zero), rates[2 * i])
+            form(rates[2 * i + 1], course_turning_rate(zero), rates[2 * i])
             for i, zero in enumerate(zero_gain)
         ]
 
@@ -393,6 +409,15 @@ def ordering(rate_left: float, rate_zero: float, rate_right: float) -> float:
     the commands swapped (``separation``): > 0 only when the two commands turn the course to opposite
     sides of the zero-gain run's, whichever turns it left; <= 0 when both turn it the same way."""
     return max(separation(rate_left, rate_zero, rate_right), separation(rate_right, rate_zero, rate_left))
+
+
+def sides(rate_left: float, rate_zero: float, rate_right: float) -> float:
+    """B = min(max r, -min r) over the rates r (deg/s) of the runs at +g (left), 0 and -g (right): > 0
+    only when one of the three commands turns the course left and another right, whichever they are
+    (the feedback learns which, ``morphevo.brain.feedback``), and then the smaller of the strongest left
+    and the strongest right turn; <= 0 when every command turns it the same way."""
+    rates = (rate_left, rate_zero, rate_right)
+    return min(max(rates), -min(rates))
 
 
 def steering_factor(m: float, threshold: float = 0.0) -> float:

@@ -97,7 +97,9 @@ class EvolutionSettings:
     the agent's own zero-gain distance, scored by arriving; evaluations of at least 10 s; with
     ``fitness_walk`` W > 0 m a replicate that walks less than W is not sent and scores D / W - 1; with
     ``fitness_ordering`` O_s > 0 deg/s a sent replicate scores at most tanh(O / O_s), O how far the
-    fixed commands -g and +g turn the course to opposite sides of gain 0's); each
+    fixed commands -g and +g turn the course to opposite sides of gain 0's, or with
+    ``fitness_ordering_form`` "both-sides" how far one of the three commands turns it left and another
+    right); each
     individual is scored over ``fitness_replicates`` perturbed replicates, aggregated by
     ``fitness_statistic`` ("mean" or a quantile in [0, 1]); with ``fitness_evaluations`` M > 1 a
     survivor is scored again, on its next replicates, in each generation it survives until it has M
@@ -144,6 +146,7 @@ class EvolutionSettings:
     fitness_distance: float = DEFAULT_TARGET_DISTANCE
     fitness_walk: float = 0.0
     fitness_ordering: float = 0.0
+    fitness_ordering_form: str = "ordered"
     channel: str = "paper"
     sensory_limit: float | None = None
     carrier: str = "imu"
@@ -267,6 +270,7 @@ class EvolutionSettings:
             sensory_entry=self.sensory_entry,
             walk=self.fitness_walk,
             ordering=self.fitness_ordering,
+            ordering_form=self.fitness_ordering_form,
         )
 
     def develop(self, genome: dict[str, Any], dynamics: str | None = None) -> tuple[Body, CpgBrain]:
