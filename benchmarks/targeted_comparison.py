@@ -95,9 +95,11 @@ from morphevo.analysis.significance import STEERED, SteeringVerdict, holm, judge
 from morphevo.body.measures import PAPER_MEASURES
 from morphevo.errors import MorphevoError
 from morphevo.evolve.evaluation import default_workers, evaluate_genome
+from morphevo.evolve.fitness import ordering, sides
 from morphevo.evolve.settings import EvolutionSettings, preset
 from morphevo.goto.agent import Choice
 from morphevo.goto.evaluate import GotoDesign, goto_results, run_goto_eval
+from morphevo.sim.course import course_turning_rate
 from morphevo.steering.calibrate import PAPER_GAIN, PAPER_HINGE, Design, run_calibration, stored_calibration
 from morphevo.steering.choose import choose_agents, chosen_agents
 from morphevo.steering.steer import (
@@ -288,7 +290,8 @@ def study(db: str, arm: str) -> None:
 @dataclass
 class Agent:
     """One chosen agent: its repetition, measures, steering verdict and command verdict on fresh
-    replicates ("failed" when a fresh run failed), goto directions reached (feedback, open loop) and D."""
+    replicates ("failed" when a fresh run failed), goto directions reached (feedback, open loop), D and
+    the mean course turning rates at -g, 0, +g on the fresh replicates (deg/s, NaN when not judged so)."""
 
     id: int
     seed: int
@@ -299,6 +302,7 @@ class Agent:
     successes: int
     baseline: int
     distance: float
+    rates: tuple[float, float, float]
 
     @property
     def steerable(self) -> bool:
@@ -309,14 +313,19 @@ class Agent:
         return self.commands == CommandVerdict.BOTH_WAYS
 
 
-def _verdicts(found: StoredArm, s: EvolutionSettings, arm: str) -> dict[int, tuple[str, str]]:
-    """Each chosen agent's steering verdict and command verdict (``analysis.commands``: gain 0 and both
-    gains as commands) on fresh replicates, from what is stored."""
-    failed = ("failed", "failed")
+#: What ``_verdicts`` gives an agent whose fresh runs failed, or an arm without stored rates.
+FAILED = ("failed", "failed", (math.nan,) * 3)
+
+
+def _verdicts(found: StoredArm, s: EvolutionSettings, arm: str) -> dict[int, tuple[str, str, tuple]]:
+    """Each chosen agent's steering verdict, command verdict (``analysis.commands``: gain 0 and both
+    gains as commands) and mean course turning rates at -g, 0, +g (deg/s; NaN for the displacement arms,
+    judged by calibration) on fresh replicates, from what is stored."""
     if arm in DISPLACEMENT_ARMS:
         result = stored_calibration(found.store, s.name, CALIBRATION, duration=STEERING_DURATION)
-        verdicts = {a.robot: (a.calibrated.verdict, a.calibrated.commands) for a in result.agents}
-        return {c.individual_id: verdicts.get(c.individual_id, failed) for c in found.chosen}
+        nan = FAILED[2]
+        verdicts = {a.robot: (a.calibrated.verdict, a.calibrated.commands, nan) for a in result.agents}
+        return {c.individual_id: verdicts.get(c.individual_id, FAILED) for c in found.chosen}
     setup = SteeringSetup(EVOLVED_CHANNEL, s.physics, STEERING_DURATION, s.dynamics)
     runs = stored_replicates(found.session, [c.individual_id for c in found.chosen], setup)
     gains = (-s.fitness_gain, 0.0, s.fitness_gain)
@@ -326,10 +335,17 @@ def _verdicts(found: StoredArm, s: EvolutionSettings, arm: str) -> dict[int, tup
         if not any(run is None or run.failure for group in own.values() for run in group):
             groups[str(c.individual_id)] = {g: [trajectory(r) for r in group] for g, group in own.items()}
     if not groups:
-        return {c.individual_id: failed for c in found.chosen}
+        return {c.individual_id: FAILED for c in found.chosen}
+    rates = {
+        int(robot): tuple(float(np.mean([course_turning_rate(run) for run in own[g]])) for g in gains)
+        for robot, own in groups.items()
+    }
     commands = {int(v.robot_id): str(v.verdict) for v in judge_commands(groups)}
-    judged = {int(v.robot_id): (str(v.verdict), commands[int(v.robot_id)]) for v in judge(groups)}
-    return {c.individual_id: judged.get(c.individual_id, failed) for c in found.chosen}
+    judged = {
+        int(v.robot_id): (str(v.verdict), commands[int(v.robot_id)], rates[int(v.robot_id)])
+        for v in judge(groups)
+    }
+    return {c.individual_id: judged.get(c.individual_id, FAILED) for c in found.chosen}
 
 
 def load_arm(db: str, arm: str) -> list[Agent] | None:
@@ -351,7 +367,7 @@ def load_arm(db: str, arm: str) -> list[Agent] | None:
         verdicts = _verdicts(found, s, arm)
         individuals = {c.individual_id: c.individual for c in found.chosen}
         agents = []
-        for robot, (verdict, commands) in verdicts.items():
+        for robot, (verdict, commands, rates) in verdicts.items():
             result, individual = results.get(robot), individuals[robot]
             agents.append(
                 Agent(
@@ -364,6 +380,7 @@ def load_arm(db: str, arm: str) -> list[Agent] | None:
                     0 if result is None else result.successes(result.feedback),
                     0 if result is None else result.successes(result.open_loop),
                     math.nan if result is None or result.distance is None else result.distance,
+                    rates,
                 )
             )
         return agents
@@ -433,6 +450,18 @@ def traits(agents: list[Agent], verdict: str = "steerable") -> list[tuple[str, f
     return [(*row, float(q)) for row, q in zip(found, adjusted, strict=True)]
 
 
+def _rates_text(rates: tuple[float, float, float]) -> str:
+    """ ", rates -g/0/+g a/b/c deg/s (O o, B b)": the ordering score O and its form on both sides B of
+    the mean rates (``morphevo.evolve.fitness``); empty when there are none."""
+    if not all(map(math.isfinite, rates)):
+        return ""
+    right, zero, left = rates
+    return (
+        f", rates -g/0/+g {right:.1f}/{zero:.1f}/{left:.1f} deg/s "
+        f"(O {ordering(left, zero, right):.1f}, B {sides(left, zero, right):.1f})"
+    )
+
+
 def analyse(dbs: Sequence[str], as_json: bool) -> None:
     """Each studied arm's agents (pooled over the stores ``dbs``, one seed each), each other arm against
     its control (when studied), and the traits of the agents that pass either verdict, of all of them."""
@@ -474,6 +503,7 @@ def analyse(dbs: Sequence[str], as_json: bool) -> None:
                 f"  robot {agent.id} (seed {agent.seed}, repetition {agent.repetition}): {agent.verdict}, "
                 f"{agent.commands}, "
                 f"goto {agent.successes}/8 (open loop {agent.baseline}/8), D {agent.distance:.2f} m"
+                + _rates_text(agent.rates)
             )
     for arm in [arm for arm in arms if arm != "displacement"]:
         control = CONTROLS.get(arm, "displacement")
