@@ -476,8 +476,8 @@ def analyse(dbs: Sequence[str], as_json: bool) -> None:
                 raise MorphevoError(f"{db}: the {arm} arm of seed {min(twice)} is in an earlier store too")
             arms.setdefault(arm, []).extend(agents)
     missing = [arm for arm in ARMS if arm not in arms]
-    if missing:
-        say(f"not studied yet: {', '.join(missing)}")
+    if missing:  # beside the JSON document, not in it
+        print(f"not studied yet: {', '.join(missing)}", file=sys.stderr if as_json else sys.stdout)
     if not arms:
         return
     everyone = [agent for agents in arms.values() for agent in agents]
