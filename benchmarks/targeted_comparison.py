@@ -68,7 +68,9 @@ Run everything and print the analysis (resumable: the same command continues)::
 
     nice -n 5 python benchmarks/targeted_comparison.py all --db runs/targeted-comparison.sqlite
 
-``analyse --db ...`` prints the analysis of what is stored (``--json`` for all numbers). ``winners --db
+``analyse --db ...`` prints the analysis of what is stored (each agent of an evolved arm with its mean
+course turning rates at -g, 0, +g on the fresh replicates and their O and B, ``morphevo.evolve.fitness``;
+``--json`` for all numbers). ``winners --db
 ...`` measures the winner's curse of the evolved arms: each repetition's best, its stored F against its
 F under ``WINNER_SEEDS`` other fitness seeds (other bearings and replicates; simulated, not stored).
 """
