@@ -194,6 +194,8 @@ def test_the_term_never_raises_a_genome_above_its_arrival_score_in_real_mujoco(f
     assert o == measure(*(course_turning_rate(r) for r in (paired[1], zero[0], paired[0])))
     key = phenotype_key(genome, "RK4@5ms", 22.0, "continuous", ordered, body="gecko")
     assert key != phenotype_key(genome, "RK4@5ms", 22.0, "continuous", fitness, body="gecko")
+    other = dataclasses.replace(ordered, ordering_form="both-sides" if form == "ordered" else "ordered")
+    assert key != phenotype_key(genome, "RK4@5ms", 22.0, "continuous", other, body="gecko")
 
 
 @pytest.mark.parametrize("value", [-1.0, 90.5, math.nan, math.inf, True, "5", None], ids=lambda v: repr(v))
