@@ -315,8 +315,10 @@ class Agent:
         return self.commands == CommandVerdict.BOTH_WAYS
 
 
-#: What ``_verdicts`` gives an agent whose fresh runs failed, or an arm without stored rates.
-FAILED = ("failed", "failed", (math.nan,) * 3)
+#: The rates of an agent judged without them (by calibration), or whose fresh runs failed.
+NO_RATES = (math.nan,) * 3
+#: What ``_verdicts`` gives an agent whose fresh runs failed.
+FAILED = ("failed", "failed", NO_RATES)
 
 
 def _verdicts(found: StoredArm, s: EvolutionSettings, arm: str) -> dict[int, tuple[str, str, tuple]]:
@@ -325,8 +327,7 @@ def _verdicts(found: StoredArm, s: EvolutionSettings, arm: str) -> dict[int, tup
     judged by calibration) on fresh replicates, from what is stored."""
     if arm in DISPLACEMENT_ARMS:
         result = stored_calibration(found.store, s.name, CALIBRATION, duration=STEERING_DURATION)
-        nan = FAILED[2]
-        verdicts = {a.robot: (a.calibrated.verdict, a.calibrated.commands, nan) for a in result.agents}
+        verdicts = {a.robot: (a.calibrated.verdict, a.calibrated.commands, NO_RATES) for a in result.agents}
         return {c.individual_id: verdicts.get(c.individual_id, FAILED) for c in found.chosen}
     setup = SteeringSetup(EVOLVED_CHANNEL, s.physics, STEERING_DURATION, s.dynamics)
     runs = stored_replicates(found.session, [c.individual_id for c in found.chosen], setup)

@@ -71,10 +71,6 @@ from morphevo.sim.trajectory import Trajectory
 FITNESSES = ("displacement", "steerable", "targeted", "arrival")
 #: The fitnesses whose runs are sent toward targets by feedback.
 SENT = ("targeted", "arrival")
-#: What the ordering term of ``arrival`` measures of the three commands' course turning rates:
-#: "ordered" (``ordering``: -g and +g turn the course to opposite sides of gain 0's) or "both-sides"
-#: (``sides``: one command turns it left and another right).
-ORDERING_FORMS = ("ordered", "both-sides")
 #: The paper's steering gain (its runs use -0.05, 0, +0.05): the default g of ``steerable``.
 DEFAULT_GAIN = 0.05
 #: Separation of the turning rates (deg/s) at which the steering factor is (1 + tanh 1) / 2 = 0.88.
@@ -282,7 +278,7 @@ class Fitness:
         ):
             raise ValueError(f"{len(zero_gain)} zero-gain and {len(ordering_runs)} ordering runs")
         rates = [course_turning_rate(run) for run in ordering_runs]
-        form = ordering if self.ordering_form == "ordered" else sides
+        form = ORDERING_FORMS[self.ordering_form]
         return [
             form(rates[2 * i + 1], course_turning_rate(zero), rates[2 * i])
             for i, zero in enumerate(zero_gain)
@@ -393,10 +389,6 @@ class Fitness:
         return steerable_score(zero.fitness, *rates, threshold=self.threshold)
 
 
-#: The paper's fitness: one unperturbed run at s = 0, its displacement (Eq. 4).
-DISPLACEMENT = Fitness()
-
-
 def separation(rate_left: float, rate_zero: float, rate_right: float) -> float:
     """m = min(r(+g) - r(0), r(0) - r(-g)), deg/s: the smaller of the two opposite turning effects,
     positive only when the positive gain turns the course left of the zero-gain run and the negative
@@ -418,6 +410,14 @@ def sides(rate_left: float, rate_zero: float, rate_right: float) -> float:
     and the strongest right turn; <= 0 when every command turns it the same way."""
     rates = (rate_left, rate_zero, rate_right)
     return min(max(rates), -min(rates))
+
+
+#: What the ordering term of ``arrival`` measures of the three commands' course turning rates, by
+#: ``fitness_ordering_form``: "ordered" (``ordering``: -g and +g turn the course to opposite sides of
+#: gain 0's) or "both-sides" (``sides``: one command turns it left and another right).
+ORDERING_FORMS = {"ordered": ordering, "both-sides": sides}
+#: The paper's fitness: one unperturbed run at s = 0, its displacement (Eq. 4).
+DISPLACEMENT = Fitness()
 
 
 def steering_factor(m: float, threshold: float = 0.0) -> float:
