@@ -42,6 +42,10 @@ number of individuals evaluated; the simulated seconds differ and are reported):
   (``fitness_ordering_form`` = "both-sides"): a sent replicate scores at most tanh(B / O_s), B how far
   one command turns the course left and another right, what the feedback needs to reach targets on
   both sides; the same control.
+- ``tree-both-slow``: the ``tree-ordered-slow`` arm with both at once (``fitness_ordering_form`` =
+  "ordered-both-sides"): a sent replicate scores at most tanh(min(O, B) / O_s), so -g and +g must turn
+  the course to opposite sides of gain 0's (what the statistical verdict asks) and of straight (what the
+  feedback needs); the same control.
 - ``tree-staged-ordered``: ``tree-arrival``'s final populations (``initial_population``) evolved
   ``STAGE`` generations more with the ordering term (the ``tree-ordered`` arm's fitness): selection for
   commands that order among bodies and brains that already arrive; its budget is ``tree-arrival``'s
@@ -158,6 +162,7 @@ ARMS = (
     "tree-ordered",
     "tree-ordered-slow",
     "tree-sides-slow",
+    "tree-both-slow",
     "tree-staged-ordered",
     "tree-displacement",
 )
@@ -172,7 +177,14 @@ EVOLVED_ARMS = tuple(arm for arm in ARMS if arm not in DISPLACEMENT_ARMS)
 #: The arm each arm is compared with, where it is not ``displacement``: the same start, for displacement.
 CONTROLS = {
     arm: "tree-displacement"
-    for arm in ("tree-arrival", "tree-ordered", "tree-ordered-slow", "tree-sides-slow", "tree-staged-ordered")
+    for arm in (
+        "tree-arrival",
+        "tree-ordered",
+        "tree-ordered-slow",
+        "tree-sides-slow",
+        "tree-both-slow",
+        "tree-staged-ordered",
+    )
 }
 #: What the arrival arms change of the targeted arms: the ``arrival-quick`` preset's fitness.
 ARRIVAL = {key: getattr(preset("arrival-quick"), key) for key in ("fitness", "duration")}
@@ -217,6 +229,9 @@ def settings(arm: str) -> EvolutionSettings:
         return settings("tree-ordered").replace(name=base.name, body_mutation_probability=SLOW_BODY)
     if arm == "tree-sides-slow":
         return settings("tree-ordered-slow").replace(name=base.name, fitness_ordering_form="both-sides")
+    if arm == "tree-both-slow":
+        strict = "ordered-both-sides"
+        return settings("tree-ordered-slow").replace(name=base.name, fitness_ordering_form=strict)
     if arm == "tree-staged-ordered":
         return settings("tree-ordered").replace(
             name=base.name,

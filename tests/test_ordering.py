@@ -17,7 +17,7 @@ from morphevo.brain.cpg import random_cpg_brain
 from morphevo.cli import main
 from morphevo.errors import MorphevoError
 from morphevo.evolve.evaluation import develop_genome, evaluate_genome, phenotype_key
-from morphevo.evolve.fitness import Fitness, ordering, separation, sides
+from morphevo.evolve.fitness import ORDERING_FORMS, Fitness, ordered_sides, ordering, separation, sides
 from morphevo.evolve.run import run_experiment
 from morphevo.evolve.settings import preset
 from morphevo.genome.genome import random_genome
@@ -65,6 +65,21 @@ def test_the_both_sides_score_is_positive_only_when_one_command_turns_left_and_a
     assert sides(*(r + shift + abs(min(three)) for r in three)) <= 0
 
 
+@given(rates, rates, rates)
+def test_the_ordered_both_sides_score_is_positive_only_when_the_commands_straddle_both_courses(
+    left, zero, right
+):
+    both = ordered_sides(left, zero, right)
+    assert both == min(ordering(left, zero, right), sides(left, zero, right))
+    # the commands order around gain 0's course and turn it to opposite sides of straight
+    straddle = min(left, right) < min(zero, 0.0) and max(zero, 0.0) < max(left, right)
+    assert (both > 0) == straddle
+    assert both == ordered_sides(right, zero, left)  # whichever command turns it left
+    assert both == pytest.approx(ordered_sides(-left, -zero, -right))  # a mirrored body
+    if both > 0:  # then the two commands are the extremes: the smallest turn or separation
+        assert both == pytest.approx(min(abs(left), abs(right), abs(left - zero), abs(right - zero)))
+
+
 def test_the_two_forms_part_where_the_agents_measured_by_the_feedback_did():
     # course turning rates (deg/s) at -1, 0, +1 of two evolved geckos that reach 3 and 0 of 8 targets:
     # every command turns them left, yet O > 0
@@ -72,6 +87,11 @@ def test_the_two_forms_part_where_the_agents_measured_by_the_feedback_did():
         assert ordering(left, zero, right) > 0 >= sides(left, zero, right)
     # one that reaches 7-8 of 8 with -1 straight and +1 left of a course turning right: O < 0 < B
     assert sides(15.3, -3.4, 0.1) == pytest.approx(3.4) and ordering(15.3, -3.4, 0.1) < 0
+    # a steerable agent (-1 right, +1 left of gain 0's course) that reaches 8 of 8: the separation of
+    # -1 from gain 0 (9.9 deg/s) is the smallest of the four
+    assert ordered_sides(23.5, -8.2, -18.1) == pytest.approx(9.9)
+    # the forms' table: every measure the settings accept, and no other
+    assert {"ordered": ordering, "both-sides": sides, "ordered-both-sides": ordered_sides} == ORDERING_FORMS
 
 
 def _arc(rate_deg: float, seconds: float = 20.0, speed: float = 0.05) -> Trajectory:
@@ -116,6 +136,9 @@ def test_the_orders_come_from_the_runs_course_turning_rates(left0, right0, left1
     both = dataclasses.replace(ORDERED, ordering_form="both-sides")
     expected = [sides(left0, 2.0, right0), sides(left1, -3.0, right1)]
     assert both.ordering_scores(zero, paired) == pytest.approx(expected, abs=1e-6)
+    strict = dataclasses.replace(ORDERED, ordering_form="ordered-both-sides")
+    expected = [ordered_sides(left0, 2.0, right0), ordered_sides(left1, -3.0, right1)]
+    assert strict.ordering_scores(zero, paired) == pytest.approx(expected, abs=1e-6)
 
 
 @given(st.floats(-30, 30), st.floats(-30, 30))
@@ -167,12 +190,14 @@ def test_an_agent_that_ignores_its_input_orders_nothing_in_real_mujoco():
     assert fitness.ordering_scores(zero, paired) == [0.0]
     both = dataclasses.replace(fitness, ordering_form="both-sides")  # no command turns it the other way
     assert both.ordering_scores(zero, paired) == [-abs(course_turning_rate(zero[0]))]
+    strict = dataclasses.replace(fitness, ordering_form="ordered-both-sides")
+    assert strict.ordering_scores(zero, paired) == [min(0.0, -abs(course_turning_rate(zero[0])))]
     distance = max(zero[0].fitness, 0.05)
     runs = run_batch(simulator, fitness.brains(deaf, GENOME, [distance]), 11.0)
     assert fitness.score(runs, GENOME, [distance], [0.0]) <= 0.0
 
 
-@pytest.mark.parametrize("form", ["ordered", "both-sides"])
+@pytest.mark.parametrize("form", list(ORDERING_FORMS))
 def test_the_term_never_raises_a_genome_above_its_arrival_score_in_real_mujoco(form):
     genome = genome_to_dict(random_genome(np.random.default_rng(11), with_channel=True))
     fitness = Fitness("arrival", gain=1.0, targets=2, seed=3, carrier="command", sensory_entry="amplitude")
@@ -190,12 +215,13 @@ def test_the_term_never_raises_a_genome_above_its_arrival_score_in_real_mujoco(f
     paired = run_batch(simulator, ordered.ordering_brains(starts), 11.0)
     (o,) = ordered.ordering_scores(zero, paired)
     assert first.fitness == pytest.approx(min(plain.fitness, math.tanh(o / 5.0)))
-    measure = ordering if form == "ordered" else sides
+    measure = ORDERING_FORMS[form]
     assert o == measure(*(course_turning_rate(r) for r in (paired[1], zero[0], paired[0])))
     key = phenotype_key(genome, "RK4@5ms", 22.0, "continuous", ordered, body="gecko")
     assert key != phenotype_key(genome, "RK4@5ms", 22.0, "continuous", fitness, body="gecko")
-    other = dataclasses.replace(ordered, ordering_form="both-sides" if form == "ordered" else "ordered")
-    assert key != phenotype_key(genome, "RK4@5ms", 22.0, "continuous", other, body="gecko")
+    for other in set(ORDERING_FORMS) - {form}:
+        changed = dataclasses.replace(ordered, ordering_form=other)
+        assert key != phenotype_key(genome, "RK4@5ms", 22.0, "continuous", changed, body="gecko")
 
 
 @pytest.mark.parametrize("value", [-1.0, 90.5, math.nan, math.inf, True, "5", None], ids=lambda v: repr(v))

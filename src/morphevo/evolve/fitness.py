@@ -270,7 +270,7 @@ class Fitness:
     ) -> list[float]:
         """The ordering score O (deg/s) of each replicate, from its zero-gain run and its runs at -g and
         +g (in the order of ``distance_brains`` and ``ordering_brains``): ``ordering`` of their course
-        turning rates, or with ``ordering_form`` "both-sides" ``sides``."""
+        turning rates, or the measure of another ``ordering_form`` (``ORDERING_FORMS``)."""
         if (
             len(zero_gain) != self.replicates
             or len(ordering_runs) != 2 * self.replicates
@@ -412,10 +412,19 @@ def sides(rate_left: float, rate_zero: float, rate_right: float) -> float:
     return min(max(rates), -min(rates))
 
 
+def ordered_sides(rate_left: float, rate_zero: float, rate_right: float) -> float:
+    """min(O, B), deg/s (``ordering``, ``sides``): > 0 only when -g and +g turn the course to opposite
+    sides of the zero-gain run's and one of them turns it left and the other right, the steering the
+    paper asks of its channel (a command each way, around gain 0's course); then the smallest of the
+    two separations and the two turns."""
+    return min(ordering(rate_left, rate_zero, rate_right), sides(rate_left, rate_zero, rate_right))
+
+
 #: What the ordering term of ``arrival`` measures of the three commands' course turning rates, by
 #: ``fitness_ordering_form``: "ordered" (``ordering``: -g and +g turn the course to opposite sides of
-#: gain 0's) or "both-sides" (``sides``: one command turns it left and another right).
-ORDERING_FORMS = {"ordered": ordering, "both-sides": sides}
+#: gain 0's), "both-sides" (``sides``: one command turns it left and another right) or
+#: "ordered-both-sides" (``ordered_sides``: both at once).
+ORDERING_FORMS = {"ordered": ordering, "both-sides": sides, "ordered-both-sides": ordered_sides}
 #: The paper's fitness: one unperturbed run at s = 0, its displacement (Eq. 4).
 DISPLACEMENT = Fitness()
 

@@ -99,7 +99,7 @@ class EvolutionSettings:
     ``fitness_ordering`` O_s > 0 deg/s a sent replicate scores at most tanh(O / O_s), O how far the
     fixed commands -g and +g turn the course to opposite sides of gain 0's, or with
     ``fitness_ordering_form`` "both-sides" how far one of the three commands turns it left and another
-    right); each
+    right, with "ordered-both-sides" the lesser of the two); each
     individual is scored over ``fitness_replicates`` perturbed replicates, aggregated by
     ``fitness_statistic`` ("mean" or a quantile in [0, 1]); with ``fitness_evaluations`` M > 1 a
     survivor is scored again, on its next replicates, in each generation it survives until it has M
