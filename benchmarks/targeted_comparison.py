@@ -174,18 +174,9 @@ WINNER_SEEDS = range(1000, 1006)
 DISPLACEMENT_ARMS = ("displacement", "tree-displacement")
 #: The arms that take the evolved channel (studied without calibration).
 EVOLVED_ARMS = tuple(arm for arm in ARMS if arm not in DISPLACEMENT_ARMS)
-#: The arm each arm is compared with, where it is not ``displacement``: the same start, for displacement.
-CONTROLS = {
-    arm: "tree-displacement"
-    for arm in (
-        "tree-arrival",
-        "tree-ordered",
-        "tree-ordered-slow",
-        "tree-sides-slow",
-        "tree-both-slow",
-        "tree-staged-ordered",
-    )
-}
+#: The arm each arm is compared with, where it is not ``displacement``: the same start, for displacement
+#: (every arm whose bodies are trees from ``TREE_BODIES``).
+CONTROLS = {arm: "tree-displacement" for arm in EVOLVED_ARMS if arm.startswith("tree-")}
 #: What the arrival arms change of the targeted arms: the ``arrival-quick`` preset's fitness.
 ARRIVAL = {key: getattr(preset("arrival-quick"), key) for key in ("fitness", "duration")}
 #: What the amplitude arm changes of the targeted arm: the ``targeted-amplitude-quick`` preset's entry.
