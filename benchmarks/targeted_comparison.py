@@ -46,6 +46,9 @@ number of individuals evaluated; the simulated seconds differ and are reported):
   "ordered-both-sides"): a sent replicate scores at most tanh(min(O, B) / O_s), so -g and +g must turn
   the course to opposite sides of gain 0's (what the statistical verdict asks) and of straight (what the
   feedback needs); the same control.
+- ``tree-both-walk``: the ``tree-both-slow`` arm with a walk W = ``TREE_WALK`` m (``fitness_walk``):
+  under a term that is < 0 for a walker whose commands do not yet straddle both courses, a body that
+  stands still scores 0 and beats it; with the walk it scores -1 and is ranked by how far it walks.
 - ``tree-staged-ordered``: ``tree-arrival``'s final populations (``initial_population``) evolved
   ``STAGE`` generations more with the ordering term (the ``tree-ordered`` arm's fitness): selection for
   commands that order among bodies and brains that already arrive; its budget is ``tree-arrival``'s
@@ -163,6 +166,7 @@ ARMS = (
     "tree-ordered-slow",
     "tree-sides-slow",
     "tree-both-slow",
+    "tree-both-walk",
     "tree-staged-ordered",
     "tree-displacement",
 )
@@ -192,6 +196,9 @@ TREE_BODIES = ("gecko", "spider")
 ORDERING = preset("arrival-ordered-quick").fitness_ordering
 #: The share of mutated children whose body the ``tree-ordered-slow`` arm mutates (their brain: all).
 SLOW_BODY = 0.25
+#: The walk of the ``tree-both-walk`` arm, m in the 20-s zero-gain run: rung (a)'s walk with the ordering
+#: term (docs/evolution.md, "The ordering term with a walk").
+TREE_WALK = 0.3
 #: The generations the ``tree-staged-ordered`` arm adds to ``tree-arrival``'s.
 STAGE = 30
 
@@ -223,6 +230,8 @@ def settings(arm: str) -> EvolutionSettings:
     if arm == "tree-both-slow":
         strict = "ordered-both-sides"
         return settings("tree-ordered-slow").replace(name=base.name, fitness_ordering_form=strict)
+    if arm == "tree-both-walk":
+        return settings("tree-both-slow").replace(name=base.name, fitness_walk=TREE_WALK)
     if arm == "tree-staged-ordered":
         return settings("tree-ordered").replace(
             name=base.name,
