@@ -49,6 +49,9 @@ number of individuals evaluated; the simulated seconds differ and are reported):
 - ``tree-both-walk``: the ``tree-both-slow`` arm with a walk W = ``TREE_WALK`` m (``fitness_walk``):
   under a term that is < 0 for a walker whose commands do not yet straddle both courses, a body that
   stands still scores 0 and beats it; with the walk it scores -1 and is ranked by how far it walks.
+- ``tree-both-strong``: the ``tree-both-walk`` arm with the ordering scale ``STRONG_ORDERING`` deg/s
+  instead of ``ORDERING``: tanh(m / O_s) rises until the commands turn the course by about 2 O_s each
+  way, so selection goes on asking for stronger turns than the 10 deg/s at which O_s = 5 saturates.
 - ``tree-staged-ordered``: ``tree-arrival``'s final populations (``initial_population``) evolved
   ``STAGE`` generations more with the ordering term (the ``tree-ordered`` arm's fitness): selection for
   commands that order among bodies and brains that already arrive; its budget is ``tree-arrival``'s
@@ -167,6 +170,7 @@ ARMS = (
     "tree-sides-slow",
     "tree-both-slow",
     "tree-both-walk",
+    "tree-both-strong",
     "tree-staged-ordered",
     "tree-displacement",
 )
@@ -199,6 +203,9 @@ SLOW_BODY = 0.25
 #: The walk of the ``tree-both-walk`` arm, m in the 20-s zero-gain run: rung (a)'s walk with the ordering
 #: term (docs/evolution.md, "The ordering term with a walk").
 TREE_WALK = 0.3
+#: The ordering scale of the ``tree-both-strong`` arm (deg/s): twice ``ORDERING``, for the 15-25 deg/s
+#: each way of the tree agents that reach 8 of 8 (docs/evolution.md, "Targeted locomotion").
+STRONG_ORDERING = 10.0
 #: The generations the ``tree-staged-ordered`` arm adds to ``tree-arrival``'s.
 STAGE = 30
 
@@ -232,6 +239,8 @@ def settings(arm: str) -> EvolutionSettings:
         return settings("tree-ordered-slow").replace(name=base.name, fitness_ordering_form=strict)
     if arm == "tree-both-walk":
         return settings("tree-both-slow").replace(name=base.name, fitness_walk=TREE_WALK)
+    if arm == "tree-both-strong":
+        return settings("tree-both-walk").replace(name=base.name, fitness_ordering=STRONG_ORDERING)
     if arm == "tree-staged-ordered":
         return settings("tree-ordered").replace(
             name=base.name,
