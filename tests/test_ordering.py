@@ -1,8 +1,8 @@
 """The arrival fitness's ordering term (docs/evolution.md, "The ordering term"): the ordering score O
-of three course turning rates and its form on both sides of 0 (B), the paired runs at -g and +g beside
-each zero-gain run, the score min(F, tanh(O / O_s)) on synthetic paths, real MuJoCo runs of an agent
-that ignores its input (O = 0, B <= 0, score <= 0) and of a genome (never above its score without the
-term), and the refused settings."""
+of three course turning rates, its form on both sides of 0 (B) and both at once (min(O, B)), the
+paired runs at -g and +g beside each zero-gain run, the score min(F, tanh(O / O_s)) on synthetic
+paths, real MuJoCo runs of an agent that ignores its input (O = 0, B <= 0, score <= 0) and of a genome
+(never above its score without the term), and the refused settings."""
 
 import dataclasses
 import math
@@ -80,7 +80,7 @@ def test_the_ordered_both_sides_score_is_positive_only_when_the_commands_straddl
         assert both == pytest.approx(min(abs(left), abs(right), abs(left - zero), abs(right - zero)))
 
 
-def test_the_two_forms_part_where_the_agents_measured_by_the_feedback_did():
+def test_the_forms_part_where_the_agents_measured_by_the_feedback_did():
     # course turning rates (deg/s) at -1, 0, +1 of two evolved geckos that reach 3 and 0 of 8 targets:
     # every command turns them left, yet O > 0
     for right, zero, left in ((4.6, 8.6, 17.5), (0.0, 2.7, 13.4)):
@@ -191,7 +191,7 @@ def test_an_agent_that_ignores_its_input_orders_nothing_in_real_mujoco():
     both = dataclasses.replace(fitness, ordering_form="both-sides")  # no command turns it the other way
     assert both.ordering_scores(zero, paired) == [-abs(course_turning_rate(zero[0]))]
     strict = dataclasses.replace(fitness, ordering_form="ordered-both-sides")
-    assert strict.ordering_scores(zero, paired) == [min(0.0, -abs(course_turning_rate(zero[0])))]
+    assert strict.ordering_scores(zero, paired) == [-abs(course_turning_rate(zero[0]))]  # as B
     distance = max(zero[0].fitness, 0.05)
     runs = run_batch(simulator, fitness.brains(deaf, GENOME, [distance]), 11.0)
     assert fitness.score(runs, GENOME, [distance], [0.0]) <= 0.0
