@@ -205,7 +205,7 @@ SLOW_BODY = 0.25
 TREE_WALK = 0.3
 #: The ordering scale of the ``tree-both-strong`` arm (deg/s): twice ``ORDERING``, for the 15-25 deg/s
 #: each way of the tree agents that reach 8 of 8 (docs/evolution.md, "Targeted locomotion").
-STRONG_ORDERING = 10.0
+STRONG_ORDERING = 2 * ORDERING
 #: The generations the ``tree-staged-ordered`` arm adds to ``tree-arrival``'s.
 STAGE = 30
 
