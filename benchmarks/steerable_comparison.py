@@ -375,7 +375,8 @@ def difference(a: Outcome, b: Outcome, name: str) -> Difference:
 def table(a: Outcome, b: Outcome) -> str:
     """B against A (the reference) as a Markdown table (docs/evolution.md): per quantity both arms, the
     difference B - A over the agents with its interval, test, p, minimum effect and call, then the
-    repetitions' own values and the exact permutation test over them (3 against 3: p >= 0.1)."""
+    repetitions' own values and the permutation test over them (3 against 3: p >= 0.1; exact up to
+    ``MAX_PERMUTATION_VALUES`` repetitions, Monte Carlo beyond)."""
     lines = [
         f"| quantity | {a.arm.name} | {b.arm.name} | B - A [95 % CI] | test, p | minimum | call "
         "| per repetition A; B | permutation p |",
@@ -400,7 +401,7 @@ def table_row(label: str, cells: Sequence[str], d: Difference, reps: Sequence[np
     shown = "; ".join(" ".join(f"{v:.2f}" for v in r) for r in reps)
     return (
         f"| {label} | {cells[0]} | {cells[1]} | {d.estimate:+.2f} [{d.low:+.2f}, {d.high:+.2f}] | "
-        f"{d.test}, {d.p:.2g} | {d.delta:g} | {d.call} | {shown} | {permutation_p(*reps):.2g} |"
+        f"{d.test}, {d.p:.2g} | {d.delta:g} | {d.call} | {shown} | {permutation_p(*reps, resampler()):.2g} |"
     )
 
 

@@ -1,9 +1,10 @@
 """Two groups compared (morphevo.analysis.groups): intervals against published and closed-form values, the
-exact permutation test by hand, the calls against a minimum effect, properties of the difference of
-medians, bad input."""
+exact permutation test by hand and its Monte Carlo form against a full enumeration, the calls against a
+minimum effect, properties of the difference of medians, bad input."""
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -12,6 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from morphevo.analysis.groups import (
+    PERMUTATIONS,
     Call,
     call,
     clopper_pearson,
@@ -50,8 +52,40 @@ def test_exact_permutation_test_by_hand():
     assert permutation_p([1, 2, 3], [1, 2, 3]) == 1.0
     # 2 against 2: [0, 1] vs [2, 3]: splits {2,3} and {0,1} of the C(4, 2) = 6
     assert permutation_p([0, 1], [2, 3]) == pytest.approx(2 / 6)
-    with pytest.raises(MorphevoError, match="at most 20"):
+    with pytest.raises(MorphevoError, match="at most 20 values; for 22 the Monte Carlo test needs"):
         permutation_p(range(11), range(11))
+
+
+def test_monte_carlo_permutation_test_matches_the_full_enumeration():
+    # 10 against 11 values (21: one more than the exact test takes), enumerated here in full
+    a, b = np.arange(10.0), np.arange(4.0, 15.0)
+    pooled = np.concatenate([a, b])
+    observed = abs(b.mean() - a.mean())
+    exact = np.mean(
+        [
+            abs(pooled[list(s)].mean() - np.delete(pooled, s).mean()) >= observed * (1 - 1e-12)
+            for s in itertools.combinations(range(21), 11)
+        ]
+    )
+    p = permutation_p(a, b, np.random.default_rng(3))
+    assert 0.001 < exact < 0.1  # a p the Monte Carlo test must find, not its floor
+    assert abs(p - exact) < 4 * math.sqrt(exact * (1 - exact) / PERMUTATIONS)
+    assert permutation_p(a, b, np.random.default_rng(3)) == p  # seeded: the same p every time
+    # fully separated 11 against 11: no random split reaches it, p is the floor 1 / (1 + draws), not 0
+    assert permutation_p(range(11), range(11, 22), np.random.default_rng(0)) == 1 / (1 + PERMUTATIONS)
+    assert permutation_p([2.0] * 12, [2.0] * 12, np.random.default_rng(0)) == 1.0
+
+
+@settings(max_examples=20, deadline=None)
+@given(
+    st.lists(st.floats(-1e3, 1e3, allow_nan=False), min_size=11, max_size=14),
+    st.lists(st.floats(-1e3, 1e3, allow_nan=False), min_size=10, max_size=14),
+    st.integers(0, 2**32 - 1),
+)
+def test_monte_carlo_permutation_p_is_a_p_value(a, b, seed):
+    p = permutation_p(a, b, np.random.default_rng(seed))
+    assert 1 / (1 + PERMUTATIONS) <= p <= 1
+    assert permutation_p(a, b, np.random.default_rng(seed)) == p
 
 
 def test_calls_against_the_minimum_effect():

@@ -23,6 +23,8 @@ BOOTSTRAP = 10_000
 """Percentile-bootstrap resamples of a median or a difference of medians."""
 MAX_PERMUTATION_VALUES = 20
 """The exact permutation test enumerates every split: at most C(20, 10) = 184,756 of them."""
+PERMUTATIONS = 100_000
+"""Random splits of the Monte Carlo permutation test, for more values than the exact test takes."""
 
 
 class Call(StrEnum):
@@ -144,20 +146,33 @@ def clopper_pearson(k: int, n: int, alpha: float = ALPHA) -> tuple[float, float]
     return low, high
 
 
-def permutation_p(a: np.ndarray | list[float], b: np.ndarray | list[float]) -> float:
-    """Two-sided p of the exact permutation test of mean(B) - mean(A): the share of all C(n_a + n_b, n_b)
-    splits of the pooled values whose |difference of means| reaches the observed one (1e-12 relative
-    tolerance). Its smallest value is 2 / C(n_a + n_b, n_b) (0.1 for 3 against 3)."""
+def permutation_p(
+    a: np.ndarray | list[float], b: np.ndarray | list[float], rng: np.random.Generator | None = None
+) -> float:
+    """Two-sided p of the permutation test of mean(B) - mean(A): the share of the splits of the pooled
+    values whose |difference of means| reaches the observed one (1e-12 relative tolerance). Exact, over
+    all C(n_a + n_b, n_b) splits, for at most ``MAX_PERMUTATION_VALUES`` values (its smallest p is
+    2 / C(n_a + n_b, n_b): 0.1 for 3 against 3); for more, ``PERMUTATIONS`` random splits drawn from
+    ``rng`` and p = (1 + hits) / (1 + PERMUTATIONS), the observed split counted among them, so that p
+    is never 0 (Phipson and Smyth 2010)."""
     x, y = _values("group A", a), _values("group B", b)
     pooled = np.concatenate([x, y])
-    if len(pooled) > MAX_PERMUTATION_VALUES:
-        raise MorphevoError(f"the exact permutation test takes at most {MAX_PERMUTATION_VALUES} values")
-    total = pooled.sum()
-    observed = abs(y.mean() - x.mean())
-    differences = np.array(
-        [
-            pooled[list(split)].sum() / len(y) - (total - pooled[list(split)].sum()) / len(x)
-            for split in itertools.combinations(range(len(pooled)), len(y))
-        ]
-    )
-    return float(np.mean(np.abs(differences) >= observed * (1 - 1e-12)))
+    observed = abs(y.mean() - x.mean()) * (1 - 1e-12)
+    if len(pooled) <= MAX_PERMUTATION_VALUES:
+        splits = np.array(list(itertools.combinations(range(len(pooled)), len(y))))
+        return float(np.mean(np.abs(_mean_differences(pooled, splits)) >= observed))
+    if rng is None:
+        raise MorphevoError(
+            f"the exact permutation test takes at most {MAX_PERMUTATION_VALUES} values; "
+            f"for {len(pooled)} the Monte Carlo test needs a random generator"
+        )
+    splits = rng.permuted(np.tile(np.arange(len(pooled)), (PERMUTATIONS, 1)), axis=1)[:, : len(y)]
+    hits = int(np.sum(np.abs(_mean_differences(pooled, splits)) >= observed))
+    return (1 + hits) / (1 + PERMUTATIONS)
+
+
+def _mean_differences(pooled: np.ndarray, splits: np.ndarray) -> np.ndarray:
+    """mean(B) - mean(A) for every row of ``splits`` (the indices of the pooled values that form B)."""
+    inside = pooled[splits].sum(axis=1)
+    size = splits.shape[1]
+    return inside / size - (pooled.sum() - inside) / (len(pooled) - size)
