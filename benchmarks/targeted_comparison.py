@@ -80,7 +80,8 @@ Run everything and print the analysis (resumable: the same command continues)::
 
 ``analyse --db ...`` prints the analysis of what is stored (each agent of an evolved arm with its mean
 course turning rates at -g, 0, +g on the fresh replicates and their O and B, ``morphevo.evolve.fitness``;
-``--json`` for all numbers). ``winners --db
+the smaller turn each way, min(O, B), of the agents that arrive against the others'; ``--json`` for all
+numbers). ``winners --db
 ...`` measures the winner's curse of the evolved arms: each repetition's best, its stored F against its
 F under ``WINNER_SEEDS`` other fitness seeds (other bearings and replicates; simulated, not stored).
 """
@@ -107,7 +108,7 @@ from morphevo.analysis.significance import STEERED, SteeringVerdict, holm, judge
 from morphevo.body.measures import PAPER_MEASURES
 from morphevo.errors import MorphevoError
 from morphevo.evolve.evaluation import default_workers, evaluate_genome
-from morphevo.evolve.fitness import ordering, sides
+from morphevo.evolve.fitness import ordered_sides, ordering, sides
 from morphevo.evolve.settings import EvolutionSettings, preset
 from morphevo.goto.agent import Choice
 from morphevo.goto.evaluate import GotoDesign, goto_results, run_goto_eval
@@ -477,6 +478,34 @@ def traits(agents: list[Agent], verdict: str = "steerable") -> list[tuple[str, f
     return [(*row, float(q)) for row, q in zip(found, adjusted, strict=True)]
 
 
+#: goto-eval's directions (of 8) an agent reaches to count as arriving (the goal's share).
+ARRIVES = 6
+
+
+def turns_and_arriving(agents: list[Agent]) -> dict[str, float]:
+    """The smaller turn each way, min(O, B) of the mean rates (``ordered_sides``, deg/s), of the agents
+    that reach >= ``ARRIVES`` of 8 directions against the others' (medians, the Mann-Whitney p) and its
+    Spearman rho with the directions reached: over the distinct agents with rates (an individual
+    studied in two arms of one seed, the same seed, id and rates, counts once)."""
+    distinct = {(a.seed, a.id, a.rates): a for a in agents if all(map(math.isfinite, a.rates))}
+    found = [(ordered_sides(a.rates[2], a.rates[1], a.rates[0]), a.successes) for a in distinct.values()]
+    turns = np.array([t for t, _ in found])
+    reached = np.array([n for _, n in found])
+    yes, no = turns[reached >= ARRIVES], turns[reached < ARRIVES]
+    if not (len(yes) and len(no)):
+        return {"arriving": len(yes), "others": len(no)}
+    rho, rho_p = stats.spearmanr(turns, reached)
+    return {
+        "arriving": len(yes),
+        "others": len(no),
+        "median_arriving": float(np.median(yes)),
+        "median_others": float(np.median(no)),
+        "p": float(stats.mannwhitneyu(yes, no).pvalue),
+        "rho": float(rho),
+        "rho_p": float(rho_p),
+    }
+
+
 def _rates_text(rates: tuple[float, float, float]) -> str:
     """ ", rates -g/0/+g a/b/c deg/s (O o, B b)": the ordering score O and its form on both sides B of
     the mean rates (``morphevo.evolve.fitness``); empty when there are none."""
@@ -512,9 +541,10 @@ def analyse(dbs: Sequence[str], as_json: bool) -> None:
         arm: {"simulated_s_per_evaluation": settings(arm).simulated_seconds_per_evaluation} for arm in arms
     }
     found_traits = {verdict: traits(everyone, verdict) for verdict in VERDICTS}
+    turns = turns_and_arriving(everyone)
     if as_json:
         data = {arm: [vars(agent) for agent in agents] for arm, agents in arms.items()}
-        document = {"agents": data, "cost": cost, "traits": found_traits}
+        document = {"agents": data, "cost": cost, "traits": found_traits, "turns": turns}
         print(json.dumps(document, indent=2, default=str))
         return
     arm_seeds = {arm: sorted({a.seed for a in agents}) for arm, agents in arms.items()}
@@ -540,6 +570,17 @@ def analyse(dbs: Sequence[str], as_json: bool) -> None:
         say(f"\nthe nine measures, agents {verdict} against the others (Mann-Whitney, Holm across the nine):")
         for name, yes, no, p, q in rows:
             say(f"  {name:24s} median {yes:.3f} vs {no:.3f}  p {p:.3f}  Holm p {q:.3f}")
+    say(
+        "\nthe smaller turn each way, min(O, B) of the mean rates, of the "
+        f"{turns['arriving']} distinct agents reaching >= {ARRIVES} of 8 against the {turns['others']} others"
+        + (
+            f": median {turns['median_arriving']:.1f} vs {turns['median_others']:.1f} deg/s, Mann-Whitney"
+            f" p {turns['p']:.2g}; Spearman rho with the directions reached {turns['rho']:.2f}"
+            f" (p {turns['rho_p']:.2g})"
+            if "p" in turns
+            else ": no comparison (a group is empty)"
+        )
+    )
 
 
 def fresh_score(s: EvolutionSettings, genome: dict, seed: int) -> float:
