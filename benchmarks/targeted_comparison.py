@@ -52,6 +52,10 @@ number of individuals evaluated; the simulated seconds differ and are reported):
 - ``tree-both-strong``: the ``tree-both-walk`` arm with the ordering scale ``STRONG_ORDERING`` deg/s
   instead of ``ORDERING``: tanh(m / O_s) rises until the commands turn the course by about 2 O_s each
   way, so selection goes on asking for stronger turns than the 10 deg/s at which O_s = 5 saturates.
+- ``tree-both-walk-longer``: ``tree-both-walk``'s final populations (``initial_population``) evolved
+  ``LONGER`` generations more with the same fitness: a larger search for its strongest turners each way,
+  the ones that arrive; its budget is ``tree-both-walk``'s and ``LONGER`` generations more (reported);
+  the same control.
 - ``tree-staged-ordered``: ``tree-arrival``'s final populations (``initial_population``) evolved
   ``STAGE`` generations more with the ordering term (the ``tree-ordered`` arm's fitness): selection for
   commands that order among bodies and brains that already arrive; its budget is ``tree-arrival``'s
@@ -172,6 +176,7 @@ ARMS = (
     "tree-both-slow",
     "tree-both-walk",
     "tree-both-strong",
+    "tree-both-walk-longer",
     "tree-staged-ordered",
     "tree-displacement",
 )
@@ -209,6 +214,8 @@ TREE_WALK = 0.3
 STRONG_ORDERING = 2 * ORDERING
 #: The generations the ``tree-staged-ordered`` arm adds to ``tree-arrival``'s.
 STAGE = 30
+#: The generations the ``tree-both-walk-longer`` arm adds to ``tree-both-walk``'s: twice its search.
+LONGER = COMMON["generations"]
 
 
 def settings(arm: str) -> EvolutionSettings:
@@ -242,6 +249,13 @@ def settings(arm: str) -> EvolutionSettings:
         return settings("tree-both-slow").replace(name=base.name, fitness_walk=TREE_WALK)
     if arm == "tree-both-strong":
         return settings("tree-both-walk").replace(name=base.name, fitness_ordering=STRONG_ORDERING)
+    if arm == "tree-both-walk-longer":
+        return settings("tree-both-walk").replace(
+            name=base.name,
+            initial_bodies=None,
+            initial_population=settings("tree-both-walk").name,
+            generations=LONGER,
+        )
     if arm == "tree-staged-ordered":
         return settings("tree-ordered").replace(
             name=base.name,
@@ -274,6 +288,8 @@ def evolve(db: str, arm: str, workers: int, seed: int = SEED) -> None:
         run_evolution(db, settings("staged-first"), seed, workers)
     if arm == "tree-staged-ordered":
         run_evolution(db, settings("tree-arrival"), seed, workers)
+    if arm == "tree-both-walk-longer":
+        run_evolution(db, settings("tree-both-walk"), seed, workers)
     run_evolution(db, settings(arm), seed, workers)
 
 
