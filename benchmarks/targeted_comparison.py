@@ -216,6 +216,8 @@ STRONG_ORDERING = 2 * ORDERING
 STAGE = 30
 #: The generations the ``tree-both-walk-longer`` arm adds to ``tree-both-walk``'s: twice its search.
 LONGER = COMMON["generations"]
+#: The arm whose final populations an arm starts from (``initial_population``), evolved before it.
+STARTS_FROM = {"tree-staged-ordered": "tree-arrival", "tree-both-walk-longer": "tree-both-walk"}
 
 
 def settings(arm: str) -> EvolutionSettings:
@@ -253,14 +255,14 @@ def settings(arm: str) -> EvolutionSettings:
         return settings("tree-both-walk").replace(
             name=base.name,
             initial_bodies=None,
-            initial_population=settings("tree-both-walk").name,
+            initial_population=settings(STARTS_FROM[arm]).name,
             generations=LONGER,
         )
     if arm == "tree-staged-ordered":
         return settings("tree-ordered").replace(
             name=base.name,
             initial_bodies=None,
-            initial_population=settings("tree-arrival").name,
+            initial_population=settings(STARTS_FROM[arm]).name,
             generations=STAGE,
         )
     if arm == "staged-arrival":
@@ -286,10 +288,8 @@ def settings(arm: str) -> EvolutionSettings:
 def evolve(db: str, arm: str, workers: int, seed: int = SEED) -> None:
     if arm.startswith("staged"):
         run_evolution(db, settings("staged-first"), seed, workers)
-    if arm == "tree-staged-ordered":
-        run_evolution(db, settings("tree-arrival"), seed, workers)
-    if arm == "tree-both-walk-longer":
-        run_evolution(db, settings("tree-both-walk"), seed, workers)
+    if arm in STARTS_FROM:
+        run_evolution(db, settings(STARTS_FROM[arm]), seed, workers)
     run_evolution(db, settings(arm), seed, workers)
 
 
