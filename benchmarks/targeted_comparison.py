@@ -216,8 +216,12 @@ STRONG_ORDERING = 2 * ORDERING
 STAGE = 30
 #: The generations the ``tree-both-walk-longer`` arm adds to ``tree-both-walk``'s: twice its search.
 LONGER = COMMON["generations"]
-#: The arm whose final populations an arm starts from (``initial_population``), evolved before it.
-STARTS_FROM = {"tree-staged-ordered": "tree-arrival", "tree-both-walk-longer": "tree-both-walk"}
+#: The arms that continue another arm's final populations (``initial_population``, that arm evolved
+#: before them): the arm they start from, the arm whose fitness they take, the generations they add.
+CONTINUES = {
+    "tree-staged-ordered": ("tree-arrival", "tree-ordered", STAGE),
+    "tree-both-walk-longer": ("tree-both-walk", "tree-both-walk", LONGER),
+}
 
 
 def settings(arm: str) -> EvolutionSettings:
@@ -251,19 +255,13 @@ def settings(arm: str) -> EvolutionSettings:
         return settings("tree-both-slow").replace(name=base.name, fitness_walk=TREE_WALK)
     if arm == "tree-both-strong":
         return settings("tree-both-walk").replace(name=base.name, fitness_ordering=STRONG_ORDERING)
-    if arm == "tree-both-walk-longer":
-        return settings("tree-both-walk").replace(
+    if arm in CONTINUES:
+        source, fitness_of, generations = CONTINUES[arm]
+        return settings(fitness_of).replace(
             name=base.name,
             initial_bodies=None,
-            initial_population=settings(STARTS_FROM[arm]).name,
-            generations=LONGER,
-        )
-    if arm == "tree-staged-ordered":
-        return settings("tree-ordered").replace(
-            name=base.name,
-            initial_bodies=None,
-            initial_population=settings(STARTS_FROM[arm]).name,
-            generations=STAGE,
+            initial_population=settings(source).name,
+            generations=generations,
         )
     if arm == "staged-arrival":
         return settings("staged").replace(name=base.name, **ARRIVAL)
@@ -288,8 +286,8 @@ def settings(arm: str) -> EvolutionSettings:
 def evolve(db: str, arm: str, workers: int, seed: int = SEED) -> None:
     if arm.startswith("staged"):
         run_evolution(db, settings("staged-first"), seed, workers)
-    if arm in STARTS_FROM:
-        run_evolution(db, settings(STARTS_FROM[arm]), seed, workers)
+    if arm in CONTINUES:
+        run_evolution(db, settings(CONTINUES[arm][0]), seed, workers)
     run_evolution(db, settings(arm), seed, workers)
 
 
