@@ -55,13 +55,20 @@ number of individuals evaluated; the simulated seconds differ and are reported):
 - ``tree-both-walk-longer``: ``tree-both-walk``'s final populations (``initial_population``) evolved
   ``LONGER`` generations more with the same fitness: a larger search for its strongest turners each way,
   the ones that arrive; its budget is ``tree-both-walk``'s and ``LONGER`` generations more (reported);
-  the same control.
+  its control is ``tree-displacement-longer``, searched as long.
+- ``tree-both-walk-longest``: ``tree-both-walk-longer``'s final populations evolved ``LONGER``
+  generations more with the same fitness (three times ``tree-both-walk``'s search); its control is
+  ``tree-displacement-longest``, searched as long.
 - ``tree-staged-ordered``: ``tree-arrival``'s final populations (``initial_population``) evolved
   ``STAGE`` generations more with the ordering term (the ``tree-ordered`` arm's fitness): selection for
   commands that order among bodies and brains that already arrive; its budget is ``tree-arrival``'s
   and ``STAGE`` generations more (reported); the same control.
 - ``tree-displacement``: its control, the ``displacement`` arm with the same trees (``TREE_BODIES``):
   what evolving for displacement makes of the same start; studied as the ``displacement`` arm.
+- ``tree-displacement-longer``: ``tree-displacement``'s final populations evolved ``LONGER`` generations
+  more for displacement: the control of ``tree-both-walk-longer`` with the same budget;
+  ``tree-displacement-longest`` its final populations ``LONGER`` generations more, that of
+  ``tree-both-walk-longest``.
 
 The study of an arm: ``choose_agents`` (diverse agents of the final populations), then the steering
 verdict on replicates the evolution never ran (the displacement arm: the calibration's held-out
@@ -177,20 +184,31 @@ ARMS = (
     "tree-both-walk",
     "tree-both-strong",
     "tree-both-walk-longer",
+    "tree-both-walk-longest",
     "tree-staged-ordered",
     "tree-displacement",
+    "tree-displacement-longer",
+    "tree-displacement-longest",
 )
 #: Scores per survivor in the re-scored arms.
 RESCORES = 3
 #: The fitness seeds a repetition's best is scored under again (``winners``): the experiment's is 18.
 WINNER_SEEDS = range(1000, 1006)
 #: The arms evolved for displacement with the paper's channel (studied by calibration).
-DISPLACEMENT_ARMS = ("displacement", "tree-displacement")
+DISPLACEMENT_ARMS = (
+    "displacement",
+    "tree-displacement",
+    "tree-displacement-longer",
+    "tree-displacement-longest",
+)
 #: The arms that take the evolved channel (studied without calibration).
 EVOLVED_ARMS = tuple(arm for arm in ARMS if arm not in DISPLACEMENT_ARMS)
 #: The arm each arm is compared with, where it is not ``displacement``: the same start, for displacement
-#: (every arm whose bodies are trees from ``TREE_BODIES``).
-CONTROLS = {arm: "tree-displacement" for arm in EVOLVED_ARMS if arm.startswith("tree-")}
+#: (every arm whose bodies are trees from ``TREE_BODIES``), searched as long for the longer searches.
+CONTROLS = {arm: "tree-displacement" for arm in EVOLVED_ARMS if arm.startswith("tree-")} | {
+    "tree-both-walk-longer": "tree-displacement-longer",
+    "tree-both-walk-longest": "tree-displacement-longest",
+}
 #: What the arrival arms change of the targeted arms: the ``arrival-quick`` preset's fitness.
 ARRIVAL = {key: getattr(preset("arrival-quick"), key) for key in ("fitness", "duration")}
 #: What the amplitude arm changes of the targeted arm: the ``targeted-amplitude-quick`` preset's entry.
@@ -214,13 +232,17 @@ TREE_WALK = 0.3
 STRONG_ORDERING = 2 * ORDERING
 #: The generations the ``tree-staged-ordered`` arm adds to ``tree-arrival``'s.
 STAGE = 30
-#: The generations the ``tree-both-walk-longer`` arm adds to ``tree-both-walk``'s: twice its search.
+#: The generations each longer arm adds to the arm it continues: that arm's first search once more.
 LONGER = COMMON["generations"]
 #: The arms that continue another arm's final populations (``initial_population``, that arm evolved
-#: before them): the arm they start from, the arm whose fitness they take, the generations they add.
+#: before them, and its own source before it): the arm they start from, the arm whose fitness they
+#: take, the generations they add.
 CONTINUES = {
     "tree-staged-ordered": ("tree-arrival", "tree-ordered", STAGE),
     "tree-both-walk-longer": ("tree-both-walk", "tree-both-walk", LONGER),
+    "tree-both-walk-longest": ("tree-both-walk-longer", "tree-both-walk", LONGER),
+    "tree-displacement-longer": ("tree-displacement", "tree-displacement", LONGER),
+    "tree-displacement-longest": ("tree-displacement-longer", "tree-displacement", LONGER),
 }
 
 
@@ -287,7 +309,7 @@ def evolve(db: str, arm: str, workers: int, seed: int = SEED) -> None:
     if arm.startswith("staged"):
         run_evolution(db, settings("staged-first"), seed, workers)
     if arm in CONTINUES:
-        run_evolution(db, settings(CONTINUES[arm][0]), seed, workers)
+        evolve(db, CONTINUES[arm][0], workers, seed)
     run_evolution(db, settings(arm), seed, workers)
 
 
