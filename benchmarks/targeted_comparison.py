@@ -59,6 +59,15 @@ number of individuals evaluated; the simulated seconds differ and are reported):
 - ``tree-both-walk-longest``: ``tree-both-walk-longer``'s final populations evolved ``LONGER``
   generations more with the same fitness (three times ``tree-both-walk``'s search); its control is
   ``tree-displacement-longest``, searched as long.
+- ``tree-both-strong-longer``: ``tree-both-walk``'s final populations evolved ``LONGER`` generations
+  more with ``tree-both-strong``'s fitness: among bodies and brains that already turn both ways, a
+  scale at which tanh(m / O_s) still rises up to about 20 deg/s, the turn each way of the agents that
+  arrive; the same start, budget and control as ``tree-both-walk-longer``.
+- ``tree-sides-walk``: the ``tree-sides-slow`` arm with ``tree-both-walk``'s walk.
+- ``tree-both-then-sides``: ``tree-both-walk``'s final populations evolved ``LONGER`` generations more
+  with ``tree-sides-walk``'s fitness: among bodies and brains that already turn both ways in order, the
+  turn each way (B, what the feedback needs) asked without the order; the same start, budget and
+  control as ``tree-both-walk-longer``.
 - ``tree-staged-ordered``: ``tree-arrival``'s final populations (``initial_population``) evolved
   ``STAGE`` generations more with the ordering term (the ``tree-ordered`` arm's fitness): selection for
   commands that order among bodies and brains that already arrive; its budget is ``tree-arrival``'s
@@ -185,6 +194,9 @@ ARMS = (
     "tree-both-strong",
     "tree-both-walk-longer",
     "tree-both-walk-longest",
+    "tree-both-strong-longer",
+    "tree-sides-walk",
+    "tree-both-then-sides",
     "tree-staged-ordered",
     "tree-displacement",
     "tree-displacement-longer",
@@ -208,6 +220,8 @@ EVOLVED_ARMS = tuple(arm for arm in ARMS if arm not in DISPLACEMENT_ARMS)
 CONTROLS = {arm: "tree-displacement" for arm in EVOLVED_ARMS if arm.startswith("tree-")} | {
     "tree-both-walk-longer": "tree-displacement-longer",
     "tree-both-walk-longest": "tree-displacement-longest",
+    "tree-both-strong-longer": "tree-displacement-longer",
+    "tree-both-then-sides": "tree-displacement-longer",
 }
 #: What the arrival arms change of the targeted arms: the ``arrival-quick`` preset's fitness.
 ARRIVAL = {key: getattr(preset("arrival-quick"), key) for key in ("fitness", "duration")}
@@ -241,6 +255,8 @@ CONTINUES = {
     "tree-staged-ordered": ("tree-arrival", "tree-ordered", STAGE),
     "tree-both-walk-longer": ("tree-both-walk", "tree-both-walk", LONGER),
     "tree-both-walk-longest": ("tree-both-walk-longer", "tree-both-walk", LONGER),
+    "tree-both-strong-longer": ("tree-both-walk", "tree-both-strong", LONGER),
+    "tree-both-then-sides": ("tree-both-walk", "tree-sides-walk", LONGER),
     "tree-displacement-longer": ("tree-displacement", "tree-displacement", LONGER),
     "tree-displacement-longest": ("tree-displacement-longer", "tree-displacement", LONGER),
 }
@@ -277,6 +293,8 @@ def settings(arm: str) -> EvolutionSettings:
         return settings("tree-both-slow").replace(name=base.name, fitness_walk=TREE_WALK)
     if arm == "tree-both-strong":
         return settings("tree-both-walk").replace(name=base.name, fitness_ordering=STRONG_ORDERING)
+    if arm == "tree-sides-walk":
+        return settings("tree-sides-slow").replace(name=base.name, fitness_walk=TREE_WALK)
     if arm in CONTINUES:
         source, fitness_of, generations = CONTINUES[arm]
         return settings(fitness_of).replace(
