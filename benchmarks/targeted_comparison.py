@@ -682,6 +682,8 @@ def main(argv: list[str]) -> int:
     args = parser.parse_args(argv)
     if args.step in ("evolve", "study") and args.arm is None:
         parser.error(f"{args.step} needs an arm ({', '.join(ARMS)})")
+    if args.step not in ("evolve", "study") and args.arm is not None:
+        parser.error(f"{args.step} takes no arm (all runs every arm; evolve, then study, runs one)")
     if args.step != "analyse" and len(args.db) > 1:
         parser.error(f"{args.step} takes one store (only analyse pools several)")
     dbs, args.db = args.db, args.db[0]
