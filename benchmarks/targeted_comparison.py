@@ -100,8 +100,8 @@ Run everything and print the analysis (resumable: the same command continues)::
 
 ``analyse --db ...`` prints the analysis of what is stored (each agent of an evolved arm with its mean
 course turning rates at -g, 0, +g on the fresh replicates and their O and B, ``morphevo.evolve.fitness``;
-the smaller turn each way, min(O, B), of the agents that arrive against the others'; ``--json`` for all
-numbers). ``winners --db
+the smaller turn each way, min(O, B), of the agents that arrive against the others'; an arm whose
+agents come from one repetition is listed, not compared; ``--json`` for all numbers). ``winners --db
 ...`` measures the winner's curse of the evolved arms: each repetition's best, its stored F against its
 F under ``WINNER_SEEDS`` other fitness seeds (other bearings and replicates; simulated, not stored).
 """
@@ -507,6 +507,21 @@ def table(a: list[Agent], b: list[Agent], names: tuple[str, str]) -> str:
     return "\n".join(lines)
 
 
+def too_few(a: list[Agent], b: list[Agent], names: tuple[str, str]) -> str:
+    """Why ``table`` cannot compare B against A, or "": each arm needs agents from 2 repetitions (the
+    permutation test over the repetitions, and a median's interval, take 2 values a group)."""
+    counts = {
+        name: len({(g.seed, g.repetition) for g in agents})
+        for name, agents in zip(names, (a, b), strict=True)
+    }
+    short = [
+        f"{name}'s agents come from {n} repetition{'' if n == 1 else 's'}"
+        for name, n in counts.items()
+        if n < 2
+    ]
+    return f"{names[1]} against {names[0]}: not compared ({'; '.join(short)}, 2 needed)" if short else ""
+
+
 #: The two verdicts the traits are read against: name -> whether an agent passes it.
 VERDICTS = {
     "steerable": lambda a: a.steerable,
@@ -619,7 +634,13 @@ def analyse(dbs: Sequence[str], as_json: bool) -> None:
     for arm in [arm for arm in arms if arm != "displacement"]:
         control = CONTROLS.get(arm, "displacement")
         if control in arms:
-            say("\n" + table(arms[control], arms[arm], (control, arm)))
+            say(
+                "\n"
+                + (
+                    too_few(arms[control], arms[arm], (control, arm))
+                    or table(arms[control], arms[arm], (control, arm))
+                )
+            )
     for verdict, rows in found_traits.items():
         say(f"\nthe nine measures, agents {verdict} against the others (Mann-Whitney, Holm across the nine):")
         for name, yes, no, p, q in rows:
