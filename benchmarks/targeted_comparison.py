@@ -483,9 +483,24 @@ def _values(agents: list[Agent], name: str) -> np.ndarray:
     return np.array([float(QUANTITIES[name][4](a)) for a in agents])
 
 
+def _repetitions(agents: list[Agent]) -> np.ndarray:
+    """Each agent's repetition as "seed:repetition" (an arm pools the repetitions of several seeds)."""
+    return np.array([f"{g.seed}:{g.repetition}" for g in agents])
+
+
 def table(a: list[Agent], b: list[Agent], names: tuple[str, str]) -> str:
     """B against A (their arms' ``names``): each quantity over the agents with the difference's
-    interval, test, p, minimum effect and call, the repetitions' own values and the permutation test."""
+    interval, test, p, minimum effect and call, the repetitions' own values and the permutation test;
+    or why not, when an arm's agents come from one repetition (the permutation test over the
+    repetitions, and a median's interval, take 2 values a group)."""
+    counts = {name: len(set(_repetitions(g))) for name, g in zip(names, (a, b), strict=True)}
+    short = [
+        f"{name}'s agents come from {n} repetition{'' if n == 1 else 's'}"
+        for name, n in counts.items()
+        if n < 2
+    ]
+    if short:
+        return f"{names[1]} against {names[0]}: not compared ({'; '.join(short)}, 2 needed)"
     lines = [
         f"| quantity | {names[0]} | {names[1]} | B - A [95 % CI] | test, p | minimum | call "
         "| per repetition A; B | permutation p |",
@@ -499,27 +514,9 @@ def table(a: list[Agent], b: list[Agent], names: tuple[str, str]) -> str:
         else:
             cells = [median_text(v[np.isfinite(v)], unit) for v in (x, y)]
             d = median_difference(x[np.isfinite(x)], y[np.isfinite(y)], delta, resampler())
-        reps = [
-            per_repetition_values(v, np.array([f"{g.seed}:{g.repetition}" for g in agents]), kind)
-            for v, agents in ((x, a), (y, b))
-        ]
+        reps = [per_repetition_values(v, _repetitions(agents), kind) for v, agents in ((x, a), (y, b))]
         lines.append(table_row(label, cells, d, reps))
     return "\n".join(lines)
-
-
-def too_few(a: list[Agent], b: list[Agent], names: tuple[str, str]) -> str:
-    """Why ``table`` cannot compare B against A, or "": each arm needs agents from 2 repetitions (the
-    permutation test over the repetitions, and a median's interval, take 2 values a group)."""
-    counts = {
-        name: len({(g.seed, g.repetition) for g in agents})
-        for name, agents in zip(names, (a, b), strict=True)
-    }
-    short = [
-        f"{name}'s agents come from {n} repetition{'' if n == 1 else 's'}"
-        for name, n in counts.items()
-        if n < 2
-    ]
-    return f"{names[1]} against {names[0]}: not compared ({'; '.join(short)}, 2 needed)" if short else ""
 
 
 #: The two verdicts the traits are read against: name -> whether an agent passes it.
@@ -634,13 +631,7 @@ def analyse(dbs: Sequence[str], as_json: bool) -> None:
     for arm in [arm for arm in arms if arm != "displacement"]:
         control = CONTROLS.get(arm, "displacement")
         if control in arms:
-            say(
-                "\n"
-                + (
-                    too_few(arms[control], arms[arm], (control, arm))
-                    or table(arms[control], arms[arm], (control, arm))
-                )
-            )
+            say("\n" + table(arms[control], arms[arm], (control, arm)))
     for verdict, rows in found_traits.items():
         say(f"\nthe nine measures, agents {verdict} against the others (Mann-Whitney, Holm across the nine):")
         for name, yes, no, p, q in rows:
