@@ -68,6 +68,9 @@ number of individuals evaluated; the simulated seconds differ and are reported):
   with ``tree-sides-walk``'s fitness: among bodies and brains that already turn both ways in order, the
   turn each way (B, what the feedback needs) asked without the order; the same start, budget and
   control as ``tree-both-walk-longer``.
+- ``tree-both-sides-both``: ``tree-both-then-sides``'s final populations evolved ``LONGER`` generations
+  more with ``tree-both-walk``'s fitness again: among bodies and brains that already arrive, the order
+  asked back (min(O, B)); its control is ``tree-displacement-longest``, searched as long.
 - ``tree-staged-ordered``: ``tree-arrival``'s final populations (``initial_population``) evolved
   ``STAGE`` generations more with the ordering term (the ``tree-ordered`` arm's fitness): selection for
   commands that order among bodies and brains that already arrive; its budget is ``tree-arrival``'s
@@ -197,6 +200,7 @@ ARMS = (
     "tree-both-strong-longer",
     "tree-sides-walk",
     "tree-both-then-sides",
+    "tree-both-sides-both",
     "tree-staged-ordered",
     "tree-displacement",
     "tree-displacement-longer",
@@ -222,6 +226,7 @@ CONTROLS = {arm: "tree-displacement" for arm in EVOLVED_ARMS if arm.startswith("
     "tree-both-walk-longest": "tree-displacement-longest",
     "tree-both-strong-longer": "tree-displacement-longer",
     "tree-both-then-sides": "tree-displacement-longer",
+    "tree-both-sides-both": "tree-displacement-longest",
 }
 #: What the arrival arms change of the targeted arms: the ``arrival-quick`` preset's fitness.
 ARRIVAL = {key: getattr(preset("arrival-quick"), key) for key in ("fitness", "duration")}
@@ -257,6 +262,7 @@ CONTINUES = {
     "tree-both-walk-longest": ("tree-both-walk-longer", "tree-both-walk", LONGER),
     "tree-both-strong-longer": ("tree-both-walk", "tree-both-strong", LONGER),
     "tree-both-then-sides": ("tree-both-walk", "tree-sides-walk", LONGER),
+    "tree-both-sides-both": ("tree-both-then-sides", "tree-both-walk", LONGER),
     "tree-displacement-longer": ("tree-displacement", "tree-displacement", LONGER),
     "tree-displacement-longest": ("tree-displacement-longer", "tree-displacement", LONGER),
 }
