@@ -69,8 +69,9 @@ number of individuals evaluated; the simulated seconds differ and are reported):
   turn each way (B, what the feedback needs) asked without the order; the same start, budget and
   control as ``tree-both-walk-longer``.
 - ``tree-both-sides-both``: ``tree-both-then-sides``'s final populations evolved ``LONGER`` generations
-  more with ``tree-both-walk``'s fitness again: among bodies and brains that already arrive, the order
-  asked back (min(O, B)); its control is ``tree-displacement-longest``, searched as long.
+  more with ``tree-both-walk``'s fitness again: among bodies and brains that turn the course both ways,
+  some in order and some not, the order asked back (min(O, B)); its control is
+  ``tree-displacement-longest``, searched as long.
 - ``tree-staged-ordered``: ``tree-arrival``'s final populations (``initial_population``) evolved
   ``STAGE`` generations more with the ordering term (the ``tree-ordered`` arm's fitness): selection for
   commands that order among bodies and brains that already arrive; its budget is ``tree-arrival``'s
