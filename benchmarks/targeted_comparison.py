@@ -95,8 +95,9 @@ were at random bearings drawn per genome, never these). Compared, each arm again
 its minimum effect): the share of agents steerable ("as intended" or "swapped"), turning both ways, the share
 reaching >= 6 of 8 directions by feedback, the directions reached, the zero-gain displacement D. The
 nine measures of the steerable agents (by either verdict) against the others (Mann-Whitney, Holm across
-the nine) say which traits go with being steerable. ``--seed`` evolves the arms of a store on another
-seed (default ``SEED``; one store per seed).
+the nine; each genome of a seed once, though two arms chose it) say which traits go with being
+steerable. ``--seed`` evolves the arms of a store on another seed (default ``SEED``; one store per
+seed).
 
 Run everything and print the analysis (resumable: the same command continues)::
 
@@ -113,6 +114,7 @@ F under ``WINNER_SEEDS`` other fitness seeds (other bearings and replicates; sim
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import math
 import sys
@@ -377,13 +379,15 @@ def study(db: str, arm: str) -> None:
 
 @dataclass
 class Agent:
-    """One chosen agent: its repetition, measures, steering verdict and command verdict on fresh
-    replicates ("failed" when a fresh run failed), goto directions reached (feedback, open loop), D and
-    the mean course turning rates at -g, 0, +g on the fresh replicates (deg/s, NaN when not judged so)."""
+    """One chosen agent: its repetition, genome (sha256 of its canonical JSON), measures, steering verdict
+    and command verdict on fresh replicates ("failed" when a fresh run failed), goto directions reached
+    (feedback, open loop), D and the mean course turning rates at -g, 0, +g on the fresh replicates
+    (deg/s, NaN when not judged so)."""
 
     id: int
     seed: int
     repetition: int
+    genome: str
     measures: dict[str, float]
     verdict: str
     commands: str
@@ -437,6 +441,20 @@ def _verdicts(found: StoredArm, s: EvolutionSettings, arm: str) -> dict[int, tup
     return {c.individual_id: judged.get(c.individual_id, FAILED) for c in found.chosen}
 
 
+def _digest(genome: dict) -> str:
+    """The sha256 of a genome's canonical JSON: one genome chosen in two arms has one digest."""
+    return hashlib.sha256(json.dumps(genome, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
+
+
+def distinct(agents: list[Agent]) -> list[Agent]:
+    """One agent per genome of a seed, the first studied (a genome chosen in two arms, which a
+    continuation keeps, counts once where agents are pooled across arms)."""
+    first: dict[tuple[int, str], Agent] = {}
+    for agent in agents:
+        first.setdefault((agent.seed, agent.genome), agent)
+    return list(first.values())
+
+
 def load_arm(db: str, arm: str) -> list[Agent] | None:
     """The arm's agents after its study (None before its goto evaluation is stored), read from the store."""
     s = settings(arm)
@@ -463,6 +481,7 @@ def load_arm(db: str, arm: str) -> list[Agent] | None:
                     robot,
                     found.experiment.seed,
                     individual.repetition.index,
+                    _digest(individual.genome),
                     {m: individual.measures[m] for m in PAPER_MEASURES},
                     verdict,
                     commands,
@@ -558,10 +577,9 @@ ARRIVES = 6
 def turns_and_arriving(agents: list[Agent]) -> dict[str, float]:
     """The smaller turn each way, min(O, B) of the mean rates (``ordered_sides``, deg/s), of the agents
     that reach >= ``ARRIVES`` of 8 directions against the others' (medians, the Mann-Whitney p) and its
-    Spearman rho with the directions reached: over the distinct agents with rates (an individual
-    studied in two arms of one seed, the same seed, id and rates, counts once)."""
-    distinct = {(a.seed, a.id, a.rates): a for a in agents if all(map(math.isfinite, a.rates))}
-    found = [(ordered_sides(a.rates[2], a.rates[1], a.rates[0]), a.successes) for a in distinct.values()]
+    Spearman rho with the directions reached: over the agents with rates."""
+    rated = [a for a in agents if all(map(math.isfinite, a.rates))]
+    found = [(ordered_sides(a.rates[2], a.rates[1], a.rates[0]), a.successes) for a in rated]
     turns = np.array([t for t, _ in found])
     reached = np.array([n for _, n in found])
     yes, no = turns[reached >= ARRIVES], turns[reached < ARRIVES]
@@ -593,7 +611,8 @@ def _rates_text(rates: tuple[float, float, float]) -> str:
 
 def analyse(dbs: Sequence[str], as_json: bool) -> None:
     """Each studied arm's agents (pooled over the stores ``dbs``, one seed each), each other arm against
-    its control (when studied), and the traits of the agents that pass either verdict, of all of them."""
+    its control (when studied), and the traits of the agents that pass either verdict, of all of them
+    (``distinct``: each genome of a seed once)."""
     arms: dict[str, list[Agent]] = {}
     for db in dbs:
         for arm in ARMS:
@@ -613,8 +632,9 @@ def analyse(dbs: Sequence[str], as_json: bool) -> None:
     cost = {
         arm: {"simulated_s_per_evaluation": settings(arm).simulated_seconds_per_evaluation} for arm in arms
     }
-    found_traits = {verdict: traits(everyone, verdict) for verdict in VERDICTS}
-    turns = turns_and_arriving(everyone)
+    once = distinct(everyone)
+    found_traits = {verdict: traits(once, verdict) for verdict in VERDICTS}
+    turns = turns_and_arriving(once)
     if as_json:
         data = {arm: [vars(agent) for agent in agents] for arm, agents in arms.items()}
         document = {"agents": data, "cost": cost, "traits": found_traits, "turns": turns}
@@ -640,7 +660,10 @@ def analyse(dbs: Sequence[str], as_json: bool) -> None:
         if control in arms:
             say("\n" + table(arms[control], arms[arm], (control, arm)))
     for verdict, rows in found_traits.items():
-        say(f"\nthe nine measures, agents {verdict} against the others (Mann-Whitney, Holm across the nine):")
+        say(
+            f"\nthe nine measures of the {len(once)} distinct genomes, agents {verdict} against the others "
+            "(Mann-Whitney, Holm across the nine):"
+        )
         for name, yes, no, p, q in rows:
             say(f"  {name:24s} median {yes:.3f} vs {no:.3f}  p {p:.3f}  Holm p {q:.3f}")
     say(
