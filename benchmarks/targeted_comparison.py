@@ -447,7 +447,7 @@ def _digest(genome: dict) -> str:
 
 
 def distinct(agents: list[Agent]) -> list[Agent]:
-    """One agent per genome of a seed, the first studied (a genome chosen in two arms, which a
+    """One agent per genome of a seed, the first of ``agents`` (a genome chosen in two arms, which a
     continuation keeps, counts once where agents are pooled across arms)."""
     first: dict[tuple[int, str], Agent] = {}
     for agent in agents:
