@@ -114,7 +114,6 @@ F under ``WINNER_SEEDS`` other fitness seeds (other bearings and replicates; sim
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import math
 import sys
@@ -134,7 +133,7 @@ from morphevo.analysis.significance import STEERED, SteeringVerdict, holm, judge
 from morphevo.body.measures import PAPER_MEASURES
 from morphevo.errors import MorphevoError
 from morphevo.evolve.evaluation import default_workers, evaluate_genome
-from morphevo.evolve.fitness import ordered_sides, ordering, sides
+from morphevo.evolve.fitness import genome_digest, ordered_sides, ordering, sides
 from morphevo.evolve.settings import EvolutionSettings, preset
 from morphevo.goto.agent import Choice
 from morphevo.goto.evaluate import GotoDesign, goto_results, run_goto_eval
@@ -441,11 +440,6 @@ def _verdicts(found: StoredArm, s: EvolutionSettings, arm: str) -> dict[int, tup
     return {c.individual_id: judged.get(c.individual_id, FAILED) for c in found.chosen}
 
 
-def _digest(genome: dict) -> str:
-    """The sha256 of a genome's canonical JSON: one genome chosen in two arms has one digest."""
-    return hashlib.sha256(json.dumps(genome, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
-
-
 def distinct(agents: list[Agent]) -> list[Agent]:
     """One agent per genome of a seed, the first of ``agents`` (a genome chosen in two arms, which a
     continuation keeps, counts once where agents are pooled across arms)."""
@@ -481,7 +475,7 @@ def load_arm(db: str, arm: str) -> list[Agent] | None:
                     robot,
                     found.experiment.seed,
                     individual.repetition.index,
-                    _digest(individual.genome),
+                    genome_digest(individual.genome),
                     {m: individual.measures[m] for m in PAPER_MEASURES},
                     verdict,
                     commands,

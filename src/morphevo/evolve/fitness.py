@@ -449,6 +449,11 @@ def aggregate(scores: Sequence[float], statistic: str | float) -> float:
     return float(values.mean() if statistic == "mean" else np.quantile(values, statistic))
 
 
+def genome_digest(genome: dict[str, Any]) -> str:
+    """The sha256 (hex) of the genome's canonical JSON (sorted keys, no spaces): one genome, one digest."""
+    return hashlib.sha256(json.dumps(genome, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
+
+
 def genome_rng(seed: int, genome: dict[str, Any], stream: int, replicate: int) -> np.random.Generator:
     """The Generator of ``stream`` for replicate ``replicate`` of ``genome`` in an evolution of ``seed``:
     ``SeedSequence(seed, spawn_key=(stream, sha256 of the genome's JSON, replicate))``.
@@ -457,8 +462,7 @@ def genome_rng(seed: int, genome: dict[str, Any], stream: int, replicate: int) -
     whatever the workers, the batch or an interruption; a spawn key of three parts keeps it apart from
     the generations' streams and the steering study's replicates (two parts each).
     """
-    text = json.dumps(genome, sort_keys=True, separators=(",", ":"))
-    digest = int(hashlib.sha256(text.encode()).hexdigest(), 16)
+    digest = int(genome_digest(genome), 16)
     return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(stream, digest, replicate)))
 
 
