@@ -72,6 +72,11 @@ number of individuals evaluated; the simulated seconds differ and are reported):
   more with ``tree-both-walk``'s fitness again: among bodies and brains that turn the course both ways,
   some in order and some not, the order asked back (min(O, B)); its control is
   ``tree-displacement-longest``, searched as long.
+- ``tree-sides-both-strong``: ``tree-both-sides-both``'s final populations evolved ``LONGER``
+  generations more with ``tree-both-strong``'s fitness: among bodies and brains that turn the course
+  both ways in order, most by less than the 10 deg/s each way of the agents that arrive, a scale at
+  which tanh(min(O, B) / O_s) still rises up to about 20 deg/s; its control is
+  ``tree-displacement-fourth``, searched as long.
 - ``tree-staged-ordered``: ``tree-arrival``'s final populations (``initial_population``) evolved
   ``STAGE`` generations more with the ordering term (the ``tree-ordered`` arm's fitness): selection for
   commands that order among bodies and brains that already arrive; its budget is ``tree-arrival``'s
@@ -81,7 +86,8 @@ number of individuals evaluated; the simulated seconds differ and are reported):
 - ``tree-displacement-longer``: ``tree-displacement``'s final populations evolved ``LONGER`` generations
   more for displacement: the control of ``tree-both-walk-longer`` with the same budget;
   ``tree-displacement-longest`` its final populations ``LONGER`` generations more, that of
-  ``tree-both-walk-longest``.
+  ``tree-both-walk-longest``, and ``tree-displacement-fourth`` its final populations ``LONGER``
+  generations more again, that of ``tree-sides-both-strong``.
 
 The study of an arm: ``choose_agents`` (diverse agents of the final populations), then the steering
 verdict on replicates the evolution never ran (the displacement arm: the calibration's held-out
@@ -203,10 +209,12 @@ ARMS = (
     "tree-sides-walk",
     "tree-both-then-sides",
     "tree-both-sides-both",
+    "tree-sides-both-strong",
     "tree-staged-ordered",
     "tree-displacement",
     "tree-displacement-longer",
     "tree-displacement-longest",
+    "tree-displacement-fourth",
 )
 #: Scores per survivor in the re-scored arms.
 RESCORES = 3
@@ -218,6 +226,7 @@ DISPLACEMENT_ARMS = (
     "tree-displacement",
     "tree-displacement-longer",
     "tree-displacement-longest",
+    "tree-displacement-fourth",
 )
 #: The arms that take the evolved channel (studied without calibration).
 EVOLVED_ARMS = tuple(arm for arm in ARMS if arm not in DISPLACEMENT_ARMS)
@@ -229,6 +238,7 @@ CONTROLS = {arm: "tree-displacement" for arm in EVOLVED_ARMS if arm.startswith("
     "tree-both-strong-longer": "tree-displacement-longer",
     "tree-both-then-sides": "tree-displacement-longer",
     "tree-both-sides-both": "tree-displacement-longest",
+    "tree-sides-both-strong": "tree-displacement-fourth",
 }
 #: What the arrival arms change of the targeted arms: the ``arrival-quick`` preset's fitness.
 ARRIVAL = {key: getattr(preset("arrival-quick"), key) for key in ("fitness", "duration")}
@@ -265,8 +275,10 @@ CONTINUES = {
     "tree-both-strong-longer": ("tree-both-walk", "tree-both-strong", LONGER),
     "tree-both-then-sides": ("tree-both-walk", "tree-sides-walk", LONGER),
     "tree-both-sides-both": ("tree-both-then-sides", "tree-both-walk", LONGER),
+    "tree-sides-both-strong": ("tree-both-sides-both", "tree-both-strong", LONGER),
     "tree-displacement-longer": ("tree-displacement", "tree-displacement", LONGER),
     "tree-displacement-longest": ("tree-displacement-longer", "tree-displacement", LONGER),
+    "tree-displacement-fourth": ("tree-displacement-longest", "tree-displacement", LONGER),
 }
 
 
