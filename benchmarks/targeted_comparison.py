@@ -77,6 +77,11 @@ number of individuals evaluated; the simulated seconds differ and are reported):
   both ways in order, most by less than the 10 deg/s each way of the agents that arrive, a scale at
   which tanh(min(O, B) / O_s) still rises up to about 20 deg/s; its control is
   ``tree-displacement-fourth``, searched as long.
+- ``tree-both-sides-rescored``: ``tree-both-sides-both`` with every survivor scored again until it has
+  ``RESCORES`` scores, its fitness their mean (``fitness_evaluations``): the same start, fitness and
+  generations, so the agents chosen (the fittest of the final populations) are the fittest by six
+  replicates, not by the luckiest two; the same individuals, more simulated seconds (reported), and
+  the same control.
 - ``tree-staged-ordered``: ``tree-arrival``'s final populations (``initial_population``) evolved
   ``STAGE`` generations more with the ordering term (the ``tree-ordered`` arm's fitness): selection for
   commands that order among bodies and brains that already arrive; its budget is ``tree-arrival``'s
@@ -210,6 +215,7 @@ ARMS = (
     "tree-both-then-sides",
     "tree-both-sides-both",
     "tree-sides-both-strong",
+    "tree-both-sides-rescored",
     "tree-staged-ordered",
     "tree-displacement",
     "tree-displacement-longer",
@@ -239,6 +245,7 @@ CONTROLS = {arm: "tree-displacement" for arm in EVOLVED_ARMS if arm.startswith("
     "tree-both-then-sides": "tree-displacement-longer",
     "tree-both-sides-both": "tree-displacement-longest",
     "tree-sides-both-strong": "tree-displacement-fourth",
+    "tree-both-sides-rescored": "tree-displacement-longest",
 }
 #: What the arrival arms change of the targeted arms: the ``arrival-quick`` preset's fitness.
 ARRIVAL = {key: getattr(preset("arrival-quick"), key) for key in ("fitness", "duration")}
@@ -276,6 +283,7 @@ CONTINUES = {
     "tree-both-then-sides": ("tree-both-walk", "tree-sides-walk", LONGER),
     "tree-both-sides-both": ("tree-both-then-sides", "tree-both-walk", LONGER),
     "tree-sides-both-strong": ("tree-both-sides-both", "tree-both-strong", LONGER),
+    "tree-both-sides-rescored": ("tree-both-then-sides", "tree-both-walk-rescored", LONGER),
     "tree-displacement-longer": ("tree-displacement", "tree-displacement", LONGER),
     "tree-displacement-longest": ("tree-displacement-longer", "tree-displacement", LONGER),
     "tree-displacement-fourth": ("tree-displacement-longest", "tree-displacement", LONGER),
@@ -315,6 +323,8 @@ def settings(arm: str) -> EvolutionSettings:
         return settings("tree-both-walk").replace(name=base.name, fitness_ordering=STRONG_ORDERING)
     if arm == "tree-sides-walk":
         return settings("tree-sides-slow").replace(name=base.name, fitness_walk=TREE_WALK)
+    if arm == "tree-both-walk-rescored":  # the fitness ``tree-both-sides-rescored`` takes, not an arm
+        return settings("tree-both-walk").replace(name=base.name, fitness_evaluations=RESCORES)
     if arm in CONTINUES:
         source, fitness_of, generations = CONTINUES[arm]
         return settings(fitness_of).replace(
