@@ -80,8 +80,8 @@ number of individuals evaluated; the simulated seconds differ and are reported):
 - ``tree-both-sides-rescored``: ``tree-both-sides-both`` with every survivor scored again until it has
   ``RESCORES`` scores, its fitness their mean (``fitness_evaluations``): the same start, fitness and
   generations, so the agents chosen (the fittest of the final populations) are the fittest by six
-  replicates, not by the luckiest two; the same individuals, more simulated seconds (reported), and
-  the same control.
+  replicates, not by two; as many individuals born, more simulated seconds (reported), the same
+  control.
 - ``tree-staged-ordered``: ``tree-arrival``'s final populations (``initial_population``) evolved
   ``STAGE`` generations more with the ordering term (the ``tree-ordered`` arm's fitness): selection for
   commands that order among bodies and brains that already arrive; its budget is ``tree-arrival``'s
