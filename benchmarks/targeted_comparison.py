@@ -676,10 +676,14 @@ def analyse(dbs: Sequence[str], as_json: bool) -> None:
         if control in arms:
             say("\n" + table(arms[control], arms[arm], (control, arm)))
     for verdict, rows in found_traits.items():
-        say(
+        header = (
             f"\nthe nine measures of the {len(once)} distinct genomes, agents {verdict} against the others "
-            "(Mann-Whitney, Holm across the nine):"
+            "(Mann-Whitney, Holm across the nine)"
         )
+        if all(math.isnan(row[3]) for row in rows):
+            say(header + ": no comparison (a group is empty, or no measure varies)")
+            continue
+        say(header + ":")
         for name, yes, no, p, q in rows:
             say(f"  {name:24s} median {yes:.3f} vs {no:.3f}  p {p:.3f}  Holm p {q:.3f}")
     say(
